@@ -1,0 +1,52 @@
+"""ament_python package `disco_ros`: the DISCO grasping cell (nodes, runtime, sim bridge)."""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "disco_ros"
+
+# One console entry point per node so `ros2 run disco_ros <node>` works on a Jazzy machine; the
+# names match the `executable` fields of config/cells/*.yaml.
+NODES = {
+    "capture": "disco_ros.nodes.capture:main",
+    "keyframe_reasoner": "disco_ros.nodes.keyframe_reasoner:main",
+    "grasp_sampler": "disco_ros.nodes.grasp_sampler:main",
+    "executor": "disco_ros.nodes.executor:main",
+    "orchestrator": "disco_ros.nodes.orchestrator:main",
+    "sim_bridge": "sim_bridge.node:main",
+}
+
+
+def share(pattern: str) -> list[str]:
+    return sorted(p for p in glob(pattern, recursive=True) if not p.endswith("/"))
+
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(include=["disco_core*", "disco_ros*", "sim_bridge*"]),
+    include_package_data=True,
+    package_data={
+        "disco_ros": ["interfaces/**/*.msg", "interfaces/**/*.srv", "interfaces/**/*.action"],
+        "sim_bridge": ["assets/**/*"],
+    },
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/launch", share("disco_ros/launch/*.launch.py")),
+        (f"share/{PACKAGE}/config", share("config/*.yaml")),
+        (f"share/{PACKAGE}/config/cells", share("config/cells/*.yaml")),
+        (f"share/{PACKAGE}/models", share("models/*/*")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="DISCO ROS maintainers",
+    maintainer_email="disco-ros@example.org",
+    description="DISCO language-conditioned grasping cell for the Franka Panda",
+    license="Apache-2.0",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [f"{name} = {target}" for name, target in NODES.items()]
+        + ["disco = disco_ros.cli:main"],
+    },
+)
