@@ -1,0 +1,246 @@
+"""Conversions between ROS messages and numpy arrays, identical on both runtime backends.
+
+Nodes stay thin by calling these instead of touching message bytes:
+
+- ``cloud_to_msg`` / ``msg_to_cloud``: (N, 3) float points (+ (N, 3) uint8 colours) <-> PointCloud2
+  with x, y, z float32 and the PCL-packed ``rgb`` float32 field. ``msg_to_cloud`` reads any
+  PointCloud2 that has x, y, z fields (e.g. from realsense2_camera), whatever its layout.
+- ``image_to_msg`` / ``msg_to_image``: rgb8, bgr8, mono8, 16UC1, 32FC1 images.
+- ``camera_info_to_msg`` / ``msg_to_intrinsics``.
+- ``matrix_to_pose`` / ``pose_to_matrix``, ``matrix_to_transform`` / ``transform_to_matrix``.
+- ``stamp_from_ns`` / ``ns_from_stamp`` for builtin_interfaces/Time.
+
+Numeric sequence fields come back as numpy arrays on the Zenoh backend and as array.array or bytes
+on rclpy; every reader here goes through ``np.asarray``/``np.frombuffer`` so both work.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from disco_core.geometry import make_transform, matrix_to_quat, quat_to_matrix
+from disco_ros import runtime as rt
+
+# sensor_msgs/PointField datatypes -> numpy dtypes (little endian).
+_POINTFIELD_DTYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
+_FLOAT32 = 7
+_IMAGE_ENCODINGS = {  # encoding -> (dtype, channels)
+    "rgb8": ("u1", 3),
+    "bgr8": ("u1", 3),
+    "rgba8": ("u1", 4),
+    "bgra8": ("u1", 4),
+    "mono8": ("u1", 1),
+    "8UC1": ("u1", 1),
+    "8UC3": ("u1", 3),
+    "mono16": ("<u2", 1),
+    "16UC1": ("<u2", 1),
+    "32FC1": ("<f4", 1),
+}
+
+
+class ConversionError(ValueError):
+    """A message could not be converted; the text names the field at fault."""
+
+
+def _msg(name: str):
+    return rt.get_interface(name)
+
+
+def _byte_array(data) -> np.ndarray:
+    """A uint8 view of a message's byte sequence, whatever container the backend used."""
+    if isinstance(data, (bytes, bytearray, memoryview)):
+        return np.frombuffer(data, dtype=np.uint8)
+    return np.asarray(data, dtype=np.uint8)
+
+
+# --- time --------------------------------------------------------------------------------------
+
+
+def stamp_from_ns(ns: int):
+    """builtin_interfaces/Time from integer nanoseconds."""
+    return _msg("builtin_interfaces/msg/Time")(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def ns_from_stamp(stamp) -> int:
+    """Integer nanoseconds of a builtin_interfaces/Time."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def make_header(frame_id: str, stamp_ns: int = 0):
+    """std_msgs/Header with the given frame and stamp (nanoseconds)."""
+    return _msg("std_msgs/msg/Header")(stamp=stamp_from_ns(stamp_ns), frame_id=frame_id)
+
+
+# --- point clouds ------------------------------------------------------------------------------
+
+
+def _pack_rgb(colors: np.ndarray) -> np.ndarray:
+    """(N, 3) uint8 -> (N,) float32 holding 0x00RRGGBB, as PCL and RViz expect."""
+    c = np.asarray(colors, dtype=np.uint32)
+    return ((c[:, 0] << 16) | (c[:, 1] << 8) | c[:, 2]).astype(np.uint32).view(np.float32)
+
+
+def _unpack_rgb(packed: np.ndarray) -> np.ndarray:
+    """(N,) float32 or uint32 packed rgb -> (N, 3) uint8."""
+    v = np.ascontiguousarray(packed).view(np.uint32)
+    return np.stack([(v >> 16) & 255, (v >> 8) & 255, v & 255], axis=-1).astype(np.uint8)
+
+
+def cloud_to_msg(points: np.ndarray, colors: np.ndarray | None = None, frame_id: str = "panda_link0",
+                 stamp_ns: int = 0):
+    """PointCloud2 (unordered, height 1) from (N, 3) points in metres and optional (N, 3) uint8 colours."""
+    points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    PointField = _msg("sensor_msgs/msg/PointField")
+    names = ["x", "y", "z"] + (["rgb"] if colors is not None else [])
+    fields = [PointField(name=n, offset=4 * i, datatype=_FLOAT32, count=1) for i, n in enumerate(names)]
+    columns = [points]
+    if colors is not None:
+        colors = np.asarray(colors).reshape(-1, 3)
+        if len(colors) != len(points):
+            raise ConversionError(f"colors has {len(colors)} rows but points has {len(points)}")
+        columns.append(_pack_rgb(colors)[:, None])
+    data = np.ascontiguousarray(np.hstack(columns).astype(np.float32)).view(np.uint8).reshape(-1)
+    step = 4 * len(names)
+    return _msg("sensor_msgs/msg/PointCloud2")(
+        header=make_header(frame_id, stamp_ns), height=1, width=len(points), fields=fields,
+        is_bigendian=False, point_step=step, row_step=step * len(points), data=data, is_dense=True,
+    )
+
+
+def msg_to_cloud(msg, with_colors: bool = False):
+    """Points (N, 3) float64 of a PointCloud2 (and (N, 3) uint8 colours, zeros if it has none).
+
+    Points with a non-finite coordinate are kept: callers decide (and report) what to do with NaNs.
+    Raises ConversionError naming the field when the layout is inconsistent.
+    """
+    if msg.is_bigendian:
+        raise ConversionError("PointCloud2.is_bigendian: big-endian clouds are not supported")
+    n = int(msg.width) * int(msg.height)
+    step = int(msg.point_step)
+    raw = _byte_array(msg.data)
+    if n == 0:
+        pts = np.zeros((0, 3))
+        return (pts, np.zeros((0, 3), np.uint8)) if with_colors else pts
+    if step <= 0 or raw.size < n * step:
+        raise ConversionError(
+            f"PointCloud2.data has {raw.size} bytes, expected width*height*point_step = {n * step}")
+    fields = {f.name: f for f in msg.fields}
+    for axis in "xyz":
+        if axis not in fields:
+            raise ConversionError(f"PointCloud2.fields has no '{axis}' field")
+    rows = raw[: n * step].reshape(n, step)
+
+    def column(name: str) -> np.ndarray:
+        f = fields[name]
+        dt = np.dtype(_POINTFIELD_DTYPES.get(int(f.datatype), "f4")).newbyteorder("<")
+        off = int(f.offset)
+        if off + dt.itemsize > step:
+            raise ConversionError(f"PointCloud2.fields['{name}'].offset {off} exceeds point_step {step}")
+        return np.ascontiguousarray(rows[:, off: off + dt.itemsize]).view(dt).reshape(n)
+
+    pts = np.stack([column(a) for a in "xyz"], axis=-1).astype(np.float64)
+    if not with_colors:
+        return pts
+    key = "rgb" if "rgb" in fields else ("rgba" if "rgba" in fields else None)
+    cols = _unpack_rgb(column(key)) if key else np.zeros((n, 3), np.uint8)
+    return pts, cols
+
+
+# --- images ------------------------------------------------------------------------------------
+
+
+def image_to_msg(array: np.ndarray, encoding: str, frame_id: str = "", stamp_ns: int = 0):
+    """sensor_msgs/Image from an (H, W) or (H, W, C) array in the given encoding."""
+    if encoding not in _IMAGE_ENCODINGS:
+        raise ConversionError(f"Image.encoding '{encoding}' is not supported")
+    dtype, ch = _IMAGE_ENCODINGS[encoding]
+    a = np.ascontiguousarray(np.asarray(array).astype(np.dtype(dtype), copy=False))
+    if a.ndim == 2 and ch != 1 or a.ndim == 3 and a.shape[2] != ch:
+        raise ConversionError(f"Image array shape {a.shape} does not match encoding '{encoding}'")
+    h, w = a.shape[:2]
+    return _msg("sensor_msgs/msg/Image")(
+        header=make_header(frame_id, stamp_ns), height=h, width=w, encoding=encoding,
+        is_bigendian=False, step=w * ch * a.dtype.itemsize, data=a.view(np.uint8).reshape(-1),
+    )
+
+
+def msg_to_image(msg) -> np.ndarray:
+    """(H, W) or (H, W, C) array of a sensor_msgs/Image (a copy, owned by the caller)."""
+    if msg.encoding not in _IMAGE_ENCODINGS:
+        raise ConversionError(f"Image.encoding '{msg.encoding}' is not supported")
+    dtype, ch = _IMAGE_ENCODINGS[msg.encoding]
+    dt = np.dtype(dtype)
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    raw = _byte_array(msg.data)
+    row_bytes = w * ch * dt.itemsize
+    if step < row_bytes or raw.size < h * step:
+        raise ConversionError(
+            f"Image.data has {raw.size} bytes, expected height*step = {h * step} (step >= {row_bytes})")
+    rows = raw[: h * step].reshape(h, step)[:, :row_bytes]
+    img = np.ascontiguousarray(rows).view(dt).reshape((h, w, ch) if ch > 1 else (h, w))
+    return img.copy()
+
+
+def camera_info_to_msg(K: np.ndarray, width: int, height: int, frame_id: str = "", stamp_ns: int = 0):
+    """sensor_msgs/CameraInfo of an undistorted pinhole camera with (3, 3) intrinsics K."""
+    K = np.asarray(K, dtype=float).reshape(3, 3)
+    P = np.hstack([K, np.zeros((3, 1))])
+    return _msg("sensor_msgs/msg/CameraInfo")(
+        header=make_header(frame_id, stamp_ns), height=int(height), width=int(width),
+        distortion_model="plumb_bob", d=np.zeros(5), k=K.reshape(-1), r=np.eye(3).reshape(-1),
+        p=P.reshape(-1),
+    )
+
+
+def msg_to_intrinsics(msg) -> np.ndarray:
+    """(3, 3) intrinsics matrix K of a CameraInfo; raises ConversionError if it is unset."""
+    K = np.asarray(msg.k, dtype=float).reshape(3, 3)
+    if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[1, 1] <= 0:
+        raise ConversionError("CameraInfo.k has no valid focal length")
+    return K
+
+
+# --- poses and transforms ----------------------------------------------------------------------
+
+
+def matrix_to_pose(T: np.ndarray):
+    """geometry_msgs/Pose of a (4, 4) transform."""
+    T = np.asarray(T, dtype=float)
+    q = matrix_to_quat(T[:3, :3])
+    return _msg("geometry_msgs/msg/Pose")(
+        position=_msg("geometry_msgs/msg/Point")(x=T[0, 3], y=T[1, 3], z=T[2, 3]),
+        orientation=_msg("geometry_msgs/msg/Quaternion")(x=q[0], y=q[1], z=q[2], w=q[3]),
+    )
+
+
+def pose_to_matrix(pose) -> np.ndarray:
+    """(4, 4) transform of a geometry_msgs/Pose."""
+    p, o = pose.position, pose.orientation
+    q = np.array([o.x, o.y, o.z, o.w], dtype=float)
+    if not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
+        raise ConversionError("Pose.orientation is not a valid quaternion")
+    return make_transform(quat_to_matrix(q), [p.x, p.y, p.z])
+
+
+def matrix_to_transform(T: np.ndarray):
+    """geometry_msgs/Transform of a (4, 4) transform."""
+    pose = matrix_to_pose(T)
+    return _msg("geometry_msgs/msg/Transform")(
+        translation=_msg("geometry_msgs/msg/Vector3")(x=pose.position.x, y=pose.position.y, z=pose.position.z),
+        rotation=pose.orientation,
+    )
+
+
+def transform_to_matrix(tf) -> np.ndarray:
+    """(4, 4) transform of a geometry_msgs/Transform."""
+    t, o = tf.translation, tf.rotation
+    return make_transform(quat_to_matrix([o.x, o.y, o.z, o.w]), [t.x, t.y, t.z])
+
+
+def point_to_array(p) -> np.ndarray:
+    """(3,) array of a geometry_msgs/Point or Vector3."""
+    return np.array([p.x, p.y, p.z], dtype=float)
+
+
+def array_to_point(a: np.ndarray):
+    """geometry_msgs/Point of a (3,) array."""
+    return _msg("geometry_msgs/msg/Point")(x=float(a[0]), y=float(a[1]), z=float(a[2]))
