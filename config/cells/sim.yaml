@@ -1,0 +1,36 @@
+# The simulated DISCO cell: MuJoCo sim bridge + the five DISCO nodes.
+# Read by `disco up sim` (each node its own process over Zenoh) and by
+# `ros2 launch disco_ros sim.launch.py` (launch_ros Node actions); format in disco_ros/cell.py.
+# Parameter files config/<node>.yaml belong to each node's author; this file only names them.
+cell: sim
+description: MuJoCo Panda cell with three simulated RGB-D cameras, offline reasoner, committed checkpoint
+router: auto            # disco up: start a Zenoh router unless one already answers
+
+defaults:
+  respawn: true         # a node that dies comes back (the orchestrator's stage timeouts cover the gap)
+  respawn_delay: 2.0
+
+nodes:
+  - name: sim_bridge
+    executable: sim_bridge
+    params: [config/sim_bridge.yaml]
+
+  - name: capture
+    executable: capture
+    params: [config/capture.yaml]
+
+  - name: keyframe_reasoner
+    executable: keyframe_reasoner
+    params: [config/keyframe_reasoner.yaml]
+
+  - name: grasp_sampler
+    executable: grasp_sampler
+    params: [config/grasp_sampler.yaml]
+
+  - name: executor
+    executable: executor
+    params: [config/executor.yaml]
+
+  - name: orchestrator
+    executable: orchestrator
+    params: [config/orchestrator.yaml]
