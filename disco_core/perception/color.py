@@ -1,0 +1,68 @@
+"""Colour names from pixels: a small HSV palette matching the scene palette.
+
+Palette: red, orange, yellow, green, blue, purple, white, black (+ gray). Hue sectors in degrees;
+achromatic colours by saturation/value. Works on the per-point colours of an object's cloud.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+PALETTE = ("red", "orange", "yellow", "green", "blue", "purple", "white", "black", "gray")
+
+# (name, hue_lo, hue_hi) degrees; red wraps around 0
+_HUES = (("red", 345, 360), ("red", 0, 14), ("orange", 14, 40), ("yellow", 40, 70),
+         ("green", 70, 170), ("blue", 170, 255), ("purple", 255, 345))
+
+
+def rgb_to_hsv(rgb: np.ndarray) -> np.ndarray:
+    """(N, 3) rgb in 0..1 -> (N, 3) hsv with h in degrees 0..360, s and v in 0..1."""
+    rgb = np.atleast_2d(np.asarray(rgb, float))
+    mx = rgb.max(axis=1)
+    mn = rgb.min(axis=1)
+    d = mx - mn
+    h = np.zeros(len(rgb))
+    nz = d > 1e-9
+    r, g, b = rgb[:, 0], rgb[:, 1], rgb[:, 2]
+    i = nz & (mx == r)
+    h[i] = ((g[i] - b[i]) / d[i]) % 6
+    i = nz & (mx == g) & ~(mx == r)
+    h[i] = (b[i] - r[i]) / d[i] + 2
+    i = nz & (mx == b) & ~(mx == r) & ~(mx == g)
+    h[i] = (r[i] - g[i]) / d[i] + 4
+    s = np.where(mx > 1e-9, d / np.maximum(mx, 1e-9), 0.0)
+    return np.stack([h * 60.0, s, mx], axis=1)
+
+
+def name_pixel_colors(rgb: np.ndarray) -> np.ndarray:
+    """(N, 3) rgb 0..1 -> (N,) array of palette names."""
+    hsv = rgb_to_hsv(rgb)
+    h, s, v = hsv[:, 0], hsv[:, 1], hsv[:, 2]
+    out = np.full(len(hsv), "gray", dtype=object)
+    chrom = (s >= 0.35) & (v >= 0.2)
+    for name, lo, hi in _HUES:
+        out[chrom & (h >= lo) & (h < hi)] = name
+    out[~chrom & (v < 0.25)] = "black"
+    out[~chrom & (v >= 0.7) & (s < 0.25)] = "white"
+    return out
+
+
+def color_name(rgb: np.ndarray) -> tuple[str, float]:
+    """Dominant palette name of (N, 3) rgb 0..1 colours and the fraction of points that carry it.
+
+    Shading makes the lit and shadowed sides differ in value, so the vote is over per-point names,
+    with chromatic names preferred when at least 20 % of the points carry one (specular highlights
+    read as white, shadows as black).
+    """
+    rgb = np.atleast_2d(np.asarray(rgb, float))
+    if rgb.size == 0:
+        return "", 0.0
+    names = name_pixel_colors(rgb)
+    uniq, counts = np.unique(names.astype(str), return_counts=True)
+    frac = dict(zip(uniq, counts / counts.sum()))
+    chrom = {k: f for k, f in frac.items() if k not in ("white", "black", "gray")}
+    if chrom:
+        best = max(chrom, key=chrom.get)
+        if chrom[best] >= 0.2:
+            return best, float(chrom[best])
+    best = max(frac, key=frac.get)
+    return best, float(frac[best])

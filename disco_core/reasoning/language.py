@@ -1,0 +1,347 @@
+"""Instruction parsing for the offline reasoner: object, colour, part, intent, spatial words, negation.
+
+Explicit rules (word lists, small patterns) come first; the offline text embedder
+(``embedder.py``) resolves object nouns and intents the rules do not know. The lexicons hold WORDS
+and short prototype phrases only, never whole instructions (a test checks that no evaluation
+instruction appears in them).
+
+Spatial words are read in the front view, as the paper's prompt defines its frame: "left" is the
+left of the front image.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+from . import embedder
+
+FAMILIES = ("mug", "bottle", "hammer", "fork", "box", "can")
+
+# family -> nouns (multi-word allowed)
+OBJECT_WORDS = {
+    "mug": ["mug", "cup", "teacup", "coffee cup", "tea cup", "coffee mug", "tea mug", "beaker"],
+    "bottle": ["bottle", "flask", "water bottle", "soda bottle", "wine bottle", "drink bottle"],
+    "hammer": ["hammer", "mallet", "claw hammer", "sledgehammer"],
+    "fork": ["fork", "dinner fork", "table fork", "salad fork"],
+    "box": ["box", "carton", "package", "parcel", "crate", "cube", "block", "brick"],
+    "can": ["can", "tin", "soda can", "tin can", "canister"],
+}
+# prototypes for the embedder when a noun is not in OBJECT_WORDS
+OBJECT_PROTOTYPES = {
+    "mug": ["mug", "coffee cup", "cup with a handle", "drinking vessel"],
+    "bottle": ["bottle", "water bottle", "flask for liquid"],
+    "hammer": ["hammer", "tool for striking nails", "mallet"],
+    "fork": ["fork", "cutlery", "eating utensil"],
+    "box": ["box", "cardboard carton", "rectangular package"],
+    "can": ["can", "tin can", "soda can"],
+}
+GENERIC_OBJECT_WORDS = {"object", "thing", "item", "one", "it", "that", "this", "them", "stuff", "tool",
+                        "utensil", "container", "piece"}
+
+COLOR_WORDS = {
+    "red": ["red", "crimson", "scarlet", "maroon", "ruby", "cherry"],
+    "orange": ["orange", "amber", "tangerine"],
+    "yellow": ["yellow", "golden", "gold", "lemon", "mustard"],
+    "green": ["green", "lime", "olive", "emerald"],
+    "blue": ["blue", "navy", "azure", "cobalt", "turquoise", "cyan", "teal"],
+    "purple": ["purple", "violet", "magenta", "lilac", "lavender", "mauve"],
+    "white": ["white", "ivory", "cream"],
+    "black": ["black", "ebony", "jet"],
+    "gray": ["gray", "grey", "silver"],
+}
+
+# part concepts -> words; mapped to each family's parts by FAMILY_PARTS below
+PART_WORDS = {
+    "handle": ["handle", "grip", "shaft", "haft", "stem", "grip part", "grip end", "hilt", "helve", "loop", "ear"],
+    "rim": ["rim", "lip", "brim", "mouth", "opening", "edge", "rims"],
+    "top": ["top", "upper part", "upper end", "top end", "above", "upper"],
+    "bottom": ["bottom", "base", "underside", "foot", "underneath", "lower part", "lower end", "below", "bottoms"],
+    "body": ["body", "middle", "belly", "barrel", "centre", "center", "main part", "cylinder", "waist", "midsection",
+             "outside", "exterior", "wall"],
+    "side": ["side", "sides", "flank", "flanks"],
+    "head": ["head", "tines", "prongs", "prong", "tine", "striking end", "business end", "working end", "face",
+             "claw", "metal end", "pointy end", "spikes", "teeth"],
+    "cap": ["cap", "lid", "stopper", "cork", "screw top"],
+    "neck": ["neck", "throat", "narrow part"],
+}
+
+# concept -> part of each family (None: not applicable to that family)
+FAMILY_PARTS = {
+    "mug": {"handle": "handle", "rim": "rim", "top": "rim", "bottom": "bottom", "body": "body", "side": "body",
+            "cap": "rim", "neck": "rim", "head": None},
+    "bottle": {"handle": "neck", "rim": "cap", "top": "cap", "bottom": "bottom", "body": "body", "side": "body",
+               "cap": "cap", "neck": "neck", "head": "cap"},
+    "hammer": {"handle": "handle", "head": "head", "top": None, "bottom": None, "body": "handle", "side": None,
+               "rim": None, "cap": None, "neck": "handle"},
+    "fork": {"handle": "handle", "head": "head", "top": None, "bottom": None, "body": "handle", "side": None,
+             "rim": None, "cap": None, "neck": "handle"},
+    "box": {k: "body" for k in PART_WORDS} | {"top": "top", "bottom": "body"},
+    "can": {k: "body" for k in PART_WORDS} | {"top": "rim", "rim": "rim", "bottom": "bottom"},
+}
+
+SIDE_WORDS = {
+    "left": ["left", "left-hand", "lefthand", "leftmost", "port"],
+    "right": ["right", "right-hand", "righthand", "rightmost", "starboard"],
+    "front": ["front", "near", "nearest", "closest", "near side", "front side"],
+    "back": ["back", "rear", "far", "farthest", "furthest", "behind", "far side"],
+}
+
+# intent rules: (intent, regex over the normalised text), first match in INTENT_ORDER wins
+INTENT_RULES = {
+    "hand_over": r"\b(hand(s|ing|ed)?\b(?!-)|give|gives|giving|pass|passing|bring|fetch|deliver|offer|toss|"
+                 r"let me have|can i have|get me|i need|i want|i would like|hand it|over to me|to me)\b",
+    "use": r"\b(use|using|utili[sz]e|operate|employ|wield|work with|nail|nails|eat|eating|stab|hammering)\b",
+    "pour": r"\b(pour|pouring|decant|empty out|tip out|serve)\b",
+    "lift": r"\b(lift|lifting|raise|raising|hoist|elevate|heft|hold up|lift up)\b",
+    "pick_up": r"\b(pick|picking|pickup|take|taking|collect|retrieve|remove|get)\b",
+    "grasp": r"\b(grasp|grasping|grab|grabbing|grip|gripping|hold|holding|seize|clutch|clasp|catch|pinch|"
+             r"take hold|squeeze)\b",
+}
+INTENT_ORDER = ("hand_over", "use", "pour", "lift", "pick_up", "grasp")
+INTENT_PROTOTYPES = {
+    "hand_over": ["give it to me", "pass it to a person", "deliver it to someone", "hand it over"],
+    "use": ["use the tool", "operate the tool", "do work with it"],
+    "pour": ["pour the liquid out", "empty its contents"],
+    "lift": ["lift it up", "raise it off the table"],
+    "pick_up": ["pick it up", "take it from the table"],
+    "grasp": ["grasp it", "hold it firmly"],
+}
+
+NEGATION_TRIGGERS = ["without", "not", "never", "avoid", "avoiding", "except", "instead of", "rather than",
+                     "other than", "away from", "no", "nor", "excluding", "apart from", "keep off", "stay off",
+                     "keep clear of", "stay clear of"]
+SCOPE_ENDERS = {"but", "and", "instead", "just", "only", "then", "so", "rather", "yet", ";", ","}
+DETERMINERS = {"the", "a", "an", "that", "this", "its", "his", "her", "their", "my", "your", "one", "some"}
+STOPWORDS = DETERMINERS | {"please", "me", "you", "i", "to", "of", "by", "at", "on", "in", "from", "with", "for",
+                           "up", "down", "over", "is", "it", "can", "could", "would", "will", "do", "does",
+                           "be", "and", "or", "then", "kindly", "robot", "gently", "carefully", "now",
+                           "hey", "ok", "okay", "so", "there", "here", "which", "what", "let", "us", "we",
+                           "table", "side", "part", "end", "portion", "area", "region", "section", "bit",
+                           "touching", "touch", "contact", "hand", "gripper", "fingers", "very", "just",
+                           "only", "using", "into", "onto", "out", "off", "around", "near", "toward",
+                           "towards", "like", "should", "must", "need", "want", "may", "might", "thanks",
+                           "thank", "held", "firmly", "securely", "quickly", "slowly", "someone", "person",
+                           "somebody", "user", "operator", "human", "friend", "colleague", "him", "them",
+                           "is", "are", "was", "has", "have", "where", "who", "so", "that", "something"}
+
+
+@dataclass
+class ParsedInstruction:
+    text: str
+    tokens: list
+    family: str | None = None          # object family named (or inferred by the embedder)
+    object_word: str | None = None     # the noun as written
+    family_source: str = ""            # "rule" | "embedding" | ""
+    unknown_object: str | None = None  # a noun that names no known family
+    color: str | None = None
+    part_concepts: list = field(default_factory=list)   # non-negated part concepts, in order
+    negated_parts: list = field(default_factory=list)   # negated part concepts
+    negated_families: list = field(default_factory=list)
+    negated_colors: list = field(default_factory=list)
+    side: str | None = None            # left | right | front | back (front view)
+    side_is_part: bool = False         # "on the left side" (part) vs "the left mug" (object selection)
+    intent: str = "grasp"
+    intent_source: str = "default"     # "rule" | "embedding" | "default"
+    intent_score: float = 0.0
+
+    def summary(self) -> str:
+        bits = [f"intent={self.intent} ({self.intent_source})"]
+        if self.color:
+            bits.append(f"colour={self.color}")
+        if self.family:
+            bits.append(f"object={self.family} ({self.family_source}: '{self.object_word}')")
+        if self.part_concepts:
+            bits.append(f"parts={self.part_concepts}")
+        if self.negated_parts or self.negated_families:
+            bits.append(f"negated={self.negated_parts + self.negated_families}")
+        if self.side:
+            bits.append(f"side={self.side} ({'part' if self.side_is_part else 'object'})")
+        return ", ".join(bits)
+
+
+_CONTRACTIONS = {"don't": "do not", "dont": "do not", "doesn't": "does not", "can't": "can not",
+                 "cannot": "can not", "won't": "will not", "shouldn't": "should not", "mustn't": "must not",
+                 "isn't": "is not", "aren't": "are not", "didn't": "did not", "wouldn't": "would not",
+                 "i'd": "i would", "let's": "let us", "it's": "it is", "that's": "that is"}
+
+
+def normalise(text: str) -> list[str]:
+    t = text.lower().replace("\u2019", "'")
+    t = re.sub(r"[^a-z0-9'\-;, ]+", " ", t)
+    t = re.sub(r"([;,])", r" \1 ", t)
+    toks = []
+    for w in t.split():
+        w = w.strip("-")
+        if not w:
+            continue
+        if w in _CONTRACTIONS:
+            toks.extend(_CONTRACTIONS[w].split())
+        elif w.endswith("'s"):
+            toks.append(w[:-2])
+            toks.append("'s")
+        else:
+            toks.append(w.strip("'"))
+    return [w for w in toks if w]
+
+
+def _phrase_index(words: dict[str, list[str]]):
+    """{tuple(tokens): key}, longest phrases first."""
+    idx = {}
+    for key, phrases in words.items():
+        for p in phrases:
+            idx[tuple(p.split())] = key
+    return sorted(idx.items(), key=lambda kv: -len(kv[0]))
+
+
+_OBJ_IDX = _phrase_index(OBJECT_WORDS)
+_COL_IDX = _phrase_index(COLOR_WORDS)
+_PART_IDX = _phrase_index(PART_WORDS)
+_SIDE_IDX = _phrase_index(SIDE_WORDS)
+_NEG_IDX = sorted((tuple(n.split()) for n in NEGATION_TRIGGERS), key=len, reverse=True)
+
+
+def _plural(tok: str) -> str:
+    if len(tok) > 3 and tok.endswith("es") and tok[:-2] in ("box", "glass"):
+        return tok[:-2]
+    if len(tok) > 3 and tok.endswith("s") and not tok.endswith("ss"):
+        return tok[:-1]
+    return tok
+
+
+def _match_at(tokens, i, index):
+    for phrase, key in index:
+        n = len(phrase)
+        cand = tuple(_plural(t) if k == n - 1 else t for k, t in enumerate(tokens[i:i + n]))
+        if tuple(tokens[i:i + n]) == phrase or cand == phrase:
+            return key, n
+    return None, 0
+
+
+def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
+    """Parse an instruction. Never raises on odd wording; unknown pieces stay None."""
+    if not isinstance(text, str) or not text.strip():
+        raise ValueError("instruction is empty")
+    toks = normalise(text)
+    P = ParsedInstruction(text=text, tokens=toks)
+    n = len(toks)
+    # --- mark negation scopes -----------------------------------------------------------------
+    negated = [False] * n
+    i = 0
+    while i < n:
+        hit = next((ph for ph in _NEG_IDX if tuple(toks[i:i + len(ph)]) == ph), None)
+        if hit:
+            j = i + len(hit)
+            while j < n and j < i + len(hit) + 7 and toks[j] not in SCOPE_ENDERS:
+                negated[j] = True
+                j += 1
+            i = j
+        else:
+            i += 1
+    used = [False] * n
+    # --- colours, objects, parts, sides ---------------------------------------------------------
+    i = 0
+    while i < n:
+        t = toks[i]
+        prev = toks[i - 1] if i else ""
+        key, m = _match_at(toks, i, _COL_IDX)
+        if key and not (key == "orange" and i + 1 < n and toks[i + 1] in ("juice",)):
+            (P.negated_colors if negated[i] else [None]).append(key)
+            if not negated[i] and P.color is None:
+                P.color = key
+            used[i:i + m] = [True] * m
+            i += m
+            continue
+        key, m = _match_at(toks, i, _OBJ_IDX)
+        if key == "can" and m == 1 and t == "can":
+            nxt = toks[i + 1] if i + 1 < n else ""
+            is_noun = (prev in DETERMINERS or prev in {c for v in COLOR_WORDS.values() for c in v}
+                       or prev in ("soda", "tin", "metal", "drink", "beer")) and nxt not in ("you", "i", "we")
+            if not is_noun:
+                key = None
+        if key:
+            if negated[i]:
+                P.negated_families.append(key)
+            elif P.family is None:
+                P.family, P.object_word, P.family_source = key, " ".join(toks[i:i + m]), "rule"
+            used[i:i + m] = [True] * m
+            i += m
+            continue
+        key, m = _match_at(toks, i, _SIDE_IDX)
+        if key:
+            if not negated[i] and P.side is None:
+                P.side = key
+                after = toks[i + m:i + m + 2]
+                P.side_is_part = any(a in ("side", "sides", "flank", "half", "edge", "face") for a in after)
+            used[i:i + m] = [True] * m
+            i += m
+            continue
+        key, m = _match_at(toks, i, _PART_IDX)
+        if key:
+            # "grip"/"hold" as a verb is not a part: a part noun follows a determiner, a possessive,
+            # an object noun or a preposition
+            if t in ("grip", "hold") and prev not in DETERMINERS | {"'s", "by", "at", "on", "the"} \
+                    and not (prev and _match_at(toks, i - 1, _OBJ_IDX)[0]):
+                i += 1
+                continue
+            if key == "side" and P.side is not None and toks[i - 1] in sum(SIDE_WORDS.values(), []):
+                P.side_is_part = True
+            if negated[i]:
+                P.negated_parts.append(key)
+            else:
+                P.part_concepts.append(key)
+            used[i:i + m] = [True] * m
+            i += m
+            continue
+        i += 1
+    if "side" in P.part_concepts and P.side is not None:
+        P.side_is_part = True
+    # --- unknown object nouns -> embedder --------------------------------------------------------
+    if P.family is None:
+        verbs = set()
+        for rx in INTENT_RULES.values():
+            verbs.update(w for w in toks if re.fullmatch(rx.replace(r"\b", ""), w))
+        cands = [t for k, t in enumerate(toks) if not used[k] and not negated[k] and t not in STOPWORDS
+                 and t not in verbs and t not in GENERIC_OBJECT_WORDS and t not in NEGATION_TRIGGERS
+                 and not t.isdigit() and len(t) > 2 and t != "'s"]
+        if cands:
+            noun = cands[-1]  # English noun phrases end with their head noun
+            if use_embedder and embedder.available():
+                fam, score, margin = embedder.nearest(noun, OBJECT_PROTOTYPES)
+                if score >= 0.55 and margin >= 0.04:
+                    P.family, P.object_word, P.family_source = fam, noun, "embedding"
+                else:
+                    P.unknown_object = noun
+            else:
+                P.unknown_object = noun
+    # --- intent ------------------------------------------------------------------------------
+    joined = " " + " ".join(t for k, t in enumerate(toks) if not negated[k]) + " "
+    joined = re.sub(r"\b(left|right)-hand\b", r"\1", joined)
+    for intent in INTENT_ORDER:
+        if re.search(INTENT_RULES[intent], joined):
+            # "hold"/"grip"/"take" as part of another intent phrase does not override it
+            P.intent, P.intent_source, P.intent_score = intent, "rule", 1.0
+            break
+    else:
+        if use_embedder and embedder.available():
+            content = " ".join(t for k, t in enumerate(toks) if not used[k] and not negated[k])
+            if content.strip():
+                intent, score, margin = embedder.nearest(content, INTENT_PROTOTYPES)
+                if score >= 0.35:
+                    P.intent, P.intent_source, P.intent_score = intent, "embedding", score
+    return P
+
+
+def family_part(family: str, concept: str) -> str | None:
+    return FAMILY_PARTS.get(family, {}).get(concept)
+
+
+def vocabulary() -> list[str]:
+    """Every word and phrase the rules and prototypes hold (for the no-verbatim-eval test)."""
+    out = []
+    for d in (OBJECT_WORDS, OBJECT_PROTOTYPES, COLOR_WORDS, PART_WORDS, SIDE_WORDS, INTENT_PROTOTYPES):
+        for v in d.values():
+            out.extend(v)
+    out.extend(INTENT_RULES.values())
+    out.extend(NEGATION_TRIGGERS)
+    out.extend(STOPWORDS)
+    return out
