@@ -1,0 +1,121 @@
+"""RealSense D435-like RGB-D cameras: intrinsics, extrinsics and a depth-noise model.
+
+Intrinsics: the D435 colour stream at 640x480 has fx ~= fy ~= 615 px (vertical FOV 42.6 deg; the
+datasheet's 69 x 42 deg is the 16:9 1920x1080 mode; at 4:3 the horizontal FOV is 55 deg).
+Depth is rendered in the colour camera (so it is aligned to colour by construction) and
+returned as uint16 millimetres, 0 = no data, like `aligned_depth_to_color/image_raw`.
+
+Noise (`realsense_noise`, on by default in `SimScene.render_rgbd`): stereo disparity noise
+(sigma 0.08 px subpixel at baseline 50 mm, f_depth 385 px -> ~2 mm at 0.5 m, ~8 mm at 1 m),
+1 mm quantisation, dropouts at depth discontinuities (occlusion edges), dropouts on thin
+structures (< ~5 px wide: mug handles, fork tines), sparse random holes and the D435 minimum
+range (0.17 m at this resolution).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+WIDTH, HEIGHT = 640, 480
+FX = FY = 615.0
+BASELINE = 0.050       # m, D435 stereo baseline
+F_DEPTH = 385.0        # px, depth imager focal length at 640x480
+SUBPIXEL = 0.08        # px RMS disparity noise
+MIN_RANGE, MAX_RANGE = 0.17, 6.0
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    name: str
+    pos: tuple                  # camera centre in panda_link0 (m)
+    target: tuple               # point it looks at
+    width: int = WIDTH
+    height: int = HEIGHT
+    fx: float = FX
+    fy: float = FY
+
+    @property
+    def fovy_deg(self) -> float:
+        return math.degrees(2 * math.atan(self.height / (2 * self.fy)))
+
+    @property
+    def fovx_deg(self) -> float:
+        return math.degrees(2 * math.atan(self.width / (2 * self.fx)))
+
+    @property
+    def K(self) -> np.ndarray:
+        """(3,3) pinhole intrinsics, pixel centres at integer coordinates (ROS convention)."""
+        return np.array([[self.fx, 0, (self.width - 1) / 2], [0, self.fy, (self.height - 1) / 2], [0, 0, 1.0]])
+
+    @property
+    def frame_id(self) -> str:
+        return f"{self.name}_color_optical_frame"
+
+
+# front: across the table facing the robot; left: on the robot's left (+y); top: overhead.
+DEFAULT_CAMERAS = (
+    CameraConfig("front", (1.25, 0.0, 0.55), (0.50, 0.0, 0.05)),
+    CameraConfig("left", (0.55, 0.80, 0.55), (0.52, 0.0, 0.05)),
+    CameraConfig("top", (0.56, 0.0, 1.05), (0.52, 0.0, 0.0)),
+)
+
+# MuJoCo camera axes (x right, y up, -z forward) -> optical (x right, y down, z forward).
+CAM_TO_OPTICAL = np.diag([1.0, -1.0, -1.0])
+
+
+def realsense_noise(depth_m: np.ndarray, seg: np.ndarray | None, rng: np.random.Generator,
+                    thin_px: int = 5) -> np.ndarray:
+    """Apply D435-like artefacts to a float depth image (H,W) in metres; returns uint16 mm.
+
+    seg (H,W) int: per-pixel object id (any value per distinct surface) used to find thin
+    structures; None skips the thin-part dropout.
+    """
+    from scipy import ndimage  # noqa: PLC0415
+
+    z = depth_m.astype(np.float64)
+    valid = (z > MIN_RANGE) & (z < MAX_RANGE)
+    zc = np.where(valid, z, 1.0)
+    # disparity-domain noise, spatially correlated a little (stereo matching windows)
+    disp = F_DEPTH * BASELINE / zc
+    n = rng.normal(0.0, SUBPIXEL, z.shape)
+    n = 0.5 * n + 0.5 * ndimage.uniform_filter(n, 3) * 3.0
+    disp = disp + n
+    z = F_DEPTH * BASELINE / np.maximum(disp, 1e-3)
+    drop = ~valid
+    # occlusion edges: large jumps between neighbours, dilated, dropped with high probability
+    gx = np.abs(np.diff(zc, axis=1, append=zc[:, -1:]))
+    gy = np.abs(np.diff(zc, axis=0, append=zc[-1:, :]))
+    edge = (gx > 0.015 * zc) | (gy > 0.015 * zc)
+    edge = ndimage.binary_dilation(edge, iterations=1)
+    drop |= edge & (rng.uniform(size=z.shape) < 0.6)
+    # thin parts (narrower than thin_px): surfaces removed by a morphological opening
+    if seg is not None:
+        st = np.ones((thin_px, thin_px), bool)
+        for v in np.unique(seg):
+            if v < 0:
+                continue
+            m = seg == v
+            thin = m & ~ndimage.binary_opening(m, structure=st)
+            drop |= thin & (rng.uniform(size=z.shape) < 0.7)
+    drop |= rng.uniform(size=z.shape) < 0.002
+    mm = np.round(z * 1000.0)
+    mm[drop] = 0
+    return np.clip(mm, 0, 65535).astype(np.uint16)
+
+
+def depth_to_mm(depth_m: np.ndarray) -> np.ndarray:
+    """Exact (noise-free) depth in uint16 mm; out-of-range -> 0."""
+    valid = (depth_m > MIN_RANGE) & (depth_m < MAX_RANGE)
+    return np.where(valid, np.round(depth_m * 1000.0), 0).astype(np.uint16)
+
+
+def backproject(depth_mm: np.ndarray, K: np.ndarray, T_base_optical: np.ndarray) -> np.ndarray:
+    """Valid depth pixels -> (N,3) points in the base frame."""
+    v, u = np.nonzero(depth_mm)
+    z = depth_mm[v, u].astype(np.float64) / 1000.0
+    x = (u - K[0, 2]) / K[0, 0] * z
+    y = (v - K[1, 2]) / K[1, 1] * z
+    p = np.stack([x, y, z], 1)
+    return p @ T_base_optical[:3, :3].T + T_base_optical[:3, 3]
