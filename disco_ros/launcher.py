@@ -1,0 +1,346 @@
+"""`disco up`: run every node of a cell description as its own process, without ROS 2 launch.
+
+What it does, in the spirit of ``ros2 launch``:
+
+- starts the nodes in the order of the description, each as ``python -c <boot> module:function
+  [args] --ros-args -r __node:=NAME --params-file F ... -p k:=v ... -r from:=to`` (the
+  console entry point ``ros2 run`` would use, looked up from the package's metadata);
+- streams stdout and stderr of every node line by line, prefixed ``[name]``;
+- restarts a node that exits when the description says ``respawn`` (after ``respawn_delay``),
+  stops the whole cell when a ``required`` node exits, and otherwise keeps the others running;
+- on Ctrl-C / SIGTERM sends SIGINT to every node, then SIGTERM and SIGKILL to those still alive
+  after ``stop_timeout`` seconds (a second Ctrl-C kills at once);
+- optionally starts a Zenoh router (``disco router``) first when none answers.
+
+Each node runs in its own session (process group), so a Ctrl-C in the terminal reaches only the
+launcher, which then stops the nodes in order and reports how each one ended.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import IO, Callable
+
+from disco_ros.cell import Cell, CellError, NodeSpec, resolve_entry, ros_arguments
+
+# Runs one node's entry point in a fresh interpreter: argv[1] is "module:function", the rest is
+# what the entry point sees as sys.argv[1:] (ros2 run passes the same).
+BOOT = (
+    "import sys, importlib\n"
+    "mod, fn = sys.argv[1].split(':')\n"
+    "sys.argv = [sys.argv[2]] + sys.argv[3:]\n"
+    "sys.exit(getattr(importlib.import_module(mod), fn)())\n"
+)
+DEFAULT_ROUTER = ("localhost", 7447)
+_COLORS = ["36", "32", "33", "35", "34", "96", "92", "93", "95", "94"]
+
+
+def node_command(node: NodeSpec, python: str = sys.executable) -> list[str]:
+    """The command line that starts one node (raises CellError if its entry point is unknown)."""
+    entry = resolve_entry(node)
+    return [python, "-u", "-c", BOOT, entry, node.executable, *node.args, *ros_arguments(node)]
+
+
+def router_endpoint() -> tuple[str, int]:
+    """Host and port of the router the nodes connect to (rmw_zenoh's default tcp/localhost:7447).
+
+    ``DISCO_ROUTER_ENDPOINT=tcp/host:port`` overrides it for the check and for the router that
+    ``disco up`` starts.
+    """
+    ep = os.environ.get("DISCO_ROUTER_ENDPOINT", "")
+    if ep:
+        ep = ep.split("/", 1)[-1]
+        host, _, port = ep.rpartition(":")
+        try:
+            return host.strip("[]") or "localhost", int(port)
+        except ValueError:
+            raise CellError(f"DISCO_ROUTER_ENDPOINT={os.environ['DISCO_ROUTER_ENDPOINT']!r} is "
+                            f"not tcp/host:port") from None
+    return DEFAULT_ROUTER
+
+
+def router_reachable(endpoint: tuple[str, int] | None = None, timeout: float = 0.3) -> bool:
+    host, port = endpoint or router_endpoint()
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            return True
+    except OSError:
+        return False
+
+
+def router_command(python: str = sys.executable) -> list[str] | None:
+    """``disco router`` if the runtime provides it (disco_ros/cli/router.py), else None."""
+    import importlib.util
+
+    if importlib.util.find_spec("disco_ros.cli.router") is None:
+        return None
+    cmd = [python, "-u", "-m", "disco_ros", "router"]
+    if os.environ.get("DISCO_ROUTER_ENDPOINT"):
+        host, port = router_endpoint()
+        cmd += ["--listen", f"tcp/{host}:{port}"]
+    return cmd
+
+
+@dataclass
+class _Proc:
+    name: str
+    cmd: list[str]
+    spec: NodeSpec | None = None  # None for the router
+    popen: subprocess.Popen | None = None
+    reader: threading.Thread | None = None
+    starts: int = 0
+    restart_at: float | None = None
+    done: bool = False  # exited and won't be restarted
+    returncode: int | None = None
+    color: str = ""
+    history: list[int] = field(default_factory=list)
+
+
+class Launcher:
+    """Runs a cell; ``run()`` blocks until every node has ended or a stop was requested."""
+
+    def __init__(self, cell: Cell, *, out: IO[str] | None = None, router: str | None = None,
+                 color: bool | None = None, stop_timeout: float = 5.0,
+                 python: str = sys.executable, only: list[str] | None = None,
+                 skip: list[str] | None = None):
+        self.cell = cell
+        self.out = out or sys.stdout
+        self.router_mode = router or cell.router
+        self.stop_timeout = stop_timeout
+        self.python = python
+        self.color = self.out.isatty() if color is None else color
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._kill_now = False
+        nodes = list(cell.nodes)
+        names = {n.name for n in nodes}
+        for sel in (only or []) + (skip or []):
+            if sel not in names:
+                raise CellError(f"cell {cell.name!r} has no node {sel!r}; nodes: {sorted(names)}")
+        if only:
+            nodes = [n for n in nodes if n.name in only]
+        if skip:
+            nodes = [n for n in nodes if n.name not in skip]
+        self.procs = [_Proc(n.name, node_command(n, python), spec=n,
+                            color=_COLORS[i % len(_COLORS)]) for i, n in enumerate(nodes)]
+        self.router: _Proc | None = None
+        self.width = max([len(p.name) for p in self.procs] + [len("disco up")])
+
+    # -- output ----------------------------------------------------------------------------------
+    def log(self, name: str, line: str, color: str = "1") -> None:
+        prefix = f"[{name}]".ljust(self.width + 2)
+        if self.color:
+            prefix = f"\033[{color}m{prefix}\033[0m"
+        with self._lock:
+            self.out.write(f"{prefix} {line}\n")
+            self.out.flush()
+
+    def say(self, line: str) -> None:
+        self.log("disco up", line)
+
+    def _pump(self, proc: _Proc, stream: IO[bytes]) -> None:
+        for raw in iter(stream.readline, b""):
+            self.log(proc.name, raw.decode("utf-8", "replace").rstrip("\r\n"), proc.color)
+        stream.close()
+
+    # -- processes -------------------------------------------------------------------------------
+    def _env(self, spec: NodeSpec | None) -> dict[str, str]:
+        env = dict(os.environ)
+        env["PYTHONUNBUFFERED"] = "1"
+        extra = [str(p) for p in self.cell.pythonpath]
+        if extra:
+            env["PYTHONPATH"] = os.pathsep.join(extra + [env["PYTHONPATH"]] if env.get("PYTHONPATH")
+                                                else extra)
+        env.update(self.cell.env)
+        if spec is not None:
+            env.update(spec.env)
+        return env
+
+    def _spawn(self, proc: _Proc) -> None:
+        proc.popen = subprocess.Popen(
+            proc.cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            env=self._env(proc.spec), start_new_session=True, cwd=str(self.cell.base_dir),
+        )
+        proc.starts += 1
+        proc.restart_at = None
+        proc.reader = threading.Thread(target=self._pump, args=(proc, proc.popen.stdout),
+                                       name=f"log-{proc.name}", daemon=True)
+        proc.reader.start()
+        what = "started" if proc.starts == 1 else f"respawned (start #{proc.starts})"
+        self.say(f"{proc.name} {what}, pid {proc.popen.pid}")
+
+    def _signal(self, proc: _Proc, sig: int) -> None:
+        if proc.popen is None or proc.popen.poll() is not None:
+            return
+        try:
+            os.killpg(proc.popen.pid, sig)
+        except (ProcessLookupError, PermissionError):
+            pass
+
+    def _start_router(self) -> None:
+        mode = self.router_mode
+        if mode == "never":
+            return
+        if mode == "auto" and router_reachable():
+            host, port = router_endpoint()
+            self.say(f"using the Zenoh router already listening on tcp/{host}:{port}")
+            return
+        cmd = router_command(self.python)
+        if cmd is None:
+            raise CellError("no Zenoh router answers and this install has no `disco router` "
+                            "command; start one (e.g. `ros2 run rmw_zenoh_cpp rmw_zenohd`) or "
+                            "pass --router never")
+        self.router = _Proc("router", cmd, color="90")
+        self.width = max(self.width, len("router"))
+        self._spawn(self.router)
+        deadline = time.monotonic() + 10.0
+        while not router_reachable():
+            if self.router.popen.poll() is not None:
+                raise CellError(f"the Zenoh router exited with code {self.router.popen.returncode} "
+                                f"before listening (see its [router] log above)")
+            if time.monotonic() > deadline:
+                raise CellError("the Zenoh router did not start listening within 10 s")
+            time.sleep(0.05)
+
+    def request_stop(self, *_args) -> None:
+        if self._stop.is_set():
+            self._kill_now = True
+        self._stop.set()
+
+    def stop(self) -> None:
+        """Stop every node (SIGINT, then SIGTERM, then SIGKILL), the router last."""
+        alive = [p for p in self.procs if p.popen is not None and p.popen.poll() is None]
+        if alive:
+            self.say(f"stopping {', '.join(p.name for p in alive)}")
+        for sig, wait in ((signal.SIGINT, self.stop_timeout), (signal.SIGTERM, 2.0),
+                          (signal.SIGKILL, 2.0)):
+            if self._kill_now:
+                sig = signal.SIGKILL
+            alive = [p for p in self.procs if p.popen is not None and p.popen.poll() is None]
+            if not alive:
+                break
+            if sig != signal.SIGINT:
+                self.say(f"{', '.join(p.name for p in alive)} still running: sending "
+                         f"{signal.Signals(sig).name}")
+            for p in alive:
+                self._signal(p, sig)
+            deadline = time.monotonic() + wait
+            while time.monotonic() < deadline and any(p.popen.poll() is None for p in alive):
+                time.sleep(0.05)
+        for p in self.procs:
+            if p.popen is not None and p.returncode is None:
+                p.returncode = p.popen.wait()
+                self.say(f"{p.name} stopped ({_describe(p.returncode)})")
+            if p.reader is not None:
+                p.reader.join(timeout=1.0)
+        if self.router is not None and self.router.popen is not None:
+            for sig in (signal.SIGINT, signal.SIGKILL):
+                self._signal(self.router, sig)
+                try:
+                    self.router.popen.wait(timeout=3.0)
+                    break
+                except subprocess.TimeoutExpired:
+                    continue
+            if self.router.reader is not None:
+                self.router.reader.join(timeout=1.0)
+            self.say("router stopped")
+
+    def _check(self, proc: _Proc) -> int | None:
+        """Handle one node's exit; returns an exit code when the whole cell must stop."""
+        if proc.done or proc.popen is None or proc.restart_at is not None:
+            return None
+        code = proc.popen.poll()
+        if code is None:
+            return None
+        if proc.reader is not None:
+            proc.reader.join(timeout=1.0)  # print its last lines before the verdict
+        proc.history.append(code)
+        spec = proc.spec
+        if spec.required:
+            self.say(f"{proc.name} exited ({_describe(code)}) and is required: stopping the cell")
+            proc.returncode, proc.done = code, True
+            return code if code else 1
+        if spec.respawn:
+            self.say(f"{proc.name} exited ({_describe(code)}); respawning in "
+                     f"{spec.respawn_delay:g} s")
+            proc.restart_at = time.monotonic() + spec.respawn_delay
+            return None
+        self.say(f"{proc.name} exited ({_describe(code)}); not respawned (respawn: false)")
+        proc.returncode, proc.done = code, True
+        return None
+
+    def run(self, install_signals: bool = True) -> int:
+        if install_signals and threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, self.request_stop)
+            signal.signal(signal.SIGTERM, self.request_stop)
+        for w in self.cell.warnings:
+            self.say(f"warning: {w}")
+        rc = 0
+        try:
+            self._start_router()
+            names = ", ".join(p.name for p in self.procs)
+            self.say(f"cell {self.cell.name!r}: starting {len(self.procs)} node(s): {names}")
+            for p in self.procs:
+                if self._stop.is_set():
+                    break
+                self._spawn(p)
+            while not self._stop.is_set():
+                now = time.monotonic()
+                for p in self.procs:
+                    code = self._check(p)
+                    if code is not None:
+                        rc = code
+                        self._stop.set()
+                        break
+                    if p.restart_at is not None and now >= p.restart_at and not self._stop.is_set():
+                        self._spawn(p)
+                if self.router is not None and self.router.popen.poll() is not None:
+                    self.say(f"the Zenoh router exited ({_describe(self.router.popen.returncode)}); "
+                             f"stopping the cell")
+                    rc = 1
+                    break
+                if all(p.done for p in self.procs):
+                    codes = [p.returncode for p in self.procs]
+                    self.say("all nodes have exited")
+                    rc = 0 if all(c == 0 for c in codes) else 1
+                    break
+                self._stop.wait(0.05)
+        finally:
+            self.stop()
+        return rc
+
+
+def _describe(code: int | None) -> str:
+    if code is None:
+        return "running"
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
+def run_cell(cell: Cell, **kwargs) -> int:
+    return Launcher(cell, **kwargs).run()
+
+
+def format_commands(cell: Cell, python: str = sys.executable,
+                    quote: Callable[[str], str] | None = None) -> list[str]:
+    """One shell line per node, as ``disco up --dry-run`` prints them."""
+    import shlex
+
+    q = quote or shlex.quote
+    lines = []
+    for n in cell.nodes:
+        entry = resolve_entry(n)
+        lines.append(f"[{n.name}] {q(python)} -c <boot> {q(entry)} "
+                     + " ".join(q(a) for a in (*n.args, *ros_arguments(n)))
+                     + ("   (respawn)" if n.respawn else "") + ("   (required)" if n.required else ""))
+    return lines
