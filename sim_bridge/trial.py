@@ -1,0 +1,419 @@
+"""Free-floating Franka Hand grasp trials (ROS-free, no arm, no cameras): the grasp label oracle.
+
+    from sim_bridge.trial import GraspTrialRunner, run_grasp_trial
+    runner = GraspTrialRunner(obj)                 # compiles hand + obj + table once
+    r = runner.run(T_base_tcp, width, seed=0)      # -> TrialResult
+    rs = runner.run_many(T (N,4,4), widths (N,), seeds=None | (N,), progress=True)
+
+A trial (sim time ~1.6 s, dt 2 ms, ~800 steps): the hand starts at the pre-grasp, backed off
+`pregrasp_dist` (0.10 m) along the TCP z (approach) axis with the fingers open to
+min(width + 0.01, 0.08); approaches along z; closes (70 N per finger, force-limited position
+servo on the finger sum, fingers coupled); lifts 10 cm; shakes (vertical +-1.5 cm at 4 Hz, then
+a twist of +-0.3 rad about the approach axis at 3 Hz, signs and phases drawn from the seed).
+
+TrialResult.success = object still lifted >= 7 cm after the shake, moved with the hand during the
+shake (< 3 cm relative drift), the approach did not touch the table or another object, and MuJoCo
+raised no warning. Physical details are reported separately (held, lift_height, ...).
+
+The hand is a 6-DoF chain (slide x, y, z; hinge x, y, z intrinsic) rooted at the TCP, so a grasp
+pose is reached exactly by joint targets; the hand bodies are gravity-compensated like an arm.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from disco_core.robot_description import panda_description
+
+from . import build
+from .objects import ObjectInstance
+
+DT = 0.002
+PREGRASP_DIST = 0.10
+LIFT = 0.10
+
+# per-phase durations (s)
+T_SETTLE, T_APPROACH, T_CLOSE, T_HOLD, T_LIFT, T_LIFT_HOLD, T_SHAKE_Z, T_SHAKE_R = (
+    0.04, 0.25, 0.25, 0.12, 0.30, 0.08, 0.25, 0.33)
+CONTROL_PERIOD = 0.01  # s between hand set-point updates and contact scans
+
+# geom classes
+_OTHER, _PALM, _LEFT, _RIGHT, _TABLE, _TARGET, _OBSTACLE = range(7)
+
+
+@dataclass
+class TrialResult:
+    success: bool
+    held: bool                       # physically held after lift and shake
+    lift_height: float               # m, object rise at the end of the lift (before shake)
+    final_height: float              # m, object rise at the end of the shake
+    parts_touched: dict              # {"left": [parts], "right": [parts]} of the target
+    approach_collision: bool         # hand touched the table or another object before closing
+    collided_with: list              # names: "table" / "obj<id>:<family>"
+    pregrasp_in_contact: bool        # hand already touching something at the pre-grasp pose
+    width_closed: float              # m, finger opening when the lift starts
+    warnings: list = field(default_factory=list)   # MuJoCo mjtWarning names raised
+    wall_time: float = 0.0           # s
+    sim_time: float = 0.0            # s
+
+
+def _smooth(s):
+    s = np.clip(s, 0.0, 1.0)
+    return s * s * s * (10 - 15 * s + 6 * s * s)
+
+
+def euler_xyz(R) -> np.ndarray:
+    """Intrinsic x-y-z Euler angles (a, b, c) with R = Rx(a) Ry(b) Rz(c)."""
+    b = math.asin(max(-1.0, min(1.0, R[0, 2])))
+    if abs(R[0, 2]) < 1 - 1e-9:
+        a = math.atan2(-R[1, 2], R[2, 2])
+        c = math.atan2(-R[0, 1], R[0, 0])
+    else:  # gimbal lock: put everything on a
+        c = 0.0
+        a = math.atan2(R[2, 1], R[1, 1])
+    return np.array([a, b, c])
+
+
+def hand_spec(objects: list, table_height: float = 0.0, timestep: float = DT) -> mujoco.MjSpec:
+    d = panda_description()
+    spec = mujoco.MjSpec()
+    spec.modelname = "disco_hand_trial"
+    build.set_options(spec, timestep)
+    mesh = spec.add_mesh()
+    mesh.name = "hand"
+    mesh.file = f"{d.mesh_dir}/collision/hand.stl"
+    t = spec.worldbody.add_geom()
+    t.name = "table"
+    t.type = mujoco.mjtGeom.mjGEOM_PLANE
+    t.size = [0, 0, 1]
+    t.pos = [0, 0, table_height]
+    t.friction = [0.5, 0.005, 0.0001]
+    root = spec.worldbody.add_body()
+    root.name = "hand_root"
+    root.mass = 0.01
+    root.inertia = [1e-5, 1e-5, 1e-5]
+    root.explicitinertial = True
+    root.gravcomp = 1.0
+    names = ["x", "y", "z", "rx", "ry", "rz"]
+    axes = np.eye(3).tolist() * 2
+    for i, (n, ax) in enumerate(zip(names, axes)):
+        j = root.add_joint()
+        j.name = f"hand_{n}"
+        j.type = mujoco.mjtJoint.mjJNT_SLIDE if i < 3 else mujoco.mjtJoint.mjJNT_HINGE
+        j.axis = ax
+        j.armature = 0.5 if i < 3 else 0.02
+        a = spec.add_actuator()
+        a.name = f"hand_{n}"
+        a.target = j.name
+        a.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        a.set_to_position(kp=20000.0 if i < 3 else 600.0, dampratio=1.0)
+        a.forcerange = [-300.0, 300.0] if i < 3 else [-40.0, 40.0]
+        a.forcelimited = True
+    hand = root.add_body()
+    hand.name = "panda_hand"
+    hand.pos = [0, 0, -d.tcp_offset]
+    hand.gravcomp = 1.0
+    g = hand.add_geom()
+    g.name = "hand:palm"
+    g.type = mujoco.mjtGeom.mjGEOM_MESH
+    g.meshname = "hand"
+    g.mass = 0.73
+    g.rgba = [0.9, 0.9, 0.9, 1]
+    boxes = build.finger_boxes()
+    for side, sgn, jname, lname in ((0, 1.0, d.finger_joints[0], d.finger_links[0]),
+                                    (1, -1.0, d.finger_joints[1], d.finger_links[1])):
+        f = hand.add_body()
+        f.name = lname
+        f.pos = [0, 0, 0.0584]
+        f.gravcomp = 1.0
+        j = f.add_joint()
+        j.name = jname
+        j.type = mujoco.mjtJoint.mjJNT_SLIDE
+        j.axis = [0, sgn, 0]
+        j.range = [0.0, 0.04]
+        j.damping = [0.3, 0.0, 0.0]
+        j.armature = 0.01
+        for k, (size, xyz, rpy) in enumerate(boxes):
+            bg = f.add_geom()
+            bg.name = f"{lname}:{k}"
+            bg.type = mujoco.mjtGeom.mjGEOM_BOX
+            bg.size = [s / 2 for s in size]
+            bg.pos = [xyz[0], sgn * xyz[1], xyz[2]]
+            bg.quat = build.mat2quat(_rpy(sgn * rpy[0], rpy[1], rpy[2]))
+            bg.mass = 0.015 / len(boxes)
+            bg.rgba = [0.2, 0.2, 0.2, 1]
+        build._finger_geoms(f)
+    ex = spec.add_exclude()
+    ex.bodyname1, ex.bodyname2 = d.finger_links
+    build._finger_setup(spec, *d.finger_joints)
+    for o in objects:
+        build.add_object(spec, o)
+    return spec
+
+
+def _rpy(r, p, y):
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+class GraspTrialRunner:
+    """Compiled hand + objects + table; reused for any number of trials on the same objects.
+
+    objects: one ObjectInstance, or a list (the target plus obstacles); target_id picks the
+    target (default: the first object). Object poses come from each obj.pose (resting pose).
+    """
+
+    def __init__(self, objects, target_id: int | None = None, table_height: float = 0.0,
+                 timestep: float = DT, pregrasp_dist: float = PREGRASP_DIST):
+        if isinstance(objects, ObjectInstance):
+            objects = [objects]
+        self.objects = list(objects)
+        if not self.objects:
+            raise ValueError("objects: need at least one object")
+        self.target = next((o for o in self.objects if o.id == target_id), None) if target_id is not None else self.objects[0]
+        if self.target is None:
+            raise ValueError(f"target_id: {target_id} is not among object ids {[o.id for o in self.objects]}")
+        self.table_height = table_height
+        self.pregrasp_dist = pregrasp_dist
+        self.model = hand_spec(self.objects, table_height, timestep).compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.hand_q = np.array([m.jnt_qposadr[m.joint(f"hand_{n}").id] for n in ("x", "y", "z", "rx", "ry", "rz")])
+        self.hand_act = np.array([m.actuator(f"hand_{n}").id for n in ("x", "y", "z", "rx", "ry", "rz")])
+        self.grip_act = m.actuator("gripper").id
+        d = panda_description()
+        self.finger_q = np.array([m.jnt_qposadr[m.joint(j).id] for j in d.finger_joints])
+        self.cls = np.zeros(m.ngeom, np.int32)
+        self.geom_part = np.array([""] * m.ngeom, dtype=object)
+        self.geom_owner = np.array([""] * m.ngeom, dtype=object)
+        left, right = (m.body(n).id for n in d.finger_links)
+        for g in range(m.ngeom):
+            b = m.geom_bodyid[g]
+            name = m.geom(g).name
+            if name == "table":
+                self.cls[g], self.geom_owner[g] = _TABLE, "table"
+            elif b == left:
+                self.cls[g] = _LEFT
+            elif b == right:
+                self.cls[g] = _RIGHT
+            elif name == "hand:palm":
+                self.cls[g] = _PALM
+        for o in self.objects:
+            for k in range(len(o.prims)):
+                g = m.geom(o.geom_name(k)).id
+                self.cls[g] = _TARGET if o is self.target else _OBSTACLE
+                self.geom_part[g] = o.prims[k].part
+                self.geom_owner[g] = o.name
+        self._is_hand = np.isin(self.cls, (_PALM, _LEFT, _RIGHT))
+        self._is_env = np.isin(self.cls, (_TABLE, _OBSTACLE))
+        self._is_target = self.cls == _TARGET
+        self._side = np.array([{_LEFT: "left", _RIGHT: "right"}.get(c, "") for c in self.cls], dtype=object)
+        self.obj_qadr = {o.id: m.jnt_qposadr[m.joint(o.name + ":free").id] for o in self.objects}
+        self.target_body = m.body(self.target.name).id
+        self.hand_body = m.body("panda_hand").id
+        self.dt = m.opt.timestep
+        self.chunk = max(1, int(round(CONTROL_PERIOD / self.dt)))
+
+    # --------------------------------------------------------------------------------------
+    def _set_hand(self, p, euler):
+        self.data.ctrl[self.hand_act[:3]] = p
+        self.data.ctrl[self.hand_act[3:]] = euler
+
+    def run(self, T_base_tcp, width: float, seed: int = 0) -> TrialResult:
+        """One trial. T_base_tcp (4,4) grasp pose of panda_hand_tcp; width (m) grasp opening."""
+        t0 = time.perf_counter()
+        T = np.asarray(T_base_tcp, float)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            raise ValueError("T_base_tcp: must be a finite (4,4) matrix")
+        R = T[:3, :3]
+        if np.abs(R.T @ R - np.eye(3)).max() > 1e-4 or np.linalg.det(R) < 0:
+            raise ValueError("T_base_tcp: rotation block is not a proper rotation")
+        if not np.isfinite(width) or width < 0:
+            raise ValueError(f"width: must be >= 0, got {width}")
+        rng = np.random.default_rng(seed)
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        for o in self.objects:
+            a = self.obj_qadr[o.id]
+            d.qpos[a:a + 3] = o.pose[:3, 3]
+            d.qpos[a + 3:a + 7] = build.mat2quat(o.pose[:3, :3])
+        eul = euler_xyz(R)
+        z = R[:, 2]
+        p_grasp = T[:3, 3]
+        p_pre = p_grasp - self.pregrasp_dist * z
+        open_w = float(min(width + 0.01, 0.08))
+        d.qpos[self.hand_q[:3]] = p_pre
+        d.qpos[self.hand_q[3:]] = eul
+        d.qpos[self.finger_q] = open_w / 2
+        self._set_hand(p_pre, eul)
+        d.ctrl[self.grip_act] = open_w
+        mujoco.mj_forward(m, d)
+        g0 = d.contact.geom[:d.ncon]
+        pre_contact = bool(d.ncon and self._is_hand[g0].any())
+        z0 = float(d.xpos[self.target_body][2])
+
+        collided = set()
+        touched = {"left": set(), "right": set()}
+
+        is_hand, is_env, is_target = self._is_hand, self._is_env, self._is_target
+
+        def scan(track_parts, track_collision):
+            n = d.ncon
+            if n == 0:
+                return
+            g = d.contact.geom[:n]
+            hand = is_hand[g]
+            hrow = hand[:, 0] | hand[:, 1]
+            if not hrow.any():
+                return
+            if track_collision:
+                env = is_env[g]
+                hit = hrow & (env[:, 0] | env[:, 1])
+                for row in np.nonzero(hit)[0]:
+                    collided.add(self.geom_owner[g[row][env[row]][0]])
+            if track_parts:
+                tg = is_target[g]
+                for row in np.nonzero(hrow & (tg[:, 0] | tg[:, 1]))[0]:
+                    a, b = g[row]
+                    f, o = (a, b) if hand[row, 0] else (b, a)
+                    side = self._side[f]
+                    if side:
+                        touched[side].add(self.geom_part[o])
+
+        def run_phase(duration, ctrl_fn, parts=False, coll=False):
+            n = max(1, int(round(duration / (self.dt * self.chunk))))
+            for i in range(n):
+                ctrl_fn((i + 1) / n)
+                mujoco.mj_step(m, d, nstep=self.chunk)
+                scan(parts, coll)
+
+        run_phase(T_SETTLE, lambda s: None, coll=True)
+        run_phase(T_APPROACH, lambda s: self._set_hand(p_pre + _smooth(s) * (p_grasp - p_pre), eul), coll=True)
+        run_phase(T_CLOSE, lambda s: d.ctrl.__setitem__(self.grip_act, open_w * (1 - s)), parts=True)
+        run_phase(T_HOLD, lambda s: None, parts=True)
+        width_closed = float(d.qpos[self.finger_q].sum())
+        up = np.array([0.0, 0.0, 1.0])
+        run_phase(T_LIFT, lambda s: self._set_hand(p_grasp + _smooth(s) * LIFT * up, eul), parts=True)
+        run_phase(T_LIFT_HOLD, lambda s: None, parts=True)
+        lift_h = float(d.xpos[self.target_body][2]) - z0
+        p_top = p_grasp + LIFT * up
+        rel0 = self._rel()
+        sz, ph = rng.choice([-1.0, 1.0]), rng.uniform(0, 0.5)
+        run_phase(T_SHAKE_Z, lambda s: self._set_hand(p_top + sz * 0.015 * math.sin(2 * math.pi * (4 * T_SHAKE_Z * s + ph)) * up
+                                                      * math.sin(math.pi * s), eul))
+        sr = rng.choice([-1.0, 1.0])
+
+        def twist(s):
+            e = eul.copy()
+            e[2] += sr * 0.3 * math.sin(2 * math.pi * 3 * T_SHAKE_R * s) * math.sin(math.pi * s)
+            self._set_hand(p_top, e)
+
+        run_phase(T_SHAKE_R, twist)
+        run_phase(0.05, lambda s: self._set_hand(p_top, eul))
+        final_h = float(d.xpos[self.target_body][2]) - z0
+        drift = float(np.linalg.norm(self._rel() - rel0))
+        warns = [mujoco.mjtWarning(i).name for i in range(len(d.warning)) if d.warning[i].number > 0]
+        held = final_h >= 0.07 and drift < 0.03
+        approach_collision = bool(collided)
+        return TrialResult(
+            success=bool(held and not approach_collision and not warns), held=bool(held),
+            lift_height=lift_h, final_height=final_h,
+            parts_touched={k: sorted(v) for k, v in touched.items()},
+            approach_collision=approach_collision, collided_with=sorted(collided),
+            pregrasp_in_contact=pre_contact, width_closed=width_closed, warnings=warns,
+            wall_time=time.perf_counter() - t0, sim_time=float(d.time))
+
+    def _rel(self):
+        """Target position in the hand frame (m)."""
+        d = self.data
+        Rh = d.xmat[self.hand_body].reshape(3, 3)
+        return Rh.T @ (d.xpos[self.target_body] - d.xpos[self.hand_body])
+
+    def run_many(self, T_base_tcp, widths, seeds=None, progress: bool = False) -> list:
+        """Trials for T (N,4,4), widths (N,) or scalar; seeds (N,) or None (= 0..N-1)."""
+        Ts = np.asarray(T_base_tcp, float).reshape(-1, 4, 4)
+        w = np.broadcast_to(np.asarray(widths, float), (len(Ts),))
+        s = np.arange(len(Ts)) if seeds is None else np.broadcast_to(np.asarray(seeds), (len(Ts),))
+        it = range(len(Ts))
+        if progress:
+            from tqdm import tqdm  # noqa: PLC0415
+
+            it = tqdm(it, desc="grasp trials", unit="trial")
+        return [self.run(Ts[i], float(w[i]), int(s[i])) for i in it]
+
+
+def run_grasp_trial(obj, T_base_tcp, width: float, seed: int = 0, target_id=None) -> TrialResult:
+    """One-off trial (compiles a model; use GraspTrialRunner for batches)."""
+    return GraspTrialRunner(obj, target_id).run(T_base_tcp, width, seed)
+
+
+def run_grasp_trials(obj, T_base_tcp, widths, seeds=None, target_id=None, progress=False) -> list:
+    return GraspTrialRunner(obj, target_id).run_many(T_base_tcp, widths, seeds, progress)
+
+
+# ------------------------------------------------------------------------ scripted grasps
+def top_grasp(obj: ObjectInstance, part: str | None = None) -> tuple:
+    """A scripted top-down grasp (T_base_tcp (4,4), width) for the families' natural parts:
+    bottle -> neck/cap from above; mug -> rim wall from above (one finger inside);
+    can/box -> body from above; hammer/fork -> handle from above."""
+    P = obj.params
+    T_obj = np.asarray(obj.pose, float)
+    R = np.array([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]])  # tcp z down, closing along obj y
+    if obj.family == "bottle":
+        p = np.array([0, 0, P["height"] - 0.022])
+        w = 2 * P["neck_radius"] + 0.02
+    elif obj.family == "mug":
+        # fingers close (along obj y) across the wall at -y, away from the handle at +x
+        p = np.array([0, -(P["radius"] - P["wall"] / 2), P["height"] - 0.012])
+        w = P["wall"] + 0.03
+    elif obj.family == "can":
+        p = np.array([0, 0, P["height"] - 0.02])
+        w = 0.08
+    elif obj.family == "box":
+        p = np.array([0, 0, P["sz"] - min(0.02, P["sz"] / 2)])
+        w = min(0.08, P["sy"] + 0.01)
+        if P["sy"] > 0.07:
+            R = np.array([[0, 1.0, 0], [1.0, 0, 0], [0, 0, -1.0]])
+            w = min(0.08, P["sx"] + 0.01)
+    elif obj.family == "hammer":
+        p = np.array([-0.02, 0, 2 * P["handle_radius"] + 0.002 - 0.012])
+        p[2] = max(p[2], 0.010)
+        w = 2 * P["handle_radius"] + 0.02
+    elif obj.family == "fork":
+        x = -0.25 * P["handle_length"]
+        p = np.array([x, 0, P["arch"] * (1 + x / P["handle_length"]) + P["thickness"] - 0.0])
+        p[2] = max(p[2], 0.009)
+        w = P["width"] + 0.02
+    else:
+        raise ValueError(f"family: no scripted grasp for {obj.family!r}")
+    T = np.eye(4)
+    T[:3, :3] = T_obj[:3, :3] @ R
+    T[:3, 3] = T_obj[:3, :3] @ p + T_obj[:3, 3]
+    return T, float(w)
+
+
+def handle_grasp(obj: ObjectInstance, from_side: bool = True) -> tuple:
+    """Scripted mug handle grasp: approach the handle's outer bar horizontally towards the mug
+    (from_side) or from above onto the top of the handle loop; fingers close across the bar."""
+    if obj.family != "mug":
+        raise ValueError(f"family: handle_grasp needs a mug, got {obj.family!r}")
+    P = obj.params
+    T_obj = np.asarray(obj.pose, float)
+    if from_side:
+        # tcp z along -x (towards the mug), y (closing) along obj y, x = y cross z
+        R = np.array([[0, 0, -1.0], [0, 1.0, 0], [1.0, 0, 0]])
+        p = np.array([P["handle_x"] - 0.002, 0.0, P["handle_z"]])
+    else:
+        R = np.array([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]])
+        p = np.array([P["handle_x"] - P["handle_depth"] * 0.5, 0.0, P["handle_z"] + P["handle_half_height"] - 0.004])
+    T = np.eye(4)
+    T[:3, :3] = T_obj[:3, :3] @ R
+    T[:3, 3] = T_obj[:3, :3] @ p + T_obj[:3, 3]
+    return T, 2 * P["handle_radius"] + 0.025
