@@ -1,0 +1,29 @@
+# executor node (disco_ros/nodes/executor.py): Pinocchio IK + coal collision + time parametrisation.
+# Action names follow ros2_control's joint_trajectory_controller and the Franka gripper; a real
+# franka_ros2 cell changes only these names (and gripper_position_per_width: franka_gripper's
+# GripperCommand takes the finger position, i.e. half the width -> 0.5).
+executor:
+  ros__parameters:
+    arm_action: /panda_arm_controller/follow_joint_trajectory
+    gripper_action: /panda_gripper/gripper_action
+    joint_states_topic: /joint_states
+    base_frame: panda_link0
+    pregrasp_distance: 0.10        # m, backed off along the approach axis (TCP -z)
+    lift_height: 0.10              # m, straight up after closing
+    velocity_scale: 0.3            # fraction of the URDF joint velocity limits
+    acceleration_scale: 0.3        # fraction of the Franka datasheet acceleration limits
+    trajectory_dt: 0.05            # s between trajectory points
+    collision_margin: 0.005        # m
+    cloud_resolution: 0.01         # m, octree cell of the scene cloud
+    workspace_min: [0.0, -0.7, 0.0]   # TCP safety box in panda_link0 (m)
+    workspace_max: [0.9, 0.7, 0.9]
+    max_candidates: 16
+    ik_restarts: 12
+    gripper_max_effort: 70.0       # N (Franka Hand: 70 N continuous)
+    gripper_position_per_width: 1.0
+    empty_width: 0.004             # m; closed narrower = nothing held
+    server_timeout: 5.0
+    motion_timeout_margin: 10.0
+    gripper_timeout: 10.0
+    joint_state_timeout: 2.0
+    seed: 0

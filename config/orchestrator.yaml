@@ -1,0 +1,21 @@
+# orchestrator node (disco_ros/nodes/orchestrator.py): the language goal, one stage after another.
+orchestrator:
+  ros__parameters:
+    capture_service: /capture/capture
+    reason_service: /keyframe_reasoner/reason
+    sample_service: /grasp_sampler/sample_grasps
+    execute_service: /executor/execute_grasp
+    capture_timeout: 15.0       # s per stage; a stage past its timeout ends the goal with TIMEOUT
+    reason_timeout: 20.0
+    sample_timeout: 30.0
+    execute_timeout: 120.0
+    default_mode: disco         # none | vanilla | disco
+    default_num_samples: 64
+    max_num_samples: 1024
+    include_images: true        # the openai reasoner needs the views; the offline one ignores them
+    capture_max_age: 0.0        # 0: the capture node's default
+    lift_height: 0.0            # 0: the executor's default
+    max_candidates: 16          # candidates handed to the executor after selection
+    selection_w_dkey: 0.5       # rank = score - w_dkey * D_key / 5 cm - w_approach * (1 + a_z) / 2
+    selection_w_approach: 0.2
+    base_frame: panda_link0

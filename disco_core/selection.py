@@ -1,0 +1,110 @@
+"""Rank and filter grasp candidates before the executor tries them (the orchestrator's "select").
+
+The sampler returns candidates ranked by its own score; selection drops the ones no arm could
+execute (non-finite, width outside the hand's stroke, TCP outside the workspace box or below the
+table, approach pointing up from under the table), merges near-duplicates (so the executor's IK
+tries distinct grasps), and re-ranks by
+
+    rank = s_norm - w_dkey * D_key / dkey_scale - w_approach * (1 + a_z) / 2
+
+where s_norm is the sampler score rescaled to [0, 1] within the array, D_key the keyframe
+deviation (m) and a_z the z-component of the approach axis (-1: straight down, best reached by
+a table-top arm; +1: from below).
+
+    sel = select_candidates(T (N, 4, 4), widths (N,), scores (N,), dkeys (N,), table_height=0.0)
+    sel.order        # indices into the input, best first
+    sel.rejected     # {index: reason}
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class SelectionConfig:
+    max_width: float = 0.08
+    workspace_lo: tuple = (0.15, -0.6, 0.0)
+    workspace_hi: tuple = (0.85, 0.6, 0.6)
+    max_approach_z: float = 0.5          # reject approach axes pointing up more than this
+    min_tcp_height: float = -0.005       # m above the table
+    w_dkey: float = 0.5
+    dkey_scale: float = 0.05             # m
+    w_approach: float = 0.2
+    dedupe_distance: float = 0.01        # m
+    dedupe_angle: float = 0.26           # rad (15 degrees)
+    max_candidates: int = 24
+
+
+@dataclass
+class Selection:
+    order: list
+    rank: np.ndarray                     # (N,) rank value (-inf for rejected)
+    rejected: dict = field(default_factory=dict)
+
+    def summary(self) -> str:
+        reasons: dict = {}
+        for r in self.rejected.values():
+            reasons[r] = reasons.get(r, 0) + 1
+        rej = ", ".join(f"{n} {r}" for r, n in sorted(reasons.items()))
+        return f"{len(self.order)} kept" + (f"; rejected: {rej}" if rej else "")
+
+
+def _angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
+    """Rotation angle between two grasps, modulo the hand's 180-degree symmetry about z."""
+    best = np.inf
+    for flip in (np.eye(3), np.diag([-1.0, -1.0, 1.0])):
+        c = (np.trace(Ra.T @ Rb @ flip) - 1.0) / 2.0
+        best = min(best, float(np.arccos(np.clip(c, -1.0, 1.0))))
+    return best
+
+
+def select_candidates(T: np.ndarray, widths: np.ndarray, scores: np.ndarray | None = None,
+                      dkeys: np.ndarray | None = None, table_height: float = 0.0,
+                      config: SelectionConfig | None = None) -> Selection:
+    cfg = config or SelectionConfig()
+    T = np.asarray(T, dtype=float).reshape(-1, 4, 4)
+    n = len(T)
+    widths = np.asarray(widths, dtype=float).reshape(n)
+    scores = np.zeros(n) if scores is None or len(scores) == 0 else np.asarray(scores, float).reshape(n)
+    dkeys = np.zeros(n) if dkeys is None or len(dkeys) == 0 else np.asarray(dkeys, float).reshape(n)
+    rejected: dict = {}
+    lo = np.asarray(cfg.workspace_lo, float)
+    hi = np.asarray(cfg.workspace_hi, float)
+    for i in range(n):
+        R = T[i, :3, :3]
+        if not (np.all(np.isfinite(T[i])) and np.isfinite(widths[i])):
+            rejected[i] = "non-finite"
+        elif not np.allclose(R.T @ R, np.eye(3), atol=1e-3):
+            rejected[i] = "non-orthonormal rotation"
+        elif not (0.0 <= widths[i] <= cfg.max_width + 1e-6):
+            rejected[i] = "width outside stroke"
+        elif T[i, 2, 3] < table_height + cfg.min_tcp_height:
+            rejected[i] = "below table"
+        elif np.any(T[i, :3, 3] < lo) or np.any(T[i, :3, 3] > hi):
+            rejected[i] = "outside workspace"
+        elif R[2, 2] > cfg.max_approach_z:
+            rejected[i] = "approach from below"
+    ok = [i for i in range(n) if i not in rejected]
+    rank = np.full(n, -np.inf)
+    if ok:
+        s = np.where(np.isfinite(scores[ok]), scores[ok], np.nan)
+        s = np.nan_to_num(s, nan=np.nanmin(s) if np.any(np.isfinite(s)) else 0.0)
+        span = s.max() - s.min()
+        s_norm = (s - s.min()) / span if span > 1e-12 else np.ones_like(s)
+        dk = np.nan_to_num(dkeys[ok], nan=1.0, posinf=1.0)
+        az = T[ok, 2, 2]
+        rank[ok] = s_norm - cfg.w_dkey * dk / cfg.dkey_scale - cfg.w_approach * (1.0 + az) / 2.0
+    order = []
+    for i in sorted(ok, key=lambda k: (-rank[k], k)):
+        dup = next((j for j in order if np.linalg.norm(T[i, :3, 3] - T[j, :3, 3]) < cfg.dedupe_distance
+                    and _angle(T[i, :3, :3], T[j, :3, :3]) < cfg.dedupe_angle), None)
+        if dup is not None:
+            rejected[i] = "duplicate"
+            continue
+        if len(order) >= cfg.max_candidates:
+            rejected[i] = "beyond max_candidates"
+            continue
+        order.append(i)
+    return Selection(order, rank, rejected)

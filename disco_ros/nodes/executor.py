@@ -1,0 +1,338 @@
+"""executor node: IK, collision checks and execution of the first feasible grasp candidate.
+
+Serves ``~/execute_grasp`` (disco_msgs/srv/ExecuteGrasp). For each candidate (ranked) it plans with
+`disco_core.kinematics.GraspPlanner` (pre-grasp backed off along the approach axis, DLS IK with
+restarts, coal collisions against the table and the scene cloud, time parametrisation within the
+Panda's limits, safety filter); the first feasible one is executed:
+
+    open gripper (GripperCommand)  ->  FollowJointTrajectory current -> pre-grasp -> grasp
+    -> close gripper (max_effort)   ->  FollowJointTrajectory grasp -> lift
+    -> success iff the fingers stopped on something (width > empty_width) and still hold it after the lift
+
+Any failure after motion started opens the gripper (and, with ``retreat_on_failure``, nothing
+else moves: the arm stays where it stopped). Action names are parameters so a franka_ros2 /
+ros2_control cell plugs in by configuration (config/executor.yaml).
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+from disco_ros import convert
+from disco_ros import runtime as rt
+
+ExecuteGrasp = rt.get_interface("disco_msgs/srv/ExecuteGrasp")
+ErrorCode = rt.get_interface("disco_msgs/msg/ErrorCode")
+GraspCandidate = rt.get_interface("disco_msgs/msg/GraspCandidate")
+JointState = rt.get_interface("sensor_msgs/msg/JointState")
+JointTrajectory = rt.get_interface("trajectory_msgs/msg/JointTrajectory")
+JointTrajectoryPoint = rt.get_interface("trajectory_msgs/msg/JointTrajectoryPoint")
+Duration = rt.get_interface("builtin_interfaces/msg/Duration")
+FJT = rt.get_interface("control_msgs/action/FollowJointTrajectory")
+GripperCommand = rt.get_interface("control_msgs/action/GripperCommand")
+STATUS_SUCCEEDED = 4  # action_msgs/msg/GoalStatus.STATUS_SUCCEEDED
+
+PLAN_ERRORS = {"unreachable": "UNREACHABLE", "collision": "IN_COLLISION", "rejected": "TRAJECTORY_REJECTED",
+               "invalid": "INVALID_ARGUMENT"}
+
+
+def trajectory_to_msg(traj, joint_names, stamp=None) -> "JointTrajectory":
+    """disco_core Trajectory -> trajectory_msgs/JointTrajectory (time_from_start from traj.t)."""
+    pts = []
+    for i in range(len(traj.t)):
+        ns = int(round(float(traj.t[i]) * 1e9))
+        pts.append(JointTrajectoryPoint(
+            positions=np.asarray(traj.q[i], dtype=float), velocities=np.asarray(traj.qd[i], dtype=float),
+            accelerations=np.asarray(traj.qdd[i], dtype=float), effort=np.zeros(0),
+            time_from_start=Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
+    msg = JointTrajectory(joint_names=list(joint_names), points=pts)
+    if stamp is not None:
+        msg.header.stamp = stamp
+    return msg
+
+
+def msg_to_arrays(msg):
+    """trajectory_msgs/JointTrajectory -> t (N,), q (N, n), qd (N, n) or None, qdd (N, n) or None."""
+    t = np.array([p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points])
+    q = np.array([np.asarray(p.positions, dtype=float) for p in msg.points])
+    qd = [np.asarray(p.velocities, dtype=float) for p in msg.points]
+    qdd = [np.asarray(p.accelerations, dtype=float) for p in msg.points]
+    qd = np.array(qd) if qd and all(len(v) for v in qd) else None
+    qdd = np.array(qdd) if qdd and all(len(v) for v in qdd) else None
+    return t, q, qd, qdd
+
+
+class ExecutorNode(rt.Node):
+    def __init__(self):
+        super().__init__("executor")
+        from disco_core.kinematics import (CollisionChecker, GraspPlanner, PandaKinematics,
+                                           PlannerConfig, SafetyLimits)
+        P = self.declare_parameter
+        P("arm_action", "/panda_arm_controller/follow_joint_trajectory")
+        P("gripper_action", "/panda_gripper/gripper_action")
+        P("joint_states_topic", "/joint_states")
+        P("base_frame", "panda_link0")
+        P("pregrasp_distance", 0.10)
+        P("lift_height", 0.10)
+        P("velocity_scale", 0.3)
+        P("acceleration_scale", 0.3)
+        P("trajectory_dt", 0.05)
+        P("collision_margin", 0.005)
+        P("cloud_resolution", 0.01)
+        P("workspace_min", [0.0, -0.7, 0.0])
+        P("workspace_max", [0.9, 0.7, 0.9])
+        P("max_candidates", 16)
+        P("ik_restarts", 12)
+        P("gripper_max_effort", 70.0)          # N; the Franka Hand holds 70 N continuous
+        P("gripper_position_per_width", 1.0)   # GripperCommand position = k * width (franka_gripper: 0.5)
+        P("empty_width", 0.004)                # m; closed narrower than this = nothing in the hand
+        P("server_timeout", 5.0)
+        P("motion_timeout_margin", 10.0)       # s beyond the trajectory duration
+        P("gripper_timeout", 10.0)
+        P("joint_state_timeout", 2.0)
+        P("seed", 0)
+        g = lambda n: self.get_parameter(n).value  # noqa: E731
+        self.kin = PandaKinematics()
+        cfg = PlannerConfig(pregrasp_distance=float(g("pregrasp_distance")), lift_height=float(g("lift_height")),
+                            vel_scale=float(g("velocity_scale")), acc_scale=float(g("acceleration_scale")),
+                            dt=float(g("trajectory_dt")), collision_margin=float(g("collision_margin")),
+                            ik_restarts=int(g("ik_restarts")),
+                            workspace_lo=tuple(float(x) for x in g("workspace_min")),
+                            workspace_hi=tuple(float(x) for x in g("workspace_max")))
+        cc = CollisionChecker(self.kin, margin=cfg.collision_margin, resolution=float(g("cloud_resolution")))
+        self.planner = GraspPlanner(self.kin, cc, cfg)
+        self.limits = SafetyLimits.for_panda(self.kin, cfg.workspace_lo, cfg.workspace_hi)
+        self.p = {n: g(n) for n in ("base_frame", "max_candidates", "gripper_max_effort", "gripper_position_per_width",
+                                    "empty_width", "server_timeout", "motion_timeout_margin", "gripper_timeout",
+                                    "joint_state_timeout", "seed")}
+        self._lock = threading.Lock()          # one execution at a time
+        self._js_lock = threading.Lock()
+        self._q = None
+        self._width = None
+        self._js_time = 0.0
+        self.create_subscription(JointState, g("joint_states_topic"), self.on_joint_state, 10)
+        self.arm = rt.ActionClient(self, FJT, g("arm_action"))
+        self.gripper = rt.ActionClient(self, GripperCommand, g("gripper_action"))
+        self.create_service(ExecuteGrasp, "~/execute_grasp", self.on_execute)
+        self.get_logger().info(f"ready: arm '{g('arm_action')}', gripper '{g('gripper_action')}'")
+
+    # ------------------------------------------------------------------------------ state
+    def on_joint_state(self, msg) -> None:
+        names = list(msg.name)
+        pos = np.asarray(msg.position, dtype=float)
+        try:
+            q = np.array([pos[names.index(j)] for j in self.kin.joint_names])
+        except (ValueError, IndexError):
+            return  # a joint_states message without the arm joints (e.g. the gripper's own)
+        fingers = [pos[names.index(f)] for f in self.kin.desc.finger_joints if f in names]
+        with self._js_lock:
+            self._q = q
+            if fingers:
+                self._width = float(np.sum(fingers)) if len(fingers) == 2 else 2.0 * float(fingers[0])
+            self._js_time = time.monotonic()
+
+    def current_state(self):
+        with self._js_lock:
+            fresh = self._q is not None and time.monotonic() - self._js_time < float(self.p["joint_state_timeout"])
+            return (self._q.copy() if fresh else None), self._width
+
+    def wait_state(self, timeout: float):
+        t0 = time.monotonic()
+        while True:
+            q, w = self.current_state()
+            if q is not None or time.monotonic() - t0 > timeout:
+                return q, w
+            time.sleep(0.02)
+
+    # ------------------------------------------------------------------------------ service
+    def on_execute(self, req, res):
+        res.chosen_index = -1
+        if not self._lock.acquire(blocking=False):
+            res.error_code, res.message = ErrorCode.BUSY, "executor is already executing a grasp"
+            return res
+        try:
+            return self._execute(req, res)
+        except Exception as e:  # noqa: BLE001 - never crash the node; report
+            self.get_logger().error(f"execute_grasp failed: {e!r}")
+            res.error_code, res.message = ErrorCode.INTERNAL_ERROR, f"internal error: {e!r}"
+            return res
+        finally:
+            self._lock.release()
+
+    def _parse(self, req):
+        cands = list(req.candidates.grasps)
+        if not cands:
+            raise ValueError("candidates.grasps is empty")
+        base = self.p["base_frame"]
+        poses, widths = [], []
+        for i, c in enumerate(cands):
+            fid = c.pose.header.frame_id or req.candidates.header.frame_id
+            if fid and fid != base:
+                raise ValueError(f"candidates.grasps[{i}].pose.header.frame_id is '{fid}', expected '{base}'")
+            T = convert.pose_to_matrix(c.pose.pose)
+            if not np.all(np.isfinite(T)):
+                raise ValueError(f"candidates.grasps[{i}].pose is not finite")
+            if not np.isfinite(c.width) or c.width < 0 or c.width > self.kin.desc.max_width + 1e-6:
+                raise ValueError(f"candidates.grasps[{i}].width {c.width} outside 0..{self.kin.desc.max_width}")
+            poses.append(T)
+            widths.append(float(c.width))
+        cloud = None
+        if req.scene_cloud.width * req.scene_cloud.height > 0:
+            try:
+                cloud = convert.msg_to_cloud(req.scene_cloud)
+            except convert.ConversionError as e:
+                raise ValueError(f"scene_cloud: {e}") from e
+            cloud = cloud[np.all(np.isfinite(cloud), axis=1)]
+        if not np.isfinite(req.table_height):
+            raise ValueError("table_height is not finite")
+        if not np.isfinite(req.lift_height) or req.lift_height < 0 or req.lift_height > 0.3:
+            raise ValueError(f"lift_height {req.lift_height} outside 0..0.3 m")
+        return cands, poses, widths, cloud
+
+    def _execute(self, req, res):
+        try:
+            cands, poses, widths, cloud = self._parse(req)
+        except ValueError as e:
+            res.error_code, res.message = ErrorCode.INVALID_ARGUMENT, str(e)
+            return res
+        q0, _ = self.wait_state(0.5 if req.plan_only else float(self.p["joint_state_timeout"]))
+        if q0 is None:
+            if not req.plan_only:
+                res.error_code = ErrorCode.EXECUTION_FAILED
+                res.message = "no recent /joint_states: cannot start from the robot's current state"
+                return res
+            q0 = self.kin.home.copy()
+        if not self.kin.within_limits(q0, 1e-3):
+            res.error_code, res.message = ErrorCode.EXECUTION_FAILED, f"current state {q0.round(3).tolist()} is outside joint limits"
+            return res
+        q0 = np.clip(q0, self.kin.lower, self.kin.upper)
+        rng = np.random.default_rng(int(self.p["seed"]))
+        plan, counts, first_err = None, {}, None
+        t0 = time.monotonic()
+        for i, (T, w) in enumerate(zip(poses, widths)):
+            if i >= int(self.p["max_candidates"]):
+                break
+            p = self.planner.plan(T, w, q0, cloud, float(req.table_height), rng=rng,
+                                  lift_height=float(req.lift_height))
+            if p.ok:
+                plan = p
+                res.chosen_index = i
+                break
+            counts[p.error] = counts.get(p.error, 0) + 1
+            first_err = first_err or p
+        tried = sum(counts.values()) + (1 if plan else 0)
+        summary = ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))
+        if plan is None:
+            worst = max(counts, key=lambda k: counts[k]) if counts else "unreachable"
+            res.error_code = getattr(ErrorCode, PLAN_ERRORS.get(worst, "UNREACHABLE"))
+            res.message = (f"none of {tried} candidates is feasible ({summary}); first: {first_err.message}"
+                           if first_err else "no candidates")
+            return res
+        self.get_logger().info(f"candidate {res.chosen_index} feasible after {tried} tried "
+                               f"({time.monotonic() - t0:.2f} s; {summary or 'none rejected'}): {plan.message}")
+        chosen = cands[res.chosen_index]
+        if plan.flipped:  # the hand turned 180 deg about its approach axis: same grasp, report the executed pose
+            chosen = GraspCandidate(pose=chosen.pose, width=chosen.width, score=chosen.score,
+                                    keyframe_deviation=chosen.keyframe_deviation, part=chosen.part)
+            chosen.pose.pose = convert.matrix_to_pose(plan.T_grasp)
+        res.chosen = chosen
+        res.trajectory = trajectory_to_msg(plan.full(), self.kin.joint_names)
+        if req.plan_only:
+            res.error_code, res.message = ErrorCode.SUCCESS, f"planned (not executed): {plan.message}"
+            return res
+        return self._run(plan, res)
+
+    # ------------------------------------------------------------------------------ motion
+    def _gripper(self, width: float, effort: float):
+        goal = GripperCommand.Goal()
+        goal.command.position = float(width) * float(self.p["gripper_position_per_width"])
+        goal.command.max_effort = float(effort)
+        status, result = rt.run_action(self.gripper, goal, timeout_sec=float(self.p["gripper_timeout"]))
+        return status, result
+
+    def _send(self, traj, what: str):
+        from disco_core.kinematics import assert_safe
+        assert_safe(traj.t, traj.q, traj.qd, traj.qdd, self.limits, self.kin.fk)   # last check before it leaves
+        goal = FJT.Goal()
+        goal.trajectory = trajectory_to_msg(traj, self.kin.joint_names)
+        timeout = traj.duration + float(self.p["motion_timeout_margin"])
+        status, result = rt.run_action(self.arm, goal, timeout_sec=timeout)
+        if status != STATUS_SUCCEEDED or (result is not None and result.error_code != 0):
+            err = "" if result is None else f" error_code {result.error_code} '{result.error_string}'"
+            raise RuntimeError(f"{what} trajectory not executed: status {status}{err}")
+
+    def _open_safely(self) -> None:
+        try:
+            self._gripper(self.kin.desc.max_width, float(self.p["gripper_max_effort"]))
+        except Exception as e:  # noqa: BLE001
+            self.get_logger().error(f"could not open the gripper after a failure: {e!r}")
+
+    def _run(self, plan, res):
+        st = float(self.p["server_timeout"])
+        for client, name in ((self.arm, "arm"), (self.gripper, "gripper")):
+            if not client.wait_for_server(timeout_sec=st):
+                res.error_code = ErrorCode.SERVICE_UNAVAILABLE
+                res.message = f"{name} action server not available after {st:.1f} s"
+                return res
+        q_now, _ = self.current_state()
+        if q_now is not None and np.max(np.abs(q_now - plan.approach.q[0])) > 0.05:
+            res.error_code = ErrorCode.EXECUTION_FAILED
+            res.message = "the robot moved since planning (start state differs by > 0.05 rad); not executing"
+            return res
+        effort = float(self.p["gripper_max_effort"])
+        moved = False
+        try:
+            status, _ = self._gripper(plan.open_width, effort)
+            if status != STATUS_SUCCEEDED:
+                raise RuntimeError(f"gripper open failed: status {status}")
+            moved = True
+            self._send(plan.approach, "approach")
+            status, gres = self._gripper(0.0, effort)
+            if status != STATUS_SUCCEEDED and status != 6:  # ABORTED when stalled on an object is normal for some drivers
+                raise RuntimeError(f"gripper close failed: status {status}")
+            closed_w = float(gres.position) / float(self.p["gripper_position_per_width"]) if gres is not None else 0.0
+            self._send(plan.lift, "lift")
+            time.sleep(0.3)
+            _, w = self.current_state()
+            width_after = w if w is not None else closed_w
+        except rt.RuntimeCallError as e:
+            if moved:
+                self._open_safely()
+            res.error_code = ErrorCode.TIMEOUT if isinstance(e, rt.ServiceTimeoutError) else ErrorCode.EXECUTION_FAILED
+            res.message = f"execution aborted: {e}"
+            return res
+        except Exception as e:  # noqa: BLE001 - includes SafetyViolation
+            if moved:
+                self._open_safely()
+            from disco_core.kinematics import SafetyViolation
+            res.error_code = ErrorCode.TRAJECTORY_REJECTED if isinstance(e, SafetyViolation) else ErrorCode.EXECUTION_FAILED
+            res.message = f"execution aborted: {e}"
+            return res
+        res.gripper_width = float(width_after)
+        empty = float(self.p["empty_width"])
+        res.lifted = bool(closed_w > empty and width_after > empty)
+        if res.lifted:
+            res.error_code = ErrorCode.SUCCESS
+            res.message = f"grasped and lifted (gripper width {width_after * 1000:.1f} mm)"
+        else:
+            self._open_safely()
+            res.error_code = ErrorCode.GRASP_NOT_HELD
+            res.message = (f"gripper closed to {closed_w * 1000:.1f} mm, {width_after * 1000:.1f} mm after the lift: "
+                           "nothing held; gripper opened")
+        return res
+
+
+def main(args=None):
+    rt.init(args=args)
+    node = ExecutorNode()
+    try:
+        rt.spin(node)
+    finally:
+        node.destroy_node()
+        rt.shutdown()
+
+
+if __name__ == "__main__":
+    main()

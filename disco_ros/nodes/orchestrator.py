@@ -1,0 +1,341 @@
+"""orchestrator node: the operator's language goal, capture -> reason -> sample -> select -> execute.
+
+Serves ``/disco/language_grasp`` as a service (disco_msgs/srv/LanguageGrasp) and as an action
+(disco_msgs/action/LanguageGrasp, feedback per stage). One goal at a time: a second one while a goal
+runs gets ErrorCode.BUSY. Every stage has its own timeout (parameters); a stage that does not answer
+in time ends the goal with ErrorCode.TIMEOUT naming the stage, and the next goal starts afresh.
+Publishes visualization_msgs/MarkerArray on ``/disco/markers`` (keyframes, candidate grasps as
+gripper outlines, the chosen one highlighted, the target's box) and disco_msgs/CellStatus on
+``/disco/status`` at every state change.
+"""
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+from disco_core.markers import gripper_outline
+from disco_core.selection import SelectionConfig, select_candidates
+from disco_ros import convert
+from disco_ros import runtime as rt
+
+LanguageGraspSrv = rt.get_interface("disco_msgs/srv/LanguageGrasp")
+LanguageGraspAction = rt.get_interface("disco_msgs/action/LanguageGrasp")
+Capture = rt.get_interface("disco_msgs/srv/Capture")
+ReasonKeyframes = rt.get_interface("disco_msgs/srv/ReasonKeyframes")
+SampleGrasps = rt.get_interface("disco_msgs/srv/SampleGrasps")
+ExecuteGrasp = rt.get_interface("disco_msgs/srv/ExecuteGrasp")
+ErrorCode = rt.get_interface("disco_msgs/msg/ErrorCode")
+CellStatus = rt.get_interface("disco_msgs/msg/CellStatus")
+StageTime = rt.get_interface("disco_msgs/msg/StageTime")
+GraspArray = rt.get_interface("disco_msgs/msg/GraspArray")
+MarkerArray = rt.get_interface("visualization_msgs/msg/MarkerArray")
+Marker = rt.get_interface("visualization_msgs/msg/Marker")
+Point = rt.get_interface("geometry_msgs/msg/Point")
+ColorRGBA = rt.get_interface("std_msgs/msg/ColorRGBA")
+
+MODES = ("none", "vanilla", "disco")
+STAGES = ("capture", "reason", "sample", "select", "execute")
+
+
+class GoalError(Exception):
+    def __init__(self, code: int, message: str):
+        super().__init__(message)
+        self.code = int(code)
+        self.message = message
+
+
+def _color(r, g, b, a=1.0):
+    return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
+
+
+def build_markers(keyframes, grasps, chosen_pose=None, chosen_width=0.0, target=None, frame_id="panda_link0",
+                  stamp=None, max_grasps: int = 64):
+    """visualization_msgs/MarkerArray: keyframes (spheres + labels), candidate gripper outlines,
+    the chosen grasp (thick green), the target's box. A DELETEALL marker first clears old ones.
+
+    keyframes: list of (xyz (3,), label); grasps: list of (T (4, 4), width); chosen_pose: (4, 4) or None.
+    """
+    ms = []
+    hdr = convert.make_header(frame_id)
+    if stamp is not None:
+        hdr.stamp = stamp
+
+    def mk(ns, i, typ, scale, color):
+        m = Marker(ns=ns, id=int(i), type=int(typ), action=0, frame_locked=False)
+        m.header = hdr
+        m.pose.orientation.w = 1.0
+        m.scale.x, m.scale.y, m.scale.z = scale
+        m.color = color
+        return m
+
+    clear = Marker(action=3)
+    clear.header = hdr
+    ms.append(clear)
+    for i, (p, label) in enumerate(keyframes):
+        s = mk("keyframes", i, 2, (0.02, 0.02, 0.02), _color(1.0, 0.2, 0.8))
+        s.pose.position = convert.array_to_point(np.asarray(p, float))
+        ms.append(s)
+        t = mk("keyframe_labels", i, 9, (0.0, 0.0, 0.02), _color(1, 1, 1))
+        t.pose.position = convert.array_to_point(np.asarray(p, float) + [0, 0, 0.03])
+        t.text = f"{i}: {label}" if label else str(i)
+        ms.append(t)
+
+    def outline(ns, i, T, w, width_m, color):
+        m = mk(ns, i, 5, (width_m, 0.0, 0.0), color)
+        m.points = [convert.array_to_point(p) for seg in gripper_outline(T, w) for p in seg]
+        return m
+
+    for i, (T, w) in enumerate(grasps[:max_grasps]):
+        shade = 0.3 + 0.6 * (1.0 - i / max(1, min(len(grasps), max_grasps)))
+        ms.append(outline("candidates", i, T, w, 0.002, _color(0.2, 0.4, 1.0, shade)))
+    if chosen_pose is not None:
+        ms.append(outline("chosen", 0, chosen_pose, chosen_width, 0.006, _color(0.1, 1.0, 0.1)))
+    if target is not None and target.box_size.x > 0:
+        b = mk("target", 0, 1, (target.box_size.x, target.box_size.y, target.box_size.z), _color(1, 0.8, 0.1, 0.25))
+        b.pose = target.box_pose
+        ms.append(b)
+    return MarkerArray(markers=ms)
+
+
+class OrchestratorNode(rt.Node):
+    def __init__(self):
+        super().__init__("orchestrator")
+        P = self.declare_parameter
+        P("capture_service", "/capture/capture")
+        P("reason_service", "/keyframe_reasoner/reason")
+        P("sample_service", "/grasp_sampler/sample_grasps")
+        P("execute_service", "/executor/execute_grasp")
+        P("capture_timeout", 15.0)
+        P("reason_timeout", 20.0)
+        P("sample_timeout", 30.0)
+        P("execute_timeout", 120.0)
+        P("default_mode", "disco")
+        P("default_num_samples", 64)
+        P("max_num_samples", 1024)
+        P("include_images", True)
+        P("capture_max_age", 0.0)
+        P("lift_height", 0.0)
+        P("max_candidates", 16)
+        P("selection_w_dkey", 0.5)
+        P("selection_w_approach", 0.2)
+        P("base_frame", "panda_link0")
+        g = lambda n: self.get_parameter(n).value  # noqa: E731
+        self.p = {k: g(k) for k in ("capture_timeout", "reason_timeout", "sample_timeout", "execute_timeout",
+                                    "default_mode", "default_num_samples", "max_num_samples", "include_images",
+                                    "capture_max_age", "lift_height", "max_candidates", "selection_w_dkey",
+                                    "selection_w_approach", "base_frame")}
+        self.names = {s: g(f"{s}_service") for s in ("capture", "reason", "sample", "execute")}
+        self.clients = {
+            "capture": self.create_client(Capture, self.names["capture"]),
+            "reason": self.create_client(ReasonKeyframes, self.names["reason"]),
+            "sample": self.create_client(SampleGrasps, self.names["sample"]),
+            "execute": self.create_client(ExecuteGrasp, self.names["execute"]),
+        }
+        self._busy = threading.Lock()
+        self.markers_pub = self.create_publisher(MarkerArray, "/disco/markers", 10)
+        self.status_pub = self.create_publisher(CellStatus, "/disco/status", 10)
+        self.create_service(LanguageGraspSrv, "/disco/language_grasp", self.on_service)
+        self.action = rt.ActionServer(self, LanguageGraspAction, "/disco/language_grasp", self.on_action)
+        self.publish_status("idle", "", 0, "ready")
+        self.get_logger().info("ready: /disco/language_grasp (service + action)")
+
+    # ------------------------------------------------------------------------------ helpers
+    def publish_status(self, state: str, instruction: str, code: int, message: str) -> None:
+        msg = CellStatus(state=state, instruction=instruction, error_code=int(code), message=message)
+        msg.header = convert.make_header(self.p["base_frame"])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.status_pub.publish(msg)
+
+    def call(self, stage: str, request):
+        timeout = float(self.p[f"{stage}_timeout"])
+        try:
+            return rt.call_service(self.clients[stage], request, timeout_sec=timeout)
+        except rt.ServiceTimeoutError as e:
+            raise GoalError(ErrorCode.TIMEOUT, f"stage '{stage}' timed out after {timeout:.1f} s "
+                            f"({self.names[stage]}): {e}") from e
+        except rt.ServiceUnavailableError as e:
+            raise GoalError(ErrorCode.SERVICE_UNAVAILABLE, f"stage '{stage}': {self.names[stage]} not available: {e}") from e
+        except rt.RuntimeCallError as e:
+            raise GoalError(ErrorCode.TIMEOUT, f"stage '{stage}' failed ({self.names[stage]}): {e}") from e
+
+    # ------------------------------------------------------------------------------ entry points
+    def on_service(self, req, res):
+        return self.run_goal(req, res, None)
+
+    def on_action(self, goal_handle):
+        res = LanguageGraspAction.Result()
+        t0 = time.monotonic()
+
+        def feedback(stage, detail):
+            fb = LanguageGraspAction.Feedback(stage=stage, elapsed=time.monotonic() - t0, detail=detail)
+            goal_handle.publish_feedback(fb)
+
+        def cancelled():
+            return bool(goal_handle.is_cancel_requested)
+
+        self.run_goal(goal_handle.request, res, feedback, cancelled)
+        if res.error_code == ErrorCode.CANCELLED:
+            goal_handle.canceled()
+        elif res.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return res
+
+    def run_goal(self, req, res, feedback=None, cancelled=None):
+        if not self._busy.acquire(blocking=False):
+            res.success, res.error_code = False, ErrorCode.BUSY
+            res.message = "busy: another language goal is running"
+            return res
+        instruction = str(req.instruction)
+        state = {"stage": "idle"}
+        try:
+            self._run(req, res, feedback, cancelled or (lambda: False), state)
+            res.success = res.error_code == ErrorCode.SUCCESS
+        except GoalError as e:
+            res.success, res.error_code, res.message = False, e.code, e.message
+        except Exception as e:  # noqa: BLE001 - never crash the node
+            self.get_logger().error(f"language goal failed in {state['stage']}: {e!r}")
+            res.success, res.error_code = False, ErrorCode.INTERNAL_ERROR
+            res.message = f"internal error in stage '{state['stage']}': {e!r}"
+        finally:
+            self._busy.release()
+        self.publish_status("done" if res.success else "error", instruction, res.error_code, res.message)
+        self.get_logger().info(f"'{instruction}': {'ok' if res.success else 'FAILED'} [{res.error_code}] {res.message}")
+        return res
+
+    # ------------------------------------------------------------------------------ pipeline
+    def _run(self, req, res, feedback, cancelled, state):
+        instruction = str(req.instruction).strip()
+        if not instruction:
+            raise GoalError(ErrorCode.INVALID_ARGUMENT, "instruction is empty")
+        mode = (req.mode or self.p["default_mode"]).strip().lower()
+        if mode not in MODES:
+            raise GoalError(ErrorCode.INVALID_ARGUMENT, f"mode '{req.mode}' is not one of {', '.join(MODES)}")
+        gamma = float(req.gamma)
+        if not np.isfinite(gamma):
+            raise GoalError(ErrorCode.INVALID_ARGUMENT, "gamma is not finite")
+        n = int(req.num_samples) or int(self.p["default_num_samples"])
+        if n > int(self.p["max_num_samples"]):
+            raise GoalError(ErrorCode.INVALID_ARGUMENT, f"num_samples {n} exceeds max_num_samples {self.p['max_num_samples']}")
+        seed = int(req.seed)
+        times = []
+
+        def stage(name, detail=""):
+            if cancelled():
+                raise GoalError(ErrorCode.CANCELLED, f"cancelled before stage '{name}'")
+            state["stage"] = name
+            self.publish_status(name, instruction, 0, detail)
+            if feedback:
+                feedback(name, detail)
+            return time.monotonic()
+
+        def done(name, t0):
+            times.append(StageTime(stage=name, seconds=time.monotonic() - t0))
+            res.stage_times = list(times)
+
+        # capture
+        t0 = stage("capture")
+        cap = self.call("capture", Capture.Request(max_age=float(self.p["capture_max_age"]),
+                                                   include_images=bool(self.p["include_images"])))
+        done("capture", t0)
+        if cap.error_code != ErrorCode.SUCCESS:
+            raise GoalError(cap.error_code, f"capture: {cap.message}")
+        snap = cap.snapshot
+        # reason
+        t0 = stage("reason", f"{len(snap.objects.objects)} objects")
+        rea = self.call("reason", ReasonKeyframes.Request(instruction=instruction, snapshot=snap, object_hint=""))
+        done("reason", t0)
+        res.reasoning = rea.reasoning
+        res.keyframes = list(rea.keyframes)
+        res.target = rea.target
+        if rea.error_code != ErrorCode.SUCCESS:
+            raise GoalError(rea.error_code, f"reason: {rea.message}")
+        target = rea.target
+        cloud = target.cloud
+        if cloud.width * cloud.height == 0:   # reasoner gave the id only: take the snapshot's object
+            match = [o for o in snap.objects.objects if o.id == target.id]
+            if match:
+                cloud = match[0].cloud
+                res.target = match[0]
+        self._publish_markers(res.keyframes, [], None, 0.0, res.target)
+        # sample
+        t0 = stage("sample", f"{n} samples, mode {mode}")
+        smp = self.call("sample", SampleGrasps.Request(object_cloud=cloud, keyframes=list(rea.keyframes), mode=mode,
+                                                       gamma=gamma, num_samples=n, seed=seed))
+        done("sample", t0)
+        if smp.error_code != ErrorCode.SUCCESS:
+            raise GoalError(smp.error_code, f"sample: {smp.message}")
+        grasps = list(smp.grasps.grasps)
+        res.candidates = smp.grasps
+        if not grasps:
+            raise GoalError(ErrorCode.NO_VALID_GRASP, "sample: the sampler returned no grasps")
+        # select
+        t0 = stage("select", f"{len(grasps)} candidates")
+        T = np.stack([convert.pose_to_matrix(c.pose.pose) for c in grasps])
+        W = np.array([c.width for c in grasps])
+        cfg = SelectionConfig(w_dkey=float(self.p["selection_w_dkey"]), w_approach=float(self.p["selection_w_approach"]),
+                              max_candidates=int(self.p["max_candidates"]))
+        sel = select_candidates(T, W, np.array([c.score for c in grasps]),
+                                np.array([c.keyframe_deviation for c in grasps]), float(snap.table_height), cfg)
+        self._publish_markers(res.keyframes, [(T[i], W[i]) for i in sel.order], None, 0.0, res.target)
+        if not sel.order:
+            done("select", t0)
+            raise GoalError(ErrorCode.NO_VALID_GRASP, f"select: no executable candidate ({sel.summary()})")
+        ranked = GraspArray(grasps=[grasps[i] for i in sel.order])
+        ranked.header = smp.grasps.header
+        ex_req = ExecuteGrasp.Request(candidates=ranked, scene_cloud=snap.scene_cloud,
+                                      table_height=float(snap.table_height), lift_height=float(self.p["lift_height"]),
+                                      plan_only=not bool(req.execute))
+        # the executor plans (IK + collisions) and, when asked, executes; its planning is 'select'
+        if req.execute:
+            ex_req.plan_only = True
+            plan = self.call("execute", ex_req)
+            done("select", t0)
+            if plan.error_code != ErrorCode.SUCCESS:
+                raise GoalError(plan.error_code, f"select: {plan.message}")
+            t0 = stage("execute", f"candidate {sel.order[plan.chosen_index]}")
+            ex_req.plan_only = False
+            ex_req.candidates = GraspArray(grasps=[ranked.grasps[plan.chosen_index]] +
+                                           [g for i, g in enumerate(ranked.grasps) if i != plan.chosen_index])
+            ex_req.candidates.header = ranked.header
+            ex = self.call("execute", ex_req)
+            done("execute", t0)
+        else:
+            ex = self.call("execute", ex_req)
+            done("select", t0)
+        if ex.chosen_index >= 0:
+            res.chosen = ex.chosen
+            Tc = convert.pose_to_matrix(ex.chosen.pose.pose)
+            self._publish_markers(res.keyframes, [(T[i], W[i]) for i in sel.order], Tc, ex.chosen.width, res.target)
+        if ex.error_code != ErrorCode.SUCCESS:
+            raise GoalError(ex.error_code, f"{'execute' if req.execute else 'select'}: {ex.message}")
+        res.error_code = ErrorCode.SUCCESS
+        part = ex.chosen.part or (res.keyframes[0].part if res.keyframes else "")
+        verb = "grasped and lifted" if req.execute else "planned"
+        res.message = (f"{verb} the {res.target.label or 'object'} (id {res.target.id})"
+                       f"{' by the ' + part if part else ''}: {ex.message}")
+
+    def _publish_markers(self, keyframes, grasps, chosen, width, target):
+        try:
+            kf = [(convert.point_to_array(k.position), k.part) for k in keyframes]
+            self.markers_pub.publish(build_markers(kf, grasps, chosen, width, target, self.p["base_frame"],
+                                                   self.get_clock().now().to_msg()))
+        except Exception as e:  # noqa: BLE001 - markers are for people; never fail a goal on them
+            self.get_logger().warning(f"markers not published: {e!r}")
+
+
+def main(args=None):
+    rt.init(args=args)
+    node = OrchestratorNode()
+    try:
+        rt.spin(node)
+    finally:
+        node.destroy_node()
+        rt.shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,63 @@
+"""Candidate selection (disco_core.selection) and marker geometry (disco_core.markers)."""
+import numpy as np
+
+from disco_core.markers import gripper_outline
+from disco_core.selection import SelectionConfig, select_candidates
+
+
+def pose(x, y, z, approach=(0, 0, -1.0)):
+    a = np.asarray(approach, float)
+    a /= np.linalg.norm(a)
+    yv = np.cross(a, [1.0, 0, 0]) if abs(a[0]) < 0.9 else np.cross(a, [0, 1.0, 0])
+    yv /= np.linalg.norm(yv)
+    T = np.eye(4)
+    T[:3, :3] = np.c_[np.cross(yv, a), yv, a]
+    T[:3, 3] = [x, y, z]
+    return T
+
+
+def test_filters_name_each_reason():
+    T = np.stack([pose(0.5, 0, 0.1), pose(0.5, 0, 0.1, (0, 0, 1)), pose(1.5, 0, 0.1), pose(0.5, 0, -0.05),
+                  pose(0.6, 0.1, 0.1), pose(0.5, 0, 0.1)])
+    T[4, 0, 3] = np.nan
+    W = np.array([0.04, 0.04, 0.04, 0.04, 0.04, 0.2])
+    sel = select_candidates(T, W, np.ones(6), np.zeros(6), 0.0)
+    assert sel.order == [0]
+    assert sel.rejected == {1: "approach from below", 2: "outside workspace", 3: "below table",
+                            4: "non-finite", 5: "width outside stroke"}
+    assert "5 " not in sel.summary() and "rejected" in sel.summary()
+
+
+def test_rank_prefers_score_then_keyframe_then_top_approach():
+    T = np.stack([pose(0.5, 0, 0.1), pose(0.55, 0, 0.1), pose(0.6, 0, 0.1, (1, 0, 0)), pose(0.45, 0, 0.1)])
+    sc = np.array([0.1, 0.9, 0.9, 0.9])
+    dk = np.array([0.0, 0.0, 0.0, 0.04])
+    sel = select_candidates(T, np.full(4, 0.04), sc, dk, 0.0)
+    assert sel.order[0] == 1          # best score, on the keyframe, from the top
+    assert sel.order.index(2) < sel.order.index(3)   # side approach costs less than 4 cm off the keyframe
+    # with no keyframe weight the deviating top grasp beats the side one
+    sel2 = select_candidates(T, np.full(4, 0.04), sc, dk, 0.0, SelectionConfig(w_dkey=0.0))
+    assert sel2.order.index(3) < sel2.order.index(2)
+
+
+def test_duplicates_merged_including_hand_symmetry_and_cap():
+    a = pose(0.5, 0, 0.1)
+    b = a.copy()
+    b[:3, :3] = a[:3, :3] @ np.diag([-1.0, -1.0, 1.0])   # same grasp turned 180 deg about approach
+    b[0, 3] += 0.003
+    c = pose(0.5, 0.05, 0.1)
+    sel = select_candidates(np.stack([a, b, c]), np.full(3, 0.04), np.array([1.0, 0.9, 0.8]), None, 0.0)
+    assert sel.order == [0, 2] and sel.rejected[1] == "duplicate"
+    many = np.stack([pose(0.3 + 0.02 * i, 0, 0.1) for i in range(30)])
+    sel = select_candidates(many, np.full(30, 0.04), np.linspace(1, 0, 30), None, 0.0, SelectionConfig(max_candidates=5))
+    assert sel.order == [0, 1, 2, 3, 4]
+
+
+def test_gripper_outline_fingers_at_width_along_closing_axis():
+    T = pose(0.5, 0.1, 0.2)
+    segs = gripper_outline(T, 0.06)
+    tips = segs[:2, 0]
+    assert np.isclose(np.linalg.norm(tips[0] - tips[1]), 0.06)
+    assert np.allclose((tips[1] - tips[0]) / 0.06, T[:3, 1])
+    # the palm is behind the TCP, against the approach direction
+    assert np.dot(segs[2].mean(0) - T[:3, 3], T[:3, 2]) < 0
