@@ -494,3 +494,39 @@ def _flatten(d: dict, ctx: str, prefix: str = "") -> dict[str, Any]:
             raise CellError(f"{ctx}: {name}: {v!r} is not a ROS 2 parameter value "
                             f"(bool, int, float, string or an array of one of them)")
     return out
+
+
+# ------------------------------------------------------------------------------------------------
+# ROS 2 launch (used by disco_ros/launch/*.launch.py; imports launch/launch_ros only when called)
+
+
+def launch_description(default_cell: str):
+    """``LaunchDescription`` with a ``cell`` argument and one ``Node`` per node of that cell.
+
+    ``ros2 launch disco_ros sim.launch.py [cell:=NAME_OR_PATH]``; the nodes are built when the
+    launch runs (``OpaqueFunction``) so the argument can pick the description.
+    """
+    from launch import LaunchDescription
+    from launch.actions import DeclareLaunchArgument, OpaqueFunction
+
+    return LaunchDescription([
+        DeclareLaunchArgument("cell", default_value=default_cell,
+                              description="cell description: a name under config/cells or a path"),
+        OpaqueFunction(function=_launch_nodes),
+    ])
+
+
+def _launch_nodes(context, *args, **kwargs):
+    from launch.actions import LogInfo, Shutdown
+    from launch_ros.actions import Node
+
+    cell = load_cell(context.launch_configurations["cell"])
+    actions = [LogInfo(msg=f"[disco] cell {cell.name!r} from {cell.path}: "
+                           f"{', '.join(n.name for n in cell.nodes)}")]
+    actions += [LogInfo(msg=f"[disco] warning: {w}") for w in cell.warnings]
+    for node in cell.nodes:
+        kw = launch_node_kwargs(node)
+        if node.required:
+            kw["on_exit"] = Shutdown(reason=f"required node {node.name} exited")
+        actions.append(Node(**kw))
+    return actions
