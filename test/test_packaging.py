@@ -1,0 +1,174 @@
+"""Packaging checks: the two ROS 2 package manifests, setup.py's entry points and data files, and
+the import rule of disco_core (no rclpy, zenoh or disco_ros anywhere in it)."""
+from __future__ import annotations
+
+import ast
+import glob
+import os
+from pathlib import Path
+
+import pytest
+from catkin_pkg.package import parse_package
+
+from disco_ros.cell import load_cell
+
+ROOT = Path(__file__).resolve().parents[1]
+FORBIDDEN_IN_CORE = ("rclpy", "zenoh", "disco_ros")
+
+
+def _setup_ast() -> ast.Module:
+    return ast.parse((ROOT / "setup.py").read_text())
+
+
+def _setup_call(tree: ast.Module) -> ast.Call:
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "setup":
+            return node
+    raise AssertionError("setup.py has no setup(...) call")
+
+
+def _eval(node: ast.AST, env: dict):
+    """Evaluate a setup.py expression over literals, names bound at module level and calls to the
+    module's `share(...)` helper (glob) - enough for data_files and entry_points."""
+    code = compile(ast.Expression(node), "setup.py", "eval")
+    return eval(code, {"__builtins__": {}}, env)  # noqa: S307 - our own setup.py
+
+
+def _module_env(tree: ast.Module) -> dict:
+    """Module-level constants of setup.py (PACKAGE, NODES, ...) and its share() helper."""
+    env: dict = {"glob": glob.glob, "sorted": sorted}
+    cwd = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        for stmt in tree.body:
+            if isinstance(stmt, ast.Assign) and len(stmt.targets) == 1 and \
+                    isinstance(stmt.targets[0], ast.Name):
+                try:
+                    env[stmt.targets[0].id] = _eval(stmt.value, env)
+                except Exception:  # noqa: BLE001 - not a constant we need
+                    pass
+        env["share"] = lambda pattern: sorted(
+            p for p in glob.glob(pattern, recursive=True) if not p.endswith("/"))
+    finally:
+        os.chdir(cwd)
+    return env
+
+
+def _setup_kwargs() -> dict:
+    tree = _setup_ast()
+    env = _module_env(tree)
+    cwd = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        return {kw.arg: _eval(kw.value, env) for kw in _setup_call(tree).keywords
+                if kw.arg in ("name", "entry_points", "data_files")}
+    finally:
+        os.chdir(cwd)
+
+
+@pytest.mark.parametrize("path, build_type", [("package.xml", "ament_python"),
+                                               ("disco_msgs/package.xml", "ament_cmake")])
+def test_package_xml_parses_as_format_3(path, build_type):
+    pkg = parse_package(str(ROOT / path))  # raises InvalidPackage on schema errors
+    pkg.validate()
+    assert pkg.package_format == 3
+    assert pkg.get_build_type() == build_type
+    assert pkg.maintainers and pkg.licenses and pkg.version
+
+
+def test_manifests_declare_what_the_code_needs():
+    ros = parse_package(str(ROOT / "package.xml"))
+    exec_deps = {d.name for d in ros.exec_depends}
+    # the interfaces package, the client library, launch, and the Zenoh RMW for interop
+    for dep in ("disco_msgs", "rclpy", "launch", "launch_ros", "rmw_zenoh_cpp", "python3-yaml"):
+        assert dep in exec_deps, f"package.xml: missing <exec_depend>{dep}</exec_depend>"
+    assert ros.name == "disco_ros"
+    msgs = parse_package(str(ROOT / "disco_msgs" / "package.xml"))
+    assert msgs.name == "disco_msgs"
+    assert "rosidl_default_generators" in {d.name for d in msgs.buildtool_depends}
+    assert "rosidl_interface_packages" in {g.name for g in msgs.member_of_groups}
+    cmake = (ROOT / "disco_msgs" / "CMakeLists.txt").read_text()
+    assert "rosidl_generate_interfaces" in cmake and "project(disco_msgs)" in cmake
+
+
+def test_resource_marker_matches_the_package_name():
+    assert (ROOT / "resource" / "disco_ros").is_file()
+    kw = _setup_kwargs()
+    assert kw["name"] == "disco_ros"
+    assert ("share/ament_index/resource_index/packages", ["resource/disco_ros"]) in kw["data_files"]
+
+
+def test_setup_declares_an_entry_point_per_node_of_every_cell():
+    scripts = _setup_kwargs()["entry_points"]["console_scripts"]
+    declared = {}
+    for line in scripts:
+        name, _, target = (s.strip() for s in line.partition("="))
+        declared[name] = target
+    assert declared.get("disco") == "disco_ros.cli:main"
+    for cell in ("sim", "real"):
+        for node in load_cell(cell, check_files=False).nodes:
+            assert node.executable in declared, (
+                f"config/cells/{cell}.yaml node {node.name!r}: setup.py declares no console "
+                f"entry point {node.executable!r} (ros2 run disco_ros {node.executable} would fail)")
+            module, _, func = declared[node.executable].partition(":")
+            rel = Path(*module.split("."))
+            assert (ROOT / f"{rel}.py").is_file() or (ROOT / rel / "__init__.py").is_file(), (
+                f"entry point {node.executable} -> {declared[node.executable]}: no module {module}")
+
+
+def test_data_files_install_launch_and_config_into_share():
+    data = dict(_setup_kwargs()["data_files"])
+    launch = data.get("share/disco_ros/launch", [])
+    for f in ("disco_ros/launch/sim.launch.py", "disco_ros/launch/cell.launch.py"):
+        assert f in launch, f"setup.py data_files: {f} is not installed into share/disco_ros/launch"
+    cells = data.get("share/disco_ros/config/cells", [])
+    for f in ("config/cells/sim.yaml", "config/cells/real.yaml"):
+        assert f in cells, f"setup.py data_files: {f} is not installed into share/disco_ros/config/cells"
+    # every params file a cell names is installed where the installed cell will look for it
+    # (base_dir ../.. of share/disco_ros/config/cells -> share/disco_ros)
+    installed = {f"{dst}/{Path(f).name}" for dst, files in data.items() for f in files}
+    for cell in ("sim", "real"):
+        for node in load_cell(cell, check_files=False).nodes:
+            for p in node.params:
+                rel = p.relative_to(ROOT)
+                if p.is_file():
+                    assert f"share/disco_ros/{rel}" in installed, f"{rel} is not installed"
+    assert ("share/disco_ros", ["package.xml"]) in _setup_kwargs()["data_files"]
+
+
+def _imports(path: Path) -> list[tuple[int, str]]:
+    tree = ast.parse(path.read_text(), filename=str(path))
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            found.append((node.lineno, node.module))
+        elif isinstance(node, ast.Call):  # importlib.import_module("x") / __import__("x")
+            fn = node.func
+            name = getattr(fn, "attr", None) or getattr(fn, "id", None)
+            if name in ("import_module", "__import__") and node.args and \
+                    isinstance(node.args[0], ast.Constant) and isinstance(node.args[0].value, str):
+                found.append((node.lineno, node.args[0].value))
+    return found
+
+
+def test_disco_core_imports_nothing_of_rclpy_zenoh_or_disco_ros():
+    files = sorted((ROOT / "disco_core").rglob("*.py"))
+    assert files, "disco_core has no Python files"
+    bad = []
+    for f in files:
+        for lineno, mod in _imports(f):
+            if mod.split(".")[0] in FORBIDDEN_IN_CORE:
+                bad.append(f"{f.relative_to(ROOT)}:{lineno}: import {mod}")
+    assert not bad, "disco_core must not import rclpy/zenoh/disco_ros:\n" + "\n".join(bad)
+
+
+def test_the_import_check_catches_each_form(tmp_path):
+    """The checker itself: plain, from, dotted and importlib imports are all seen."""
+    f = tmp_path / "x.py"
+    f.write_text("import os, zenoh\nfrom disco_ros.runtime import Node\nimport rclpy.node\n"
+                 "def f():\n    import importlib\n    importlib.import_module('zenoh.ext')\n"
+                 "from . import sibling\n")
+    mods = [m.split(".")[0] for _, m in _imports(f)]
+    assert [m for m in mods if m in FORBIDDEN_IN_CORE] == ["zenoh", "disco_ros", "rclpy", "zenoh"]
