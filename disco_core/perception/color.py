@@ -57,12 +57,15 @@ def color_name(rgb: np.ndarray) -> tuple[str, float]:
     if rgb.size == 0:
         return "", 0.0
     names = name_pixel_colors(rgb)
-    uniq, counts = np.unique(names.astype(str), return_counts=True)
-    frac = dict(zip(uniq, counts / counts.sum()))
-    chrom = {k: f for k, f in frac.items() if k not in ("white", "black", "gray")}
-    if chrom:
-        best = max(chrom, key=chrom.get)
-        if chrom[best] >= 0.2:
-            return best, float(chrom[best])
-    best = max(frac, key=frac.get)
-    return best, float(frac[best])
+    chromatic = ~np.isin(names.astype(str), ("white", "black", "gray"))
+    if chromatic.mean() >= 0.2:
+        uniq, counts = np.unique(names[chromatic].astype(str), return_counts=True)
+        best = int(np.argmax(counts))
+        return str(uniq[best]), float(counts[best] / len(names))
+    # achromatic: shading spreads a white object's value over 0.3..0.9, so judge the lit side
+    v = rgb.max(axis=1)
+    if np.median(v) < 0.2:
+        return "black", float(np.mean(v < 0.25))
+    if np.percentile(v, 90) >= 0.7:
+        return "white", float(np.mean(v >= 0.3))
+    return "gray", float(np.mean(~chromatic))

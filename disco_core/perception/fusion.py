@@ -23,7 +23,8 @@ class SceneParams:
     outlier_std: float = 2.5
     plane_distance: float = 0.006
     plane_iterations: int = 300
-    table_clearance: float = 0.008   # points closer than this to the table plane belong to it
+    table_clearance: float = 0.006   # points closer than this to the table plane belong to it
+    min_object_height: float = 0.012  # clusters whose top is lower than this are depth noise on the table
     cluster_eps: float = 0.012
     cluster_min_points: int = 8
     min_object_points: int = 40
@@ -131,8 +132,11 @@ def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | 
     labels = np.asarray(opc.cluster_dbscan(P.cluster_eps, P.cluster_min_points, print_progress=False))
     ids = [l for l in np.unique(labels) if l >= 0]
     ids.sort(key=lambda l: -np.sum(labels == l))
+    obj_h = height[above]
     for k, l in enumerate(i for i in ids if np.sum(labels == i) >= P.min_object_points):
         m = labels == l
+        if np.percentile(obj_h[m], 98) < P.min_object_height:
+            continue
         res.objects.append(describe_object(k, obj_pts[m], obj_cols[m]))
     # stable ids: left-to-right along base y then x, so ids do not depend on DBSCAN order
     res.objects.sort(key=lambda o: (round(-o.centroid[1], 3), o.centroid[0]))

@@ -140,6 +140,7 @@ class ParsedInstruction:
     negated_colors: list = field(default_factory=list)
     side: str | None = None            # left | right | front | back (front view)
     side_is_part: bool = False         # "on the left side" (part) vs "the left mug" (object selection)
+    side_selected_object: bool = False  # set by the reasoner when the side word chose among objects
     intent: str = "grasp"
     intent_source: str = "default"     # "rule" | "embedding" | "default"
     intent_score: float = 0.0

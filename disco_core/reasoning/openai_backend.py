@@ -1,0 +1,396 @@
+"""The `openai` reasoner backend: any OpenAI-compatible chat-completions endpoint.
+
+The request follows the paper's keyframe prompt (appendix "Prompts for Keypoints Generation"): its
+system prompt (frame convention: in the front view bottom-left 0, top-right 1, x right, y up, z out)
+and its three action prompts (1. key steps; 2. build the coordinate; 3. mark the key point in the
+views and write its (x, y, z)), with the front, left and top view crops as base64 PNG image parts.
+
+Structured output: ``response_format`` json_schema first; if the server rejects it (HTTP 400/422),
+json_object mode; then plain text, parsed for JSON, Molmo ``<point x= y=>`` tags or "(x=.., y=..)".
+Coordinates are converted from the model family's convention (0-1 bottom-left as the paper asks,
+0-100 Molmo, 0-1000 Qwen3-VL, absolute pixels of the sent image Qwen2.5-VL; the last three with a
+top-left origin) to the views' normalised coordinates, then to the base frame through the calibrated
+views (mark + aligned depth, or triangulation of two or more marks, or the paper's normalised
+(x, y, z)). Every answer is validated before it becomes a keyframe: finite, in range, inside the
+workspace, consistent across views, on or near the chosen object. Timeouts, connection errors,
+HTTP 429 and 5xx are retried a bounded number of times with exponential backoff; a text-only model's
+"image input not supported" is reported at once (retrying cannot help). The raw reply is logged.
+"""
+from __future__ import annotations
+
+import base64
+import json
+import logging
+import os
+import re
+import socket
+import time
+import urllib.error
+import urllib.request
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..perception.views import PaperFrame, triangulate
+from .types import (INVALID_KEYFRAME, NO_SUCH_OBJECT, REASONER_BACKEND_FAILURE, SUCCESS, TIMEOUT,
+                    KeyframeOut, ReasonError, ReasonResult, SceneInput)
+
+log = logging.getLogger("disco.reasoner.openai")
+
+SYSTEM_PROMPT = (
+    "You need to finish a robot manipulation task using a gripper hand. "
+    "I will give you a [task description] and [multi-view images] to finish the task. "
+    "The [task description] includes the main target and conditions, and you should consider both "
+    "requirements. Please build a coordinate in the [multi-view images], in the front view, the bottom "
+    "left is 0, and the upper right is 1. The x-axis points to the right, the y-axis points up, and the "
+    "z-axis points outside. The coordinate from the other view will change according to the front view."
+)
+ACTION_PROMPTS = (
+    "1. According to [task description], and content in the [multi-view images], write the [key steps] "
+    "to finish the task.",
+    "2. Read the [task description] and [multi-view images], and build the coordinate.",
+    "3. According to the [key steps], find the corresponding [key point] in the images. Mark the point "
+    "in the front view and write the position (x,y,z).",
+)
+ANSWER_FORMAT = (
+    "Answer with one JSON object: {\"key_steps\": [str], \"target_object\": str, \"keypoints\": "
+    "[{\"step\": str, \"part\": str, \"front\": {\"x\": num, \"y\": num}, \"left\": {\"x\": num, \"y\": num}, "
+    "\"top\": {\"x\": num, \"y\": num}, \"position\": {\"x\": num, \"y\": num, \"z\": num}}]}. "
+    "In each view, x and y are that image's horizontal and vertical coordinates in the convention above; "
+    "position is (x, y, z) in the front-view frame."
+)
+
+_XY = {"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}},
+       "required": ["x", "y"], "additionalProperties": False}
+RESPONSE_SCHEMA = {
+    "type": "object",
+    "properties": {
+        "key_steps": {"type": "array", "items": {"type": "string"}},
+        "target_object": {"type": "string"},
+        "keypoints": {"type": "array", "minItems": 1, "items": {
+            "type": "object",
+            "properties": {"step": {"type": "string"}, "part": {"type": "string"},
+                           "front": _XY, "left": _XY, "top": _XY,
+                           "position": {"type": "object",
+                                        "properties": {"x": {"type": "number"}, "y": {"type": "number"},
+                                                       "z": {"type": "number"}},
+                                        "required": ["x", "y", "z"], "additionalProperties": False}},
+            "required": ["step", "part", "front", "left", "top", "position"], "additionalProperties": False}},
+    },
+    "required": ["key_steps", "target_object", "keypoints"],
+    "additionalProperties": False,
+}
+
+# convention name -> (scale, origin). origin "bottom-left" is the paper's; the others are the
+# native pointing formats of open models (top-left, y down).
+CONVENTIONS = {
+    "unit": (1.0, "bottom-left"),
+    "percent": (100.0, "top-left"),
+    "permille": (1000.0, "top-left"),
+    "pixels": (None, "top-left"),
+}
+FAMILY_CONVENTIONS = (  # model-name pattern -> convention, for coord_convention="auto"
+    (r"molmo", "percent"),
+    (r"qwen3[-_.]?vl", "permille"),
+    (r"qwen2(\.5)?[-_.]?vl", "pixels"),
+    (r"robopoint", "unit"),
+)
+
+
+def convention_for(model: str, setting: str = "auto") -> str:
+    if setting != "auto":
+        if setting not in CONVENTIONS:
+            raise ValueError(f"coord_convention: unknown {setting!r}; expected auto or one of {list(CONVENTIONS)}")
+        return setting
+    for pat, conv in FAMILY_CONVENTIONS:
+        if re.search(pat, model.lower()):
+            return conv
+    return "unit"
+
+
+@dataclass
+class OpenAIConfig:
+    base_url: str = "http://127.0.0.1:8000/v1"
+    model: str = "gpt-4o"
+    api_key: str = ""
+    api_key_env: str = "OPENAI_API_KEY"
+    timeout: float = 60.0
+    max_retries: int = 2
+    backoff: float = 0.5
+    coord_convention: str = "auto"
+    structured: str = "json_schema"      # first mode tried: json_schema | json_object | text
+    temperature: float = 0.0
+    max_tokens: int = 1200
+    near_object_tol: float = 0.06        # m: keyframe to the nearest point of the target object
+    view_consistency_tol: float = 0.08   # m: spread allowed between per-view 3D estimates
+    workspace_margin: float = 0.05
+
+
+class _HTTPError(Exception):
+    def __init__(self, status: int, body: str):
+        super().__init__(f"HTTP {status}: {body[:300]}")
+        self.status = status
+        self.body = body
+
+
+def encode_png(rgb: np.ndarray) -> str:
+    """(H, W, 3) uint8 -> base64 PNG (data URL body)."""
+    import cv2
+
+    ok, buf = cv2.imencode(".png", cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise ValueError("could not encode image as PNG")
+    return base64.b64encode(buf.tobytes()).decode("ascii")
+
+
+class OpenAIReasoner:
+    name = "openai"
+
+    def __init__(self, config: OpenAIConfig | None = None, sleep=time.sleep):
+        self.cfg = config or OpenAIConfig()
+        self.convention = convention_for(self.cfg.model, self.cfg.coord_convention)
+        self._sleep = sleep
+        self.last_request: dict | None = None
+
+    # ------------------------------------------------------------------ request building
+    def build_messages(self, instruction: str, scene: SceneInput) -> tuple[list, dict]:
+        content = [{"type": "text", "text": f'[task description] is: "{instruction}"'},
+                   {"type": "text", "text": '[multi-view images] are: "front view", "left view" and "top view".'}]
+        sizes = {}
+        for name in ("front", "left", "top"):
+            v = scene.views.get(name)
+            if v is None or v.rgb is None:
+                continue
+            crop = v.crop()
+            sizes[name] = (crop.shape[1], crop.shape[0])
+            content.append({"type": "text", "text": f"{name} view:"})
+            content.append({"type": "image_url",
+                            "image_url": {"url": "data:image/png;base64," + encode_png(crop)}})
+        if not sizes:
+            raise ReasonError(REASONER_BACKEND_FAILURE, "snapshot.views: no view images to send to the VLM")
+        names = ", ".join(f"{o.color} {o.label}".strip() for o in scene.objects if o.label or o.color)
+        if names:
+            content.append({"type": "text", "text": f"Objects segmented on the table: {names}."})
+        content.append({"type": "text", "text": "\n".join(ACTION_PROMPTS) + "\n" + ANSWER_FORMAT})
+        msgs = [{"role": "system", "content": SYSTEM_PROMPT}, {"role": "user", "content": content}]
+        return msgs, sizes
+
+    def _api_key(self) -> str:
+        return self.cfg.api_key or os.environ.get(self.cfg.api_key_env, "")
+
+    def _post(self, body: dict) -> dict:
+        url = self.cfg.base_url.rstrip("/") + "/chat/completions"
+        data = json.dumps(body).encode()
+        headers = {"Content-Type": "application/json"}
+        key = self._api_key()
+        if key:
+            headers["Authorization"] = f"Bearer {key}"
+        req = urllib.request.Request(url, data=data, headers=headers, method="POST")
+        try:
+            with urllib.request.urlopen(req, timeout=self.cfg.timeout) as r:
+                return json.loads(r.read().decode("utf-8", "replace"))
+        except urllib.error.HTTPError as e:
+            raise _HTTPError(e.code, e.read().decode("utf-8", "replace")) from None
+
+    def _call(self, messages: list, mode: str) -> str:
+        """One logical call with bounded retries. Returns the reply text."""
+        body = {"model": self.cfg.model, "messages": messages, "temperature": self.cfg.temperature,
+                "max_tokens": self.cfg.max_tokens}
+        if mode == "json_schema":
+            body["response_format"] = {"type": "json_schema", "json_schema": {
+                "name": "disco_keyframes", "schema": RESPONSE_SCHEMA, "strict": True}}
+        elif mode == "json_object":
+            body["response_format"] = {"type": "json_object"}
+        self.last_request = body
+        last = None
+        for attempt in range(self.cfg.max_retries + 1):
+            try:
+                resp = self._post(body)
+                try:
+                    return resp["choices"][0]["message"]["content"] or ""
+                except (KeyError, IndexError, TypeError):
+                    raise ReasonError(REASONER_BACKEND_FAILURE,
+                                      f"reply has no choices[0].message.content: {str(resp)[:200]}") from None
+            except _HTTPError as e:
+                low = e.body.lower()
+                if e.status in (400, 422) and mode != "text" and ("response_format" in low or "json" in low
+                                                                  or "schema" in low):
+                    raise  # the caller falls back to the next structured-output mode
+                if "image" in low and ("support" in low or "vision" in low or "multimodal" in low):
+                    raise ReasonError(REASONER_BACKEND_FAILURE,
+                                      f"model {self.cfg.model!r} does not accept image input (HTTP {e.status}: "
+                                      f"{e.body[:160]})") from None
+                if e.status == 429 or e.status >= 500:
+                    last = e
+                else:
+                    raise ReasonError(REASONER_BACKEND_FAILURE, f"VLM endpoint answered {e}") from None
+            except (socket.timeout, TimeoutError) as e:
+                last = e
+            except urllib.error.URLError as e:
+                if isinstance(e.reason, (socket.timeout, TimeoutError)):
+                    last = TimeoutError(str(e.reason))
+                else:
+                    last = e
+            if attempt < self.cfg.max_retries:
+                delay = self.cfg.backoff * (2 ** attempt)
+                log.warning("VLM call failed (%s); retry %d/%d in %.2fs", last, attempt + 1, self.cfg.max_retries, delay)
+                self._sleep(delay)
+        if isinstance(last, (socket.timeout, TimeoutError)):
+            raise ReasonError(TIMEOUT, f"VLM endpoint {self.cfg.base_url} timed out after {self.cfg.timeout:.1f}s "
+                              f"({self.cfg.max_retries + 1} tries)")
+        raise ReasonError(REASONER_BACKEND_FAILURE,
+                          f"VLM endpoint {self.cfg.base_url} failed after {self.cfg.max_retries + 1} tries: {last}")
+
+    # ------------------------------------------------------------------ reply parsing
+    @staticmethod
+    def parse_reply(text: str) -> dict:
+        """Reply text -> dict with 'keypoints' (list of dicts), 'key_steps', 'target_object'.
+
+        Tries strict JSON, then the first {...} block (code fences allowed), then Molmo point tags
+        and "(x=.., y=.., z=..)" text. Raises ReasonError(REASONER_BACKEND_FAILURE) if nothing parses.
+        """
+        t = text.strip()
+        cands = [t]
+        m = re.search(r"```(?:json)?\s*(\{.*?\})\s*```", t, re.S)
+        if m:
+            cands.append(m.group(1))
+        i, j = t.find("{"), t.rfind("}")
+        if 0 <= i < j:
+            cands.append(t[i:j + 1])
+        for c in cands:
+            try:
+                d = json.loads(c)
+            except (json.JSONDecodeError, ValueError):
+                continue
+            if isinstance(d, dict) and isinstance(d.get("keypoints"), list) and d["keypoints"]:
+                return d
+        pts = re.findall(r"<point[^>]*?x\s*=\s*\"?([-\d.]+)\"?[^>]*?y\s*=\s*\"?([-\d.]+)\"?", t)
+        if pts:
+            x, y = map(float, pts[0])
+            return {"key_steps": [t[:400]], "target_object": "",
+                    "keypoints": [{"step": "", "part": "", "front": {"x": x, "y": y}}]}
+        m3 = re.search(r"\(\s*x\s*=\s*([-\d.]+)\s*,\s*y\s*=\s*([-\d.]+)\s*(?:,\s*z\s*=\s*([-\d.]+))?\s*\)", t)
+        if m3:
+            kp = {"step": "", "part": "", "front": {"x": float(m3.group(1)), "y": float(m3.group(2))}}
+            if m3.group(3):
+                kp["position"] = {"x": float(m3.group(1)), "y": float(m3.group(2)), "z": float(m3.group(3))}
+            return {"key_steps": [t[:400]], "target_object": "", "keypoints": [kp]}
+        raise ReasonError(REASONER_BACKEND_FAILURE, f"could not parse a key point from the reply: {t[:200]!r}")
+
+    def to_unit(self, xy, size) -> np.ndarray:
+        """Model-convention (x, y) in one view -> the view's normalised (u, v), bottom-left origin."""
+        x, y = float(xy["x"]), float(xy["y"])
+        scale, origin = CONVENTIONS[self.convention]
+        if scale is None:
+            u, v = x / size[0], y / size[1]
+        else:
+            u, v = x / scale, y / scale
+        if origin == "top-left":
+            v = 1.0 - v
+        return np.array([u, v])
+
+    # ------------------------------------------------------------------ main entry
+    def reason(self, instruction: str, scene: SceneInput, object_hint: str = "") -> ReasonResult:
+        try:
+            return self._reason(instruction, scene, object_hint)
+        except ReasonError as e:
+            return ReasonResult(e.code, e.message, backend=self.name)
+
+    def _reason(self, instruction, scene, object_hint) -> ReasonResult:
+        msgs, sizes = self.build_messages(instruction, scene)
+        modes = {"json_schema": ["json_schema", "json_object", "text"], "json_object": ["json_object", "text"],
+                 "text": ["text"]}[self.cfg.structured]
+        text = None
+        for mode in modes:
+            try:
+                text = self._call(msgs, mode)
+                break
+            except _HTTPError as e:
+                log.warning("endpoint rejected response_format %s (%s); falling back", mode, e)
+        if text is None:
+            raise ReasonError(REASONER_BACKEND_FAILURE, "endpoint rejected every structured-output mode")
+        log.info("VLM raw reply (%s): %s", self.cfg.model, text)
+        reply = self.parse_reply(text)
+        kfs, target = self.validate(reply, scene, sizes)
+        steps = reply.get("key_steps") or []
+        reasoning = "\n".join(f"{i + 1}. {s}" for i, s in enumerate(steps)) if isinstance(steps, list) else str(steps)
+        return ReasonResult(SUCCESS, f"{len(kfs)} keyframe(s) from {self.cfg.model}", target, kfs, reasoning,
+                            0.6, self.name, text, kfs[0].part)
+
+    def validate(self, reply: dict, scene: SceneInput, sizes: dict):
+        views = scene.views
+        front = views.get("front")
+        frame = PaperFrame.from_front_view(front, scene.box_min, scene.box_max) if front is not None else None
+        lo = np.asarray(scene.box_min) - self.cfg.workspace_margin
+        hi = np.asarray(scene.box_max) + self.cfg.workspace_margin
+        kfs = []
+        target = None
+        for k, kp in enumerate(reply["keypoints"]):
+            if not isinstance(kp, dict):
+                raise ReasonError(INVALID_KEYFRAME, f"keypoints[{k}] is not an object")
+            marks = {}
+            for name in ("front", "left", "top"):
+                xy = kp.get(name)
+                if not isinstance(xy, dict) or name not in views or name not in sizes:
+                    continue
+                try:
+                    uv = self.to_unit(xy, sizes[name])
+                except (KeyError, TypeError, ValueError):
+                    raise ReasonError(INVALID_KEYFRAME, f"keypoints[{k}].{name}: x/y are not numbers: {xy}") from None
+                if not np.all(np.isfinite(uv)) or np.any(uv < -0.02) or np.any(uv > 1.02):
+                    raise ReasonError(INVALID_KEYFRAME, f"keypoints[{k}].{name}: ({xy.get('x')}, {xy.get('y')}) is "
+                                      f"outside the image in the {self.convention} convention")
+                marks[name] = np.clip(uv, 0, 1)
+            estimates = []
+            if "front" in marks:
+                try:
+                    estimates.append(("front+depth", views["front"].norm_to_point(marks["front"])))
+                except ValueError:
+                    pass
+            if len(marks) >= 2:
+                names = list(marks)
+                p, rms = triangulate([views[n] for n in names], [marks[n] for n in names])
+                if rms < 0.05:
+                    estimates.append(("triangulated", p))
+            pos = kp.get("position")
+            if isinstance(pos, dict) and frame is not None:
+                try:
+                    q = np.array([float(pos["x"]), float(pos["y"]), float(pos["z"])])
+                except (KeyError, TypeError, ValueError):
+                    raise ReasonError(INVALID_KEYFRAME, f"keypoints[{k}].position is not (x, y, z) numbers") from None
+                if self.convention in ("percent", "permille"):
+                    q = q / CONVENTIONS[self.convention][0]
+                if not np.all(np.isfinite(q)) or np.any(q < -0.02) or np.any(q > 1.02):
+                    raise ReasonError(INVALID_KEYFRAME, f"keypoints[{k}].position {q.tolist()} is outside 0..1")
+                estimates.append(("paper-frame", frame.from_norm(np.clip(q, 0, 1))))
+            if not estimates:
+                raise ReasonError(INVALID_KEYFRAME, f"keypoints[{k}]: no usable mark (need a front mark with depth, "
+                                  "two views, or a position)")
+            P = np.array([e[1] for e in estimates])
+            if not np.all(np.isfinite(P)):
+                raise ReasonError(INVALID_KEYFRAME, f"keypoints[{k}]: non-finite 3D estimate")
+            point = P[0]
+            spread = max(np.linalg.norm(P[:2] - point, axis=1)) if len(P) > 1 else 0.0
+            if len(P) > 1 and estimates[1][0] == "triangulated" and spread > self.cfg.view_consistency_tol:
+                raise ReasonError(INVALID_KEYFRAME, f"keypoints[{k}]: views disagree by {spread:.3f} m "
+                                  f"({', '.join(e[0] for e in estimates)})")
+            if np.any(point < lo) or np.any(point > hi):
+                raise ReasonError(INVALID_KEYFRAME, f"keypoints[{k}]: {np.round(point, 3).tolist()} is outside the "
+                                  "workspace box")
+            if scene.objects:
+                d = [float(np.min(np.linalg.norm(o.points - point, axis=1))) for o in scene.objects]
+                near = int(np.argmin(d))
+                if d[near] > self.cfg.near_object_tol:
+                    raise ReasonError(INVALID_KEYFRAME, f"keypoints[{k}]: {np.round(point, 3).tolist()} is "
+                                      f"{d[near]:.3f} m from the nearest object")
+                if target is None:
+                    target = scene.objects[near]
+            kfs.append(KeyframeOut(point, (True, True, True), str(kp.get("part", "")), str(kp.get("step", ""))))
+        name = str(reply.get("target_object", "")).lower()
+        if target is not None and name:
+            words = set(re.findall(r"[a-z]+", name))
+            named = [o for o in scene.objects if o.label and o.label in words]
+            if named and target not in named:
+                raise ReasonError(NO_SUCH_OBJECT, f"the reply names {name!r} but its key point lies on "
+                                  f"{target.describe()}")
+        return kfs, target

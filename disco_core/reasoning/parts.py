@@ -1,0 +1,185 @@
+"""Part localisation from an object's cloud geometry (never from simulator ground truth).
+
+Upright objects (mug, bottle, can, box): a robust circle fit of the upper band gives the vertical
+axis and radius; the mug handle is the cluster of mid-height points outside that circle (a
+protrusion); the bottle's cap and neck come from the radius profile along the axis (top band,
+narrow band). Lying tools (hammer, fork): the principal axis of the footprint and the width
+profile along it; the head is the wide end (a hammer's T head; a fork's tines), confirmed for the
+arched fork by the apex (the neck is the highest point and lies nearer the head end).
+
+Every locator returns a ``PartEstimate`` with the 3D key point and the evidence it came from.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .geometry import fit_circle, principal_axis_xy
+
+
+@dataclass
+class PartEstimate:
+    part: str
+    point: np.ndarray          # (3,) base frame
+    evidence: str
+    confidence: float = 0.8
+
+
+@dataclass
+class ObjectGeometry:
+    family: str
+    kind: str                  # "upright" | "lying"
+    parts: dict = field(default_factory=dict)   # part -> PartEstimate (defaults, no side)
+    center_xy: np.ndarray | None = None
+    radius: float = 0.0
+    height: float = 0.0
+    table_z: float = 0.0
+    axis: np.ndarray | None = None              # lying: unit xy axis pointing from handle to head
+    handle_dir: np.ndarray | None = None        # mug: unit xy direction of the handle
+    notes: list = field(default_factory=list)
+
+
+def _unit(v):
+    n = np.linalg.norm(v)
+    return v / n if n > 1e-9 else v
+
+
+def analyse(points: np.ndarray, family: str, table_z: float = 0.0, robot_xy=(0.0, 0.0)) -> ObjectGeometry:
+    """Locate every part of ``family`` on the cloud. points (N, 3) base frame."""
+    p = np.asarray(points, float)
+    if len(p) < 20:
+        raise ValueError(f"object cloud has only {len(p)} points")
+    if family in ("hammer", "fork"):
+        return _lying(p, family, table_z)
+    return _upright(p, family, table_z, np.asarray(robot_xy, float))
+
+
+def side_point(geo: ObjectGeometry, direction_xy: np.ndarray, z: float | None = None) -> np.ndarray:
+    """Surface point of an upright object's wall in a horizontal direction, at height z."""
+    d = _unit(np.asarray(direction_xy, float)[:2])
+    zz = geo.table_z + 0.5 * geo.height if z is None else z
+    xy = geo.center_xy + geo.radius * d
+    return np.array([xy[0], xy[1], zz])
+
+
+def _upright(p, family, table_z, robot_xy) -> ObjectGeometry:
+    z = p[:, 2] - table_z
+    top = float(np.percentile(z, 99))
+    band = p[z > top - 0.012]
+    if len(band) < 8:
+        band = p[z > top - 0.03]
+    c, r, rms = fit_circle(band[:, :2])
+    # the upper band of a bottle is the cap: fit the body radius on the body band instead
+    body_band = p[(z > 0.2 * top) & (z < 0.55 * top)]
+    cb, rb, _ = fit_circle(body_band[:, :2]) if len(body_band) > 10 else (c, r, rms)
+    geo = ObjectGeometry(family, "upright", center_xy=c, radius=r, height=top, table_z=table_z)
+    to_robot = _unit(robot_xy - c)
+    if family == "bottle":
+        geo.center_xy, geo.radius = cb, rb
+        c, r = cb, rb
+        rad = np.linalg.norm(p[:, :2] - c, axis=1)
+        # radius profile along z: the neck is where the wall comes in (< 75 % of the body radius)
+        zs = np.linspace(0.3 * top, top, 40)
+        prof = np.array([np.percentile(rad[np.abs(z - zz) < 0.006], 90) if np.sum(np.abs(z - zz) < 0.006) > 3
+                         else np.nan for zz in zs])
+        narrow = zs[np.nan_to_num(prof, nan=r) < 0.75 * r]
+        neck_lo = float(narrow.min()) if len(narrow) else 0.7 * top
+        cap_h = min(0.022, 0.3 * (top - neck_lo))
+        geo.parts["cap"] = PartEstimate("cap", np.array([c[0], c[1], table_z + top - 0.5 * cap_h]),
+                                        "axis of the top band", 0.85)
+        neck_z = 0.5 * (neck_lo + top - cap_h)
+        geo.parts["neck"] = PartEstimate("neck", np.array([c[0], c[1], table_z + neck_z]),
+                                         f"axis where the radius narrows (from z={neck_lo:.3f})", 0.8)
+        body_z = 0.5 * (0.02 + neck_lo)
+        geo.parts["body"] = PartEstimate("body", side_point(geo, to_robot, table_z + body_z),
+                                         f"wall at mid-body height, radius {r:.3f}", 0.85)
+        geo.parts["bottom"] = PartEstimate("bottom", side_point(geo, to_robot, table_z + 0.008),
+                                           "wall just above the table", 0.8)
+        geo.notes.append(f"bottle: body radius {r:.3f} m, height {top:.3f} m, neck from {neck_lo:.3f} m")
+        return geo
+    if family == "mug":
+        mid = (z > 0.15 * top) & (z < 0.9 * top)
+        rad = np.linalg.norm(p[:, :2] - c, axis=1)
+        out = mid & (rad > r + 0.008)
+        if out.sum() >= 5:
+            hp = p[out]
+            hd = _unit(hp[:, :2].mean(axis=0) - c)
+            # the handle cluster: outside points within 60 degrees of the mean direction
+            ang = (hp[:, :2] - c) @ hd / np.maximum(np.linalg.norm(hp[:, :2] - c, axis=1), 1e-9)
+            hp = hp[ang > 0.5]
+            hc = hp.mean(axis=0)
+            geo.handle_dir = hd
+            geo.parts["handle"] = PartEstimate("handle", hc, f"{len(hp)} points protruding "
+                                               f"{np.linalg.norm(hc[:2] - c) - r:.3f} m beyond the wall", 0.85)
+        else:
+            # handle lost in the depth (thin part): the footprint's long axis still points at it
+            cc, a = principal_axis_xy(p)
+            off = cc - c
+            hd = _unit(off if np.linalg.norm(off) > 1e-3 else a)
+            geo.handle_dir = hd
+            geo.parts["handle"] = PartEstimate("handle", np.array([*(c + (r + 0.02) * hd), table_z + 0.5 * top]),
+                                               "no protrusion seen; footprint asymmetry", 0.4)
+        away = -geo.handle_dir
+        geo.parts["rim"] = PartEstimate("rim", side_point(geo, away, table_z + top - 0.006),
+                                        "rim ring opposite the handle", 0.85)
+        geo.parts["body"] = PartEstimate("body", side_point(geo, away, table_z + 0.5 * top),
+                                         "wall opposite the handle at mid height", 0.85)
+        geo.parts["bottom"] = PartEstimate("bottom", np.array([c[0], c[1], table_z + 0.005]),
+                                           "centre of the base on the table", 0.75)
+        geo.notes.append(f"mug: radius {r:.3f} m, height {top:.3f} m, handle toward "
+                         f"({geo.handle_dir[0]:+.2f}, {geo.handle_dir[1]:+.2f})")
+        return geo
+    # can / box / unknown upright: body wall, top and bottom
+    geo.parts["body"] = PartEstimate("body", side_point(geo, to_robot, table_z + 0.5 * top), "wall at mid height", 0.7)
+    geo.parts["top"] = PartEstimate("top", np.array([c[0], c[1], table_z + top]), "top face", 0.7)
+    geo.parts["rim"] = geo.parts["top"]
+    geo.parts["bottom"] = PartEstimate("bottom", side_point(geo, to_robot, table_z + 0.008), "wall above the table", 0.6)
+    return geo
+
+
+def _lying(p, family, table_z) -> ObjectGeometry:
+    c, a = principal_axis_xy(p)
+    perp = np.array([-a[1], a[0]])
+    s = (p[:, :2] - c) @ a
+    t = (p[:, :2] - c) @ perp
+    z = p[:, 2] - table_z
+    s0, s1 = np.percentile(s, 1), np.percentile(s, 99)
+    L = s1 - s0
+    nb = 12
+    edges = np.linspace(s0, s1, nb + 1)
+    width = np.zeros(nb)
+    zmax = np.zeros(nb)
+    for i in range(nb):
+        m = (s >= edges[i]) & (s <= edges[i + 1])
+        if m.sum() >= 3:
+            width[i] = np.percentile(t[m], 95) - np.percentile(t[m], 5)
+            zmax[i] = np.percentile(z[m], 90)
+    q = nb // 4 if family == "hammer" else nb // 3
+    w_lo, w_hi = width[:q].max(), width[-q:].max()
+    evidence = [f"width at the ends {w_lo:.3f} / {w_hi:.3f} m"]
+    score = (w_hi - w_lo) / max(w_hi, w_lo, 1e-3)  # > 0: head at the +s end
+    if family == "fork":
+        # the arched fork's apex (its neck) sits ~1/3 of the length from the head end
+        apex = 0.5 * (edges[int(np.argmax(zmax))] + edges[int(np.argmax(zmax)) + 1])
+        apex_score = np.clip((apex - 0.5 * (s0 + s1)) / (0.25 * L), -1, 1)
+        evidence.append(f"apex at {(apex - s0) / L:.2f} of the length")
+        score = score + 0.6 * apex_score
+    head_sign = 1.0 if score >= 0 else -1.0
+    axis = np.array([*(head_sign * a)])
+    geo = ObjectGeometry(family, "lying", center_xy=c, radius=0.5 * L, height=float(np.percentile(z, 98)),
+                         table_z=table_z, axis=axis)
+    ss = head_sign * s  # along the axis from the handle end (-) to the head end (+)
+    s_lo, s_hi = np.percentile(ss, 1), np.percentile(ss, 99)
+    head_len = 0.06 if family == "hammer" else 0.35 * L
+    hm = ss > s_hi - head_len
+    head = p[hm].mean(axis=0) if hm.sum() else p[np.argmax(ss)]
+    conf = float(np.clip(0.5 + abs(score), 0.5, 0.95))
+    geo.parts["head"] = PartEstimate("head", head, "; ".join(evidence) + "; head = wide end", conf)
+    frac = 0.35 if family == "hammer" else 0.3   # handle key point: on the grip, toward its end
+    s_h = s_lo + frac * (s_hi - s_lo)
+    hm2 = np.abs(ss - s_h) < 0.02
+    hpt = p[hm2].mean(axis=0) if hm2.sum() else np.array([*(c + (s_h * head_sign) * a), table_z + 0.01])
+    geo.parts["handle"] = PartEstimate("handle", hpt, "on the principal axis, away from the wide end", conf)
+    geo.notes.append(f"{family}: length {L:.3f} m, head toward ({axis[0]:+.2f}, {axis[1]:+.2f})")
+    return geo
