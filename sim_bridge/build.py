@@ -89,7 +89,7 @@ def _finger_setup(spec, j1: str, j2: str, prefix: str = "") -> None:
 def _finger_geoms(body) -> None:
     for g in body.geoms:
         g.condim = OBJECT_CONDIM
-        g.friction = [1.0, 0.01, 0.0001]   # rubber pads
+        g.friction = [1.0, 0.01, 0.0001]   # rubber pads (objects carry priority 2: theirs wins)
         g.solref = [0.004, 1.0]
         g.priority = 1
 
@@ -172,6 +172,7 @@ def add_object(spec, obj: ObjectInstance, free: bool = True):
         g.friction = [obj.friction, 0.01, 0.0001]
         g.condim = OBJECT_CONDIM
         g.solref = [0.004, 1.0]
+        g.priority = 2   # the object's friction governs its contacts (pads and table)
     return b
 
 

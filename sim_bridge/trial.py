@@ -61,6 +61,11 @@ class TrialResult:
     sim_time: float = 0.0            # s
 
 
+def warning_names(d: mujoco.MjData) -> list:
+    """Names of the MuJoCo warnings (mjtWarning) raised since the last reset of `d`."""
+    return [mujoco.mjtWarning(i).name for i in range(len(d.warning)) if d.warning[i].number > 0]
+
+
 def _smooth(s):
     s = np.clip(s, 0.0, 1.0)
     return s * s * s * (10 - 15 * s + 6 * s * s)
@@ -319,7 +324,7 @@ class GraspTrialRunner:
         run_phase(0.05, lambda s: self._set_hand(p_top, eul))
         final_h = float(d.xpos[self.target_body][2]) - z0
         drift = float(np.linalg.norm(self._rel() - rel0))
-        warns = [mujoco.mjtWarning(i).name for i in range(len(d.warning)) if d.warning[i].number > 0]
+        warns = warning_names(d)
         held = final_h >= 0.07 and drift < 0.03
         approach_collision = bool(collided)
         return TrialResult(

@@ -1,0 +1,117 @@
+"""Grasp-trial physics: scripted grasps lift, heavy objects don't slip, failures are detected."""
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+from sim_bridge.objects import make_object
+from sim_bridge.trial import GraspTrialRunner, handle_grasp, top_grasp, warning_names
+
+
+def _ok(r):
+    assert not r.warnings, f"MuJoCo warnings: {r.warnings}"
+    return r
+
+
+def test_top_grasp_lifts_every_bottle_in_20_seeds():
+    for seed in range(20):
+        obj = make_object("bottle", np.random.default_rng(seed))
+        T, w = top_grasp(obj)
+        r = _ok(GraspTrialRunner(obj).run(T, w, seed))
+        assert r.success, (seed, r)
+        assert r.lift_height > 0.09 and r.final_height > 0.08
+        assert set(r.parts_touched["left"]) <= {"cap", "neck"} and r.parts_touched["left"]
+        assert r.parts_touched["right"] and not r.approach_collision
+
+
+@pytest.mark.parametrize("from_side", [True, False])
+def test_handle_grasp_lifts_mugs_touching_the_handle(from_side):
+    for seed in range(5):
+        rng = np.random.default_rng(100 + seed)
+        obj = make_object("mug", rng)
+        obj.pose[:3, :3] = _rz(rng.uniform(-np.pi, np.pi))  # handle at any yaw
+        obj.pose[:3, 3] = (0.5, 0.1, 0.0)
+        T, w = handle_grasp(obj, from_side)
+        r = _ok(GraspTrialRunner(obj).run(T, w, seed))
+        assert r.success, (seed, r)
+        assert "handle" in r.parts_touched["left"] and "handle" in r.parts_touched["right"]
+
+
+def test_half_kilo_object_does_not_slip_but_a_heavy_slippery_one_does():
+    obj = make_object("can", np.random.default_rng(3))
+    T, w = top_grasp(obj)
+    held = _ok(GraspTrialRunner(dataclasses.replace(obj, mass=0.5)).run(T, w, 0))
+    assert held.success and held.final_height > 0.095, held   # < 5 mm slip through lift + shake
+    # 2 fingers x 70 N x mu 0.2 = 28 N < 6 kg x 9.81: must slip out
+    heavy = dataclasses.replace(obj, mass=6.0, friction=0.2)
+    r = _ok(GraspTrialRunner(heavy).run(T, w, 0))
+    assert not r.held and r.final_height < 0.05, r
+
+
+def test_failures_are_detected_missed_grasp_and_table_collision():
+    obj = make_object("box", np.random.default_rng(1))
+    runner = GraspTrialRunner(obj)
+    T, w = top_grasp(obj)
+    miss = T.copy()
+    miss[:3, 3] += (0.0, 0.15, 0.0)           # 15 cm beside the object
+    r = _ok(runner.run(miss, w, 0))
+    assert not r.success and not r.held and abs(r.final_height) < 0.005
+    assert not r.parts_touched["left"] and not r.parts_touched["right"]
+    low = T.copy()
+    low[:3, 3] = (obj.pose[0, 3] + 0.15, obj.pose[1, 3], -0.02)  # fingers into the table
+    r = runner.run(low, w, 0)
+    assert r.approach_collision and r.collided_with == ["table"] and not r.success
+
+
+def test_approach_collision_with_another_object():
+    a = make_object("bottle", np.random.default_rng(2), obj_id=1)
+    b = make_object("box", np.random.default_rng(3), obj_id=2)
+    b.pose[:3, 3] = (0.0, 0.20, 0.0)
+    T, w = top_grasp(a)
+    T[:3, 3] = (0.0, 0.20 - 0.04, b.params["sz"] / 2)   # a finger comes down onto the box
+    r = GraspTrialRunner([a, b], target_id=1).run(T, w, 0)
+    assert r.approach_collision and "obj2:box" in r.collided_with and not r.success
+
+
+def test_deterministic_and_reusable_runner():
+    objs = [make_object(f, np.random.default_rng(7)) for f in ("mug", "hammer")]
+    runners = [GraspTrialRunner(o) for o in objs]
+    grasps = [top_grasp(o) for o in objs]
+    first = runners[0].run(*grasps[0], seed=4)
+    runners[1].run(*grasps[1], seed=4)
+    again = runners[0].run(*grasps[0], seed=4)
+    assert first.final_height == again.final_height and first.parts_touched == again.parts_touched
+    batch = runners[0].run_many(np.stack([grasps[0][0]] * 3), grasps[0][1], seeds=[4, 4, 5])
+    assert batch[0].final_height == first.final_height == batch[1].final_height
+
+
+def test_bad_inputs_raise_clear_errors():
+    obj = make_object("can", np.random.default_rng(0))
+    runner = GraspTrialRunner(obj)
+    with pytest.raises(ValueError, match="T_base_tcp"):
+        runner.run(np.full((4, 4), np.nan), 0.05)
+    with pytest.raises(ValueError, match="T_base_tcp"):
+        runner.run(np.diag([1.0, 1.0, -1.0, 1.0]), 0.05)
+    with pytest.raises(ValueError, match="width"):
+        runner.run(np.eye(4), -0.01)
+    with pytest.raises(ValueError, match="target_id"):
+        GraspTrialRunner(obj, target_id=9)
+    with pytest.raises(ValueError, match="family"):
+        make_object("spoon", np.random.default_rng(0))
+
+
+def test_warning_check_sees_bad_qvel():
+    obj = make_object("can", np.random.default_rng(0))
+    runner = GraspTrialRunner(obj)
+    d = runner.data
+    mujoco.mj_resetData(runner.model, d)
+    assert warning_names(d) == []
+    d.qvel[0] = np.nan
+    mujoco.mj_step(runner.model, d)
+    assert "mjWARN_BADQVEL" in warning_names(d)
+
+
+def _rz(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
