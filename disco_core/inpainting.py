@@ -382,6 +382,8 @@ def inpaint_step(cfg: InpaintConfig, a_tilde: torch.Tensor, mu: torch.Tensor, va
         return InpaintResult(a_tilde, none_mask, none_mask)
     if cfg.mode == "vanilla":
         return InpaintResult(torch.where(mask, a_known, a_tilde), none_mask, mask.any(-1))
+    if var.shape[-1] == 1 and linear is None:
+        return _inpaint_iso(cfg, a_tilde, mu, var.to(a_tilde.dtype), a_known, mask, gamma)
     var = var.expand(B, d).to(a_tilde.dtype)
     mf = mask.to(a_tilde.dtype)
     if cfg.bound == "nll":
@@ -422,7 +424,72 @@ def inpaint_step(cfg: InpaintConfig, a_tilde: torch.Tensor, mu: torch.Tensor, va
     return InpaintResult(a, fallback, active, stats)
 
 
+def _inpaint_iso(cfg, a_tilde, mu, var, a_known, mask, gamma) -> InpaintResult:
+    """Fast path of :func:`inpaint_step` for isotropic Sigma = var I, var: (B, 1): closed form."""
+    B, d = a_tilde.shape
+    mf = mask.to(a_tilde.dtype)
+    if cfg.bound == "nll":
+        center = mu
+        gprime = gamma - 0.5 * d * (math.log(2 * math.pi) + torch.log(var[:, 0]))      # Eq. 12
+        budget = gprime - 0.5 * (((a_tilde - mu) ** 2) * (1 - mf)).sum(-1) / var[:, 0]
+    else:
+        center = a_tilde if cfg.center == "sample" else mu
+        budget = torch.full((B,), float(gamma), dtype=a_tilde.dtype, device=a_tilde.device)
+    delta = (a_known - center) * mf
+    q = 0.5 * (delta * delta).sum(-1) / var[:, 0]
+    fallback = budget < 0
+    active = (q > budget) & ~fallback
+    scale = torch.where(active, torch.sqrt(budget.clamp_min(0) / q.clamp_min(1e-300)), torch.ones_like(q))
+    a = torch.where(mask, center + delta * scale[:, None], a_tilde)
+    a = torch.where(fallback[:, None], a_tilde, a)
+    return InpaintResult(a, fallback, active)
+
+
 def key_deviation(a: torch.Tensor, key: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     """D_key (Eq. 11, L2): sqrt(sum_{m=1} (a - key)^2) per sample. (B, d) -> (B,)."""
     mask = mask.to(torch.bool).expand_as(a)
     return torch.sqrt((((a - key) ** 2) * mask).sum(-1))
+
+
+class InpaintHook:
+    """Step hook for :func:`disco_core.diffusion.sampling.sample` that applies ``cfg`` each step.
+
+    key: (B, d) or (d,) keyframe at the data level (x_0), mask: (B, d) or (d,) bool. Per reverse
+    step the known part is Eq. 9 at level i_prev, gamma follows ``cfg.gamma`` (float or schedule).
+    Counts, per sample, the steps where the bound was empty (``fallback_steps``) and active."""
+
+    def __init__(self, cfg: InpaintConfig, key: torch.Tensor, mask: torch.Tensor, generator=None):
+        self.cfg, self.key, self.mask, self.generator = cfg, key, mask.to(torch.bool), generator
+        self.fallback_steps = None
+        self.active_steps = None
+        self.solve_seconds = 0.0
+        self.n_steps = 0
+
+    def set_key(self, key: torch.Tensor, mask: torch.Tensor | None = None):
+        self.key = key
+        if mask is not None:
+            self.mask = mask.to(torch.bool)
+
+    def __call__(self, info) -> torch.Tensor:
+        import time
+
+        B, d = info.a_tilde.shape
+        if self.fallback_steps is None:
+            self.fallback_steps = torch.zeros(B, dtype=torch.long)
+            self.active_steps = torch.zeros(B, dtype=torch.long)
+        if self.cfg.mode == "none":
+            return info.a_tilde
+        t0 = time.perf_counter()
+        key = self.key.to(info.a_tilde.dtype).expand(B, d)
+        known = known_part(key, info.abar_prev, self.cfg.noise_known, self.generator)
+        gamma = self.cfg.gamma_at(info.n_steps - info.k, info.n_steps)
+        lin = None
+        if self.cfg.linear is not None and (self.cfg.linear_last_steps <= 0
+                                            or info.n_steps - info.k <= self.cfg.linear_last_steps):
+            lin = self.cfg.linear
+        res = inpaint_step(self.cfg, info.a_tilde, info.mu, info.var, known, self.mask, gamma, linear=lin)
+        self.fallback_steps += res.fallback.long().cpu()
+        self.active_steps += res.active.long().cpu()
+        self.solve_seconds += time.perf_counter() - t0
+        self.n_steps += 1
+        return res.a

@@ -166,3 +166,15 @@ def test_gamma_types_and_schedules():
     assert math.isclose(s(10, 10), 1e-3) and math.isclose(s(1, 10), 1e-1)
     with pytest.raises(ValueError):
         ip.InpaintConfig(mode="bogus")
+
+
+def test_isotropic_fast_path_equals_general_solver():
+    for bound, center in (("excess", "sample"), ("excess", "mean"), ("nll", "sample")):
+        for v in (1e-3, 0.05):
+            a_t, mu, var, known, mask = _step(None, B=40, var_scale=v, seed=5)
+            cfg = ip.InpaintConfig(mode="disco", bound=bound, center=center)
+            fast = ip.inpaint_step(cfg, a_t, mu, var, known, mask, 0.3)
+            slow = ip.inpaint_step(cfg, a_t, mu, var.expand(40, 9).clone() * torch.ones(40, 9, dtype=torch.float64),
+                                   known, mask, 0.3)
+            assert torch.allclose(fast.a, slow.a, atol=1e-10)
+            assert torch.equal(fast.fallback, slow.fallback) and torch.equal(fast.active, slow.active)
