@@ -25,7 +25,7 @@ class SceneParams:
     plane_iterations: int = 300
     table_clearance: float = 0.006   # points closer than this to the table plane belong to it
     min_object_height: float = 0.012  # clusters whose top is lower than this are depth noise on the table
-    cluster_eps: float = 0.012
+    cluster_eps: float = 0.0095
     cluster_min_points: int = 8
     min_object_points: int = 40
     seed: int = 0

@@ -82,14 +82,15 @@ FAMILY_PARTS = {
 SIDE_WORDS = {
     "left": ["left", "left-hand", "lefthand", "leftmost", "port"],
     "right": ["right", "right-hand", "righthand", "rightmost", "starboard"],
-    "front": ["front", "near", "nearest", "closest", "near side", "front side"],
+    "front": ["front", "nearest", "closest", "near side", "front side"],
     "back": ["back", "rear", "far", "farthest", "furthest", "behind", "far side"],
 }
 
 # intent rules: (intent, regex over the normalised text), first match in INTENT_ORDER wins
 INTENT_RULES = {
     "hand_over": r"\b(hand(s|ing|ed)?\b(?!-)|give|gives|giving|pass|passing|bring|fetch|deliver|offer|toss|"
-                 r"let me have|can i have|get me|i need|i want|i would like|hand it|over to me|to me)\b",
+                 r"let me have|can i have|get me|hand it|over to me|to me|"
+                 r"i (need|want|would like|'d like) (the|a|an|that|this|your|my))\b",
     "use": r"\b(use|using|utili[sz]e|operate|employ|wield|work with|nail|nails|eat|eating|stab|hammering)\b",
     "pour": r"\b(pour|pouring|decant|empty out|tip out|serve)\b",
     "lift": r"\b(lift|lifting|raise|raising|hoist|elevate|heft|hold up|lift up)\b",
@@ -110,6 +111,9 @@ INTENT_PROTOTYPES = {
 NEGATION_TRIGGERS = ["without", "not", "never", "avoid", "avoiding", "except", "instead of", "rather than",
                      "other than", "away from", "no", "nor", "excluding", "apart from", "keep off", "stay off",
                      "keep clear of", "stay clear of"]
+# a clause whose subject is the receiver names the part the RECEIVER will hold ("so I can take the
+# handle"); the robot must hold another part. "<part> first" when handing over means the same.
+RECEIVER_TRIGGERS = ["so i", "so that i", "i can", "i could", "i will", "for me to", "let me", "i may"]
 SCOPE_ENDERS = {"but", "and", "instead", "just", "only", "then", "so", "rather", "yet", ";", ","}
 DETERMINERS = {"the", "a", "an", "that", "this", "its", "his", "her", "their", "my", "your", "one", "some"}
 STOPWORDS = DETERMINERS | {"please", "me", "you", "i", "to", "of", "by", "at", "on", "in", "from", "with", "for",
@@ -136,6 +140,7 @@ class ParsedInstruction:
     color: str | None = None
     part_concepts: list = field(default_factory=list)   # non-negated part concepts, in order
     negated_parts: list = field(default_factory=list)   # negated part concepts
+    receiver_parts: list = field(default_factory=list)  # parts the receiver will hold (also negated)
     negated_families: list = field(default_factory=list)
     negated_colors: list = field(default_factory=list)
     side: str | None = None            # left | right | front | back (front view)
@@ -198,7 +203,8 @@ _OBJ_IDX = _phrase_index(OBJECT_WORDS)
 _COL_IDX = _phrase_index(COLOR_WORDS)
 _PART_IDX = _phrase_index(PART_WORDS)
 _SIDE_IDX = _phrase_index(SIDE_WORDS)
-_NEG_IDX = sorted((tuple(n.split()) for n in NEGATION_TRIGGERS), key=len, reverse=True)
+_NEG_IDX = sorted((tuple(n.split()) for n in NEGATION_TRIGGERS + RECEIVER_TRIGGERS), key=len, reverse=True)
+_RECEIVER = {tuple(n.split()) for n in RECEIVER_TRIGGERS}
 
 
 def _plural(tok: str) -> str:
@@ -227,11 +233,16 @@ def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
     n = len(toks)
     # --- mark negation scopes -----------------------------------------------------------------
     negated = [False] * n
+    receiver_scope: set = set()
     i = 0
     while i < n:
         hit = next((ph for ph in _NEG_IDX if tuple(toks[i:i + len(ph)]) == ph), None)
+        if hit == ("let", "me") and i + 2 < n and toks[i + 2] == "have":
+            hit = None  # "let me have the mug" is a request, not a receiver clause
         if hit:
             j = i + len(hit)
+            if hit in _RECEIVER:
+                receiver_scope.update(range(j, min(n, j + 7)))
             while j < n and j < i + len(hit) + 7 and toks[j] not in SCOPE_ENDERS:
                 negated[j] = True
                 j += 1
@@ -286,8 +297,11 @@ def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
                 continue
             if key == "side" and P.side is not None and toks[i - 1] in sum(SIDE_WORDS.values(), []):
                 P.side_is_part = True
-            if negated[i]:
+            first = i + m < n and toks[i + m] == "first"
+            if negated[i] or first:
                 P.negated_parts.append(key)
+                if i in receiver_scope or first:
+                    P.receiver_parts.append(key)
             else:
                 P.part_concepts.append(key)
             used[i:i + m] = [True] * m
@@ -315,7 +329,7 @@ def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
             else:
                 P.unknown_object = noun
     # --- intent ------------------------------------------------------------------------------
-    joined = " " + " ".join(t for k, t in enumerate(toks) if not negated[k]) + " "
+    joined = " " + " ".join(t for k, t in enumerate(toks) if not negated[k] and k not in receiver_scope) + " "
     joined = re.sub(r"\b(left|right)-hand\b", r"\1", joined)
     for intent in INTENT_ORDER:
         if re.search(INTENT_RULES[intent], joined):
@@ -344,5 +358,6 @@ def vocabulary() -> list[str]:
             out.extend(v)
     out.extend(INTENT_RULES.values())
     out.extend(NEGATION_TRIGGERS)
+    out.extend(RECEIVER_TRIGGERS)
     out.extend(STOPWORDS)
     return out

@@ -159,6 +159,12 @@ def _lying(p, family, table_z) -> ObjectGeometry:
     w_lo, w_hi = width[:q].max(), width[-q:].max()
     evidence = [f"width at the ends {w_lo:.3f} / {w_hi:.3f} m"]
     score = (w_hi - w_lo) / max(w_hi, w_lo, 1e-3)  # > 0: head at the +s end
+    # point density of the end segments: the wide head carries more surface per unit length
+    seg = (s1 - s0) / (4 if family == "hammer" else 3)
+    n_lo, n_hi = float(np.sum(s < s0 + seg)), float(np.sum(s > s1 - seg))
+    dens = (n_hi - n_lo) / max(n_hi + n_lo, 1.0)
+    evidence.append(f"points in the end segments {int(n_lo)} / {int(n_hi)}")
+    score = score + dens
     if family == "fork":
         # the arched fork's apex (its neck) sits ~1/3 of the length from the head end
         apex = 0.5 * (edges[int(np.argmax(zmax))] + edges[int(np.argmax(zmax)) + 1])

@@ -41,3 +41,158 @@ def match_gt(scene_input, gt) -> dict:
         if d and min(d) < 0.05:
             out[o.id] = gt[int(np.argmin(d))]
     return out
+
+
+DEFAULT_SET = "config/eval/reasoner_instructions.yaml"
+OTHER_FAMILIES = ("mug", "bottle", "hammer", "fork", "box", "can")
+
+
+def load_eval_set(path: str = DEFAULT_SET) -> dict:
+    import os
+
+    import yaml
+
+    if not os.path.isabs(path) and not os.path.exists(path):
+        here = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+        path = os.path.join(here, path)
+    with open(path) as f:
+        d = yaml.safe_load(f)
+    for k, t in enumerate(d.get("tasks", [])):
+        for key in ("family", "task", "expect", "instructions"):
+            if key not in t:
+                raise ValueError(f"{path}: tasks[{k}] lacks '{key}'")
+    return d
+
+
+def eval_scene_specs(family: str, n: int, base_seed: int, max_objects: int = 3):
+    """Yield (seed, SceneSpec) with exactly one object of `family` plus 0..max_objects-1 distractors."""
+    from sim_bridge import SceneSpec
+
+    rng = np.random.default_rng(base_seed)
+    others = [f for f in OTHER_FAMILIES if f != family]
+    for k in range(n):
+        m = 1 + k % max_objects
+        fams = [family] + [str(f) for f in rng.choice(others, m - 1, replace=False)]
+        yield base_seed + k, SceneSpec(families=fams, num_objects=m)
+
+
+def score_trial(res, scene_input, gt_by_id: dict, target_gt, expect: list, side: str | None, reasoner,
+                tol: float = 0.03) -> dict:
+    """Judge one reasoner result against ground truth (evaluation only)."""
+    out = dict(ok=False, reason="", dist=float("nan"), nearest_part="")
+    if not res.ok:
+        out["reason"] = f"{res.error_code}: {res.message}"
+        return out
+    g = gt_by_id.get(res.target.id)
+    if g is None or g.id != target_gt.id:
+        out["reason"] = f"wrong object: chose {res.target.describe()} (gt {g.family if g else 'none'})"
+        return out
+    p = np.asarray(res.keyframes[0].position)
+    dists = {q: float(np.min(np.linalg.norm(v - p, axis=1))) for q, v in g.part_points.items()}
+    d = min(dists[q] for q in expect if q in dists)
+    out["dist"] = d
+    out["nearest_part"] = min(dists, key=dists.get)
+    if d > tol:
+        out["reason"] = f"keyframe {d * 100:.1f} cm from the {'/'.join(expect)} (nearest part: {out['nearest_part']})"
+        return out
+    if side:
+        dvec = reasoner.side_dir(side, scene_input)
+        c = np.concatenate([v for v in g.part_points.values()]).mean(axis=0)
+        if float((p[:2] - c[:2]) @ dvec) <= 0.005:
+            out["reason"] = f"keyframe not on the {side} side"
+            return out
+    out["ok"] = True
+    return out
+
+
+def evaluate(eval_set: dict, scenes_per_family: int = 8, base_seed: int = 7000, max_objects: int = 3,
+             noise: bool = True, tol: float = 0.03, progress: bool = True, families=None) -> dict:
+    """Run the offline reasoner over sim scenes for every task of the set. Returns a report dict."""
+    from tqdm import tqdm
+
+    from disco_core.reasoning.offline import OfflineReasoner
+
+    reasoner = OfflineReasoner()
+    tasks = [t for t in eval_set["tasks"] if families is None or t["family"] in families]
+    fams = sorted({t["family"] for t in tasks}, key=OTHER_FAMILIES.index)
+    trials = []
+    bar = tqdm(total=len(fams) * scenes_per_family, desc="scenes", disable=not progress)
+    for fi, fam in enumerate(fams):
+        for seed, spec in eval_scene_specs(fam, scenes_per_family, base_seed + 1000 * fi, max_objects):
+            try:
+                si, gt, _ = sim_scene_input(seed, spec, noise=noise)
+            except RuntimeError as e:  # placement failure in a crowded draw
+                bar.update(1)
+                trials.append(dict(family=fam, seed=seed, task="(scene)", split="", instruction="", ok=False,
+                                   reason=f"scene: {e}", dist=float("nan"), nearest_part=""))
+                continue
+            target_gt = next(g for g in gt if g.family == fam)
+            gt_by_id = match_gt(si, gt)
+            for t in tasks:
+                if t["family"] != fam:
+                    continue
+                for text in t["instructions"]:
+                    instr = text.replace("{color}", target_gt.color)
+                    for o in si.objects:  # fresh labels per instruction are not needed; keep them
+                        pass
+                    res = reasoner.reason(instr, si)
+                    sc = score_trial(res, si, gt_by_id, target_gt, t["expect"], t.get("side"), reasoner, tol)
+                    trials.append(dict(family=fam, seed=seed, task=t["task"], split=t.get("split", ""),
+                                       instruction=instr, **sc))
+            bar.update(1)
+    bar.close()
+    negs = []
+    from sim_bridge import SceneSpec
+
+    for k, ng in enumerate(eval_set.get("negatives", [])):
+        spec = SceneSpec(num_objects=len(ng["scene"]["families"]), **ng["scene"])
+        for j in range(2):
+            seed = base_seed + 90000 + 10 * k + j
+            try:
+                si, gt, _ = sim_scene_input(seed, spec, noise=noise)
+            except RuntimeError:
+                continue
+            res = reasoner.reason(ng["instruction"], si)
+            negs.append(dict(instruction=ng["instruction"], seed=seed, expected=ng["error"], got=res.error_code,
+                             ok=(res.error_code == ng["error"] and not res.keyframes), message=res.message))
+    return dict(trials=trials, negatives=negs, tol=tol)
+
+
+def summarise(report: dict) -> tuple[str, dict]:
+    """Text table per task (category), per family, per split, overall."""
+    from collections import defaultdict
+
+    rows = defaultdict(list)
+    for t in report["trials"]:
+        if t["task"] == "(scene)":
+            continue
+        rows[("task", t["family"], t["task"], t["split"])].append(t)
+        rows[("family", t["family"], "", "")].append(t)
+        rows[("split", "", "", t["split"])].append(t)
+        rows[("all", "", "", "")].append(t)
+    lines = [f"{'category':52} {'n':>5} {'within ' + format(report['tol'] * 100, '.0f') + ' cm':>12} "
+             f"{'median cm':>10}"]
+    figures = {}
+
+    def fmt(key, label):
+        ts = rows[key]
+        n = len(ts)
+        ok = sum(t["ok"] for t in ts)
+        med = np.nanmedian([t["dist"] for t in ts]) * 100 if any(np.isfinite(t["dist"]) for t in ts) else float("nan")
+        figures[label] = dict(n=n, ok=ok, rate=ok / n if n else 0.0, median_cm=float(med))
+        lines.append(f"{label:52} {n:5d} {100.0 * ok / max(n, 1):11.1f}% {med:10.2f}")
+
+    for key in sorted(k for k in rows if k[0] == "task"):
+        fmt(key, f"{key[1]}: {key[2]} [{key[3]}]")
+    lines.append("-" * 82)
+    for key in sorted(k for k in rows if k[0] == "family"):
+        fmt(key, f"family {key[1]}")
+    for key in sorted(k for k in rows if k[0] == "split"):
+        fmt(key, f"split {key[3]}")
+    fmt(("all", "", "", ""), "ALL")
+    negs = report["negatives"]
+    if negs:
+        ok = sum(n["ok"] for n in negs)
+        figures["negatives"] = dict(n=len(negs), ok=ok, rate=ok / len(negs))
+        lines.append(f"{'negatives (clear error, no keyframe)':52} {len(negs):5d} {100.0 * ok / len(negs):11.1f}%")
+    return "\n".join(lines), figures
