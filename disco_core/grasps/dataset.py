@@ -1,0 +1,99 @@
+"""Grasp dataset on disk: one npz shard per object instance plus a JSON manifest.
+
+    <root>/manifest.json                 {"config": {...}, "instances": [{idx, seed, family, file,
+                                           n_trials, n_success, split}, ...]}
+    <root>/shards/inst_<idx:05d>.npz     cloud (P, 3) f32 base frame (partial, noisy, segmented),
+                                         T_base_obj (4, 4), grasps (M, 4, 4) f32 T_base_tcp,
+                                         widths (M,), success (M,) bool, part (M,) str (part held,
+                                         "" on failure), family, seed, part_names (K,),
+                                         part_centroids (K, 3)
+Shards are written atomically (tmp + rename) so an interrupted run resumes where it stopped.
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from .representation import grasps_to_vec, norm_frame
+
+
+def shard_path(root: str, idx: int) -> str:
+    return os.path.join(root, "shards", f"inst_{idx:05d}.npz")
+
+
+def write_shard(root: str, idx: int, **arrays) -> str:
+    path = shard_path(root, idx)
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    tmp = path + ".tmp.npz"
+    np.savez_compressed(tmp, **arrays)
+    os.replace(tmp, path)
+    return path
+
+
+def read_shard(path: str) -> dict:
+    with np.load(path, allow_pickle=False) as z:
+        return {k: z[k] for k in z.files}
+
+
+def load_manifest(root: str) -> dict:
+    p = os.path.join(root, "manifest.json")
+    if not os.path.exists(p):
+        return {"config": {}, "instances": []}
+    with open(p) as f:
+        return json.load(f)
+
+
+def save_manifest(root: str, manifest: dict) -> None:
+    os.makedirs(root, exist_ok=True)
+    p = os.path.join(root, "manifest.json")
+    with open(p + ".tmp", "w") as f:
+        json.dump(manifest, f, indent=1)
+    os.replace(p + ".tmp", p)
+
+
+def split_of(idx: int, heldout_every: int = 10) -> str:
+    """Deterministic instance split: every `heldout_every`-th instance is held out."""
+    return "heldout" if idx % heldout_every == heldout_every - 1 else "train"
+
+
+@dataclass
+class GraspTrainingSet:
+    """Training arrays: normalised clouds (I, P, 3), grasp vectors (G, 9), grasp -> instance (G,)."""
+
+    clouds: np.ndarray
+    grasps: np.ndarray
+    owner: np.ndarray
+    instances: list
+
+
+def sample_points(cloud: np.ndarray, n: int, rng) -> np.ndarray:
+    idx = rng.choice(len(cloud), n, replace=len(cloud) < n)
+    return cloud[idx]
+
+
+def load_training_set(root: str, split: str = "train", n_points: int = 256, seed: int = 0,
+                      max_instances: int | None = None) -> GraspTrainingSet:
+    """Successful grasps of the instances of `split`, in each instance's normalised frame."""
+    man = load_manifest(root)
+    rng = np.random.default_rng(seed)
+    clouds, grasps, owner, insts = [], [], [], []
+    for rec in man["instances"]:
+        if rec.get("split") != split or rec.get("n_success", 0) == 0:
+            continue
+        z = read_shard(os.path.join(root, rec["file"]))
+        fr = norm_frame(z["cloud"])
+        ok = z["success"].astype(bool)
+        k = len(clouds)
+        clouds.append(fr.to_norm(sample_points(z["cloud"], n_points, rng)).astype(np.float32))
+        g = grasps_to_vec(z["grasps"][ok], fr).astype(np.float32)
+        grasps.append(g)
+        owner.append(np.full(len(g), k))
+        insts.append(rec)
+        if max_instances and len(clouds) >= max_instances:
+            break
+    if not clouds:
+        raise ValueError(f"no instances with successful grasps in split {split!r} under {root}")
+    return GraspTrainingSet(np.stack(clouds), np.concatenate(grasps), np.concatenate(owner), insts)
