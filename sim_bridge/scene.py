@@ -241,28 +241,28 @@ class SimScene:
             raise ValueError(f"camera: unknown {camera!r}; expected one of {tuple(self.cameras)}")
         return self.cameras[camera]
 
-    def render_rgb(self, camera: str) -> np.ndarray:
+    def render_rgb(self, camera: str, data=None) -> np.ndarray:
         r = self._renderer(camera)
-        r.update_scene(self.data, camera=camera)
+        r.update_scene(self.data if data is None else data, camera=camera)
         return r.render().copy()
 
-    def render_depth_m(self, camera: str) -> np.ndarray:
+    def render_depth_m(self, camera: str, data=None) -> np.ndarray:
         """(H,W) float32 z-depth in metres along the optical axis (exact)."""
         r = self._renderer(camera)
         r.enable_depth_rendering()
         try:
-            r.update_scene(self.data, camera=camera)
+            r.update_scene(self.data if data is None else data, camera=camera)
             return r.render().copy()
         finally:
             r.disable_depth_rendering()
 
-    def render_segmentation(self, camera: str, geoms: bool = False) -> np.ndarray:
+    def render_segmentation(self, camera: str, geoms: bool = False, data=None) -> np.ndarray:
         """(H,W) int32 object id, -1 where no object (table, robot, background).
         geoms=True returns MuJoCo geom ids instead (-1 = background)."""
         r = self._renderer(camera)
         r.enable_segmentation_rendering()
         try:
-            r.update_scene(self.data, camera=camera)
+            r.update_scene(self.data if data is None else data, camera=camera)
             s = r.render()
         finally:
             r.disable_segmentation_rendering()
@@ -274,12 +274,14 @@ class SimScene:
         out[ok] = self.geom_obj[gid[ok]]
         return out
 
-    def render_rgbd(self, camera: str, noise: bool = True) -> RGBDFrame:
+    def render_rgbd(self, camera: str, noise: bool = True, data=None) -> RGBDFrame:
+        """One aligned RGB-D frame. data: an MjData of this model to render instead of
+        self.data (e.g. a snapshot taken under a lock while physics runs in another thread)."""
         cfg = self._cam(camera)
-        rgb = self.render_rgb(camera)
-        z = self.render_depth_m(camera)
+        rgb = self.render_rgb(camera, data)
+        z = self.render_depth_m(camera, data)
         if noise:
-            seg = self.render_segmentation(camera, geoms=True)
+            seg = self.render_segmentation(camera, geoms=True, data=data)
             # thin-part test per object (and robot / table as one surface each)
             surf = np.where(seg >= 0, self.geom_obj[np.maximum(seg, 0)], -1)
             surf = np.where((seg >= 0) & (surf < 0), 1000 + self.model.geom_bodyid[np.maximum(seg, 0)], surf)

@@ -1,0 +1,121 @@
+"""Joint trajectory validation and interpolation, like ros2_control's joint_trajectory_controller.
+
+ROS-free; the node converts FollowJointTrajectory goals into `validate_trajectory(...)` calls.
+Interpolation follows JTC: positions only -> linear; positions + velocities -> cubic Hermite.
+A goal is rejected (error message naming the field) when a joint is unknown or repeated, a
+point has the wrong length or non-finite values, times do not increase, a position is outside
+the joint limits, or a given or implied (segment) velocity exceeds the joint velocity limit.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# URDF limits of the Panda (example-robot-data panda.urdf)
+PANDA_LOWER = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
+PANDA_UPPER = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
+PANDA_VMAX = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
+
+
+@dataclass
+class Trajectory:
+    t: np.ndarray                 # (P,) s from start, t[0] = 0 (the current state)
+    q: np.ndarray                 # (P, J) positions of all controlled joints
+    qd: np.ndarray | None         # (P, J) velocities (cubic) or None (linear)
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    def sample(self, t: float) -> tuple:
+        """(q (J,), qd (J,)) at time t (clamped to [0, duration])."""
+        t = float(np.clip(t, 0.0, self.t[-1]))
+        i = int(np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 2))
+        t0, t1 = self.t[i], self.t[i + 1]
+        h = t1 - t0
+        s = (t - t0) / h
+        q0, q1 = self.q[i], self.q[i + 1]
+        if self.qd is None:
+            return q0 + s * (q1 - q0), (q1 - q0) / h
+        v0, v1 = self.qd[i] * h, self.qd[i + 1] * h
+        h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+        d00, d10, d01, d11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
+        q = h00 * q0 + h10 * v0 + h01 * q1 + h11 * v1
+        qd = (d00 * q0 + d10 * v0 + d01 * q1 + d11 * v1) / h
+        return q, qd
+
+
+def validate_trajectory(joint_names, times, positions, velocities, q_now, all_joints,
+                        lower=PANDA_LOWER, upper=PANDA_UPPER, vmax=PANDA_VMAX,
+                        start_tol: float = 1e-3):
+    """Check a goal and build its Trajectory over all_joints (joints not named hold q_now).
+
+    joint_names: list[str]; times: (P,) s; positions: list of (J,) ; velocities: list of (J,)
+    or empty entries. Returns (Trajectory, "") or (None, error message naming the field).
+    """
+    all_joints = list(all_joints)
+    names = list(joint_names)
+    if not names:
+        return None, "trajectory.joint_names: empty"
+    for n in names:
+        if n not in all_joints:
+            return None, f"trajectory.joint_names: unknown joint {n!r} (this controller has {all_joints})"
+    if len(set(names)) != len(names):
+        return None, "trajectory.joint_names: repeated joint name"
+    P = len(times)
+    if P == 0:
+        return None, "trajectory.points: empty"
+    idx = np.array([all_joints.index(n) for n in names])
+    t = np.asarray(times, float)
+    if not np.all(np.isfinite(t)) or np.any(t < 0):
+        return None, "trajectory.points[].time_from_start: must be finite and >= 0"
+    if np.any(np.diff(t) <= 0):
+        return None, "trajectory.points[].time_from_start: must strictly increase"
+    q_now = np.asarray(q_now, float)
+    Q = np.tile(q_now, (P, 1))
+    use_vel = all(v is not None and len(v) > 0 for v in velocities) and len(velocities) == P
+    V = np.zeros((P, len(all_joints))) if use_vel else None
+    for k in range(P):
+        p = np.asarray(positions[k], float)
+        if p.shape != (len(names),):
+            return None, f"trajectory.points[{k}].positions: {p.size} values for {len(names)} joints"
+        if not np.all(np.isfinite(p)):
+            return None, f"trajectory.points[{k}].positions: not finite"
+        Q[k, idx] = p
+        if use_vel:
+            v = np.asarray(velocities[k], float)
+            if v.shape != (len(names),) or not np.all(np.isfinite(v)):
+                return None, f"trajectory.points[{k}].velocities: need {len(names)} finite values"
+            V[k, idx] = v
+    lo, hi, vm = np.asarray(lower), np.asarray(upper), np.asarray(vmax)
+    for k in range(P):
+        bad = np.nonzero((Q[k] < lo - 1e-6) | (Q[k] > hi + 1e-6))[0]
+        if bad.size:
+            j = bad[0]
+            return None, (f"trajectory.points[{k}].positions: {all_joints[j]} = {Q[k, j]:.4f} outside "
+                          f"joint limits [{lo[j]:.4f}, {hi[j]:.4f}]")
+        if use_vel:
+            bad = np.nonzero(np.abs(V[k]) > vm + 1e-9)[0]
+            if bad.size:
+                j = bad[0]
+                return None, (f"trajectory.points[{k}].velocities: {all_joints[j]} = {V[k, j]:.3f} rad/s "
+                              f"exceeds the limit {vm[j]:.3f}")
+    # prepend the current state at t = 0 (a first point at t = 0 must match it)
+    if t[0] <= 0:
+        if np.abs(Q[0] - q_now).max() > start_tol:
+            return None, "trajectory.points[0]: time_from_start 0 but positions differ from the current state"
+        T_all, Q_all = t, Q.copy()
+        Q_all[0] = q_now
+        V_all = V
+    else:
+        T_all = np.concatenate([[0.0], t])
+        Q_all = np.vstack([q_now, Q])
+        V_all = None if V is None else np.vstack([np.zeros(len(all_joints)), V])
+    seg_v = np.abs(np.diff(Q_all, axis=0)) / np.diff(T_all)[:, None]
+    bad = np.argwhere(seg_v > vm[None, :] * 1.0 + 1e-9)
+    if bad.size:
+        k, j = bad[0]
+        return None, (f"trajectory.points[{max(0, k - (0 if t[0] <= 0 else 1))}].time_from_start: "
+                      f"{all_joints[j]} would move at {seg_v[k, j]:.3f} rad/s, over its limit {vm[j]:.3f}")
+    return Trajectory(T_all, Q_all, V_all), ""
