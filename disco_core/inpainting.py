@@ -180,13 +180,73 @@ class LinearConstraints:
         return LinearConstraints(A, np.asarray(lo, float), np.asarray(hi, float))
 
 
+def box_rows(lin: "LinearConstraints", d: int):
+    """(lo (d,), hi (d,)) when every row of ``lin`` is a unit row on one dimension (a box), else None.
+    Only shared (1-D) bounds qualify."""
+    if lin.l.ndim != 1:
+        return None
+    A = lin.A
+    nz = A != 0
+    if not np.all(nz.sum(1) == 1):
+        return None
+    lo, hi = np.full(d, -np.inf), np.full(d, np.inf)
+    for r in range(A.shape[0]):
+        k = int(np.flatnonzero(nz[r])[0])
+        a = A[r, k]
+        l_, u_ = lin.l[r] / a, lin.u[r] / a
+        if a < 0:
+            l_, u_ = u_, l_
+        lo[k], hi[k] = max(lo[k], l_), min(hi[k], u_)
+    return lo, hi
+
+
+def solve_ball_box(target, center, var, mask, budget, a_free, lo, hi, iters: int = 200):
+    """Exact solution with per-dimension bounds lo <= a <= hi, vectorised over the batch.
+
+    With the bound's multiplier lam the problem separates per dimension; each 1-D convex problem is
+    solved by clipping its unconstrained minimiser, a_k(lam) = clip((t_k + lam w_k c_k)/(1 + lam w_k),
+    lo_k, hi_k), and q(lam) = 1/2 sum w (a(lam) - c)^2 is non-increasing: bisection in log lam finds
+    q(lam) = budget (strong duality: the box stays the domain). Unmasked dims stay at a_free and must
+    satisfy their bounds (else infeasible). Arrays (B, d); returns (a, feasible (B,))."""
+    B, d = target.shape
+    m = np.broadcast_to(mask, (B, d)).astype(bool)
+    var = np.broadcast_to(var, (B, d))
+    w = np.where(m, 1.0 / var, 0.0)
+    lo_b, hi_b = np.broadcast_to(lo, (B, d)), np.broadcast_to(hi, (B, d))
+    feas = np.all(m | ((a_free >= lo_b - 1e-12) & (a_free <= hi_b + 1e-12)), axis=1)
+
+    def a_of(lam):
+        lam = lam[:, None]
+        with np.errstate(invalid="ignore", over="ignore"):
+            x = np.where(np.isinf(lam), center, (target + lam * w * center) / (1 + lam * w))
+        return np.where(m, np.clip(x, lo_b, hi_b), a_free)
+
+    def q_of(a):
+        return 0.5 * (w * (a - center) ** 2).sum(1)
+
+    a0 = a_of(np.zeros(B))
+    ok0 = q_of(a0) <= budget
+    ainf = a_of(np.full(B, np.inf))
+    feas &= q_of(ainf) <= budget * (1 + 1e-12) + 1e-15
+    lo_l, hi_l = np.full(B, -30.0), np.full(B, 30.0)          # log10 lambda bracket
+    for _ in range(iters):
+        mid = 0.5 * (lo_l + hi_l)
+        q = q_of(a_of(10.0**mid))
+        over = q > budget
+        lo_l, hi_l = np.where(over, mid, lo_l), np.where(over, hi_l, mid)
+        if np.all(hi_l - lo_l < 1e-13):
+            break
+    a = np.where(ok0[:, None], a0, a_of(10.0**hi_l))
+    return np.where(feas[:, None], a, a_free), feas
+
+
 def _osqp_setup(P, q, A, l, u):
     import osqp
     import scipy.sparse as sp
 
     s = osqp.OSQP()
     s.setup(P=sp.csc_matrix(P), q=q, A=sp.csc_matrix(A), l=l, u=u, verbose=False,
-            eps_abs=1e-11, eps_rel=1e-11, max_iter=20000, polishing=True, warm_starting=True)
+            eps_abs=1e-11, eps_rel=1e-11, max_iter=40000, polishing=False, warm_starting=True)
     return s
 
 
@@ -389,12 +449,12 @@ def inpaint_step(cfg: InpaintConfig, a_tilde: torch.Tensor, mu: torch.Tensor, va
     if cfg.bound == "nll":
         center = mu
         logdet = torch.log(var.clamp_min(1e-300)).sum(-1)
-        gprime = gamma - 0.5 * (d * math.log(2 * math.pi) + logdet)            # Eq. 12
+        gprime = _gamma_vec(gamma, B, a_tilde) - 0.5 * (d * math.log(2 * math.pi) + logdet)   # Eq. 12
         used = 0.5 * (((a_tilde - mu) ** 2 / var) * (1 - mf)).sum(-1)         # unmasked dims at a~
         budget = gprime - used
     else:
         center = a_tilde if cfg.center == "sample" else mu
-        budget = torch.full((B,), float(gamma), dtype=a_tilde.dtype, device=a_tilde.device)
+        budget = _gamma_vec(gamma, B, a_tilde)
     fallback = budget < 0
     a_m, lam = solve_ball_diag(a_known, center, var, mask, budget.clamp_min(0.0))
     a = torch.where(mask, a_m, a_tilde)
@@ -409,11 +469,15 @@ def inpaint_step(cfg: InpaintConfig, a_tilde: torch.Tensor, mu: torch.Tensor, va
         if idx.size:
             sub = LinearConstraints(linear.A, linear.l[idx] if linear.l.ndim == 2 else linear.l,
                                     linear.u[idx] if linear.u.ndim == 2 else linear.u)
-            sol, feas = solve_ball_linear(
-                a_known.detach().cpu().double().numpy()[idx], center.detach().cpu().double().numpy()[idx],
-                var.detach().cpu().double().numpy()[idx], mask.cpu().numpy()[idx],
-                budget.clamp_min(0).detach().cpu().double().numpy()[idx],
-                a_tilde.detach().cpu().double().numpy()[idx], sub)
+            args_np = (a_known.detach().cpu().double().numpy()[idx], center.detach().cpu().double().numpy()[idx],
+                       var.detach().cpu().double().numpy()[idx], mask.cpu().numpy()[idx],
+                       budget.clamp_min(0).detach().cpu().double().numpy()[idx],
+                       a_tilde.detach().cpu().double().numpy()[idx])
+            box = box_rows(sub, d)
+            if box is not None:
+                sol, feas = solve_ball_box(*args_np, *box)
+            else:
+                sol, feas = solve_ball_linear(*args_np, sub)
             sol_t = torch.as_tensor(sol, dtype=a.dtype, device=a.device)
             feas_t = torch.as_tensor(feas, device=a.device)
             rows = torch.as_tensor(idx, device=a.device)
@@ -424,17 +488,22 @@ def inpaint_step(cfg: InpaintConfig, a_tilde: torch.Tensor, mu: torch.Tensor, va
     return InpaintResult(a, fallback, active, stats)
 
 
+def _gamma_vec(gamma, B: int, like: torch.Tensor) -> torch.Tensor:
+    """gamma as a (B,) tensor: a float shared by the batch or one value per sample."""
+    return torch.as_tensor(gamma, dtype=like.dtype, device=like.device).expand(B).clone()
+
+
 def _inpaint_iso(cfg, a_tilde, mu, var, a_known, mask, gamma) -> InpaintResult:
     """Fast path of :func:`inpaint_step` for isotropic Sigma = var I, var: (B, 1): closed form."""
     B, d = a_tilde.shape
     mf = mask.to(a_tilde.dtype)
     if cfg.bound == "nll":
         center = mu
-        gprime = gamma - 0.5 * d * (math.log(2 * math.pi) + torch.log(var[:, 0]))      # Eq. 12
+        gprime = _gamma_vec(gamma, B, a_tilde) - 0.5 * d * (math.log(2 * math.pi) + torch.log(var[:, 0]))  # Eq. 12
         budget = gprime - 0.5 * (((a_tilde - mu) ** 2) * (1 - mf)).sum(-1) / var[:, 0]
     else:
         center = a_tilde if cfg.center == "sample" else mu
-        budget = torch.full((B,), float(gamma), dtype=a_tilde.dtype, device=a_tilde.device)
+        budget = _gamma_vec(gamma, B, a_tilde)
     delta = (a_known - center) * mf
     q = 0.5 * (delta * delta).sum(-1) / var[:, 0]
     fallback = budget < 0

@@ -178,3 +178,21 @@ def test_isotropic_fast_path_equals_general_solver():
                                    known, mask, 0.3)
             assert torch.allclose(fast.a, slow.a, atol=1e-10)
             assert torch.equal(fast.fallback, slow.fallback) and torch.equal(fast.active, slow.active)
+
+
+def test_box_path_matches_cvxpy_and_osqp():
+    rng = np.random.default_rng(7)
+    B, d = 10, 9
+    t, c, var, mask, budget = _instance(rng, B=B, d=d)
+    budget = budget + 1.0
+    lo = np.array([-0.5, -0.5, 0.2] + [-np.inf] * 6)
+    hi = np.array([0.5, 0.5, 1.5] + [np.inf] * 6)
+    c[:, :3] = rng.uniform(-0.3, 0.3, size=(B, 3)) + np.array([0, 0, 0.6])
+    lin = ip.LinearConstraints.box(d, [0, 1, 2], lo[:3], hi[:3])
+    assert ip.box_rows(lin, d) is not None
+    ours, feas = ip.solve_ball_box(t, c, var, mask, budget, c.copy(), lo, hi)
+    osqp_sol, feas2 = ip.solve_ball_linear(t, c, var, mask, budget, c.copy(), lin)
+    ref, ok = ip.cvxpy_reference(t, c, var, mask, budget, c.copy(), lin)
+    assert feas.any() and np.array_equal(feas, ok) and np.array_equal(feas, feas2)
+    np.testing.assert_allclose(ours[feas], ref[feas], atol=1e-5)
+    np.testing.assert_allclose(osqp_sol[feas], ref[feas], atol=1e-5)

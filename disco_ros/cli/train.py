@@ -1,0 +1,138 @@
+"""disco train: train the grasp diffusion model on CPU and write models/grasp_diffusion/."""
+from __future__ import annotations
+
+HELP = "train the grasp diffusion model (CPU) and write checkpoint + config + metrics"
+
+
+def add_arguments(p):
+    p.add_argument("--data", default="data/grasps")
+    p.add_argument("--out", default="models/grasp_diffusion")
+    p.add_argument("--iters", type=int, default=20000)
+    p.add_argument("--minutes", type=float, default=25.0, help="wall-clock budget; stops early")
+    p.add_argument("--batch-instances", type=int, default=32)
+    p.add_argument("--grasps-per-instance", type=int, default=8)
+    p.add_argument("--points", type=int, default=256, help="cloud points fed to the encoder")
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--width", type=int, default=256)
+    p.add_argument("--depth", type=int, default=4)
+    p.add_argument("--feat", type=int, default=128)
+    p.add_argument("--diffusion-steps", type=int, default=50)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--log-every", type=int, default=200)
+
+
+def main(args) -> int:
+    import json
+    import math
+    import os
+    import time
+
+    import numpy as np
+    import torch
+    from tqdm import tqdm
+
+    from disco_core.diffusion.model import GraspDiffusionModel
+    from disco_core.diffusion.schedule import Schedule
+    from disco_core.diffusion.training import ddpm_loss
+    from disco_core.grasps.dataset import load_manifest, load_training_set
+    from disco_core.grasps.sampler import GraspSampler
+
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    rng = np.random.default_rng(args.seed)
+    try:
+        tr = load_training_set(args.data, "train", n_points=1024, seed=args.seed)
+    except (ValueError, FileNotFoundError) as e:
+        print(f"error: {e}")
+        return 1
+    try:
+        va = load_training_set(args.data, "heldout", n_points=1024, seed=args.seed)
+    except ValueError:
+        va = None
+    print(f"train: {len(tr.clouds)} instances, {len(tr.grasps)} grasps; "
+          f"held-out: {0 if va is None else len(va.clouds)} instances, {0 if va is None else len(va.grasps)} grasps")
+    sched_cfg = dict(n_steps=args.diffusion_steps, kind="cosine")
+    sched = Schedule.make(**sched_cfg)
+    model = GraspDiffusionModel(feat=args.feat, width=args.width, depth=args.depth)
+    opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-5)
+    lr_at = lambda it: args.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(it / args.iters, 1.0))))  # noqa: E731
+    g = torch.Generator().manual_seed(args.seed)
+    by_inst = [np.flatnonzero(tr.owner == k) for k in range(len(tr.clouds))]
+    clouds = torch.as_tensor(tr.clouds)
+    grasps = torch.as_tensor(tr.grasps)
+
+    def batch(ds_clouds, ds_grasps, groups, n_inst, n_g):
+        inst = rng.choice(len(groups), n_inst, replace=len(groups) < n_inst)
+        pidx = torch.as_tensor(rng.integers(0, ds_clouds.shape[1], (n_inst, args.points)))
+        pts = ds_clouds[torch.as_tensor(inst)[:, None], pidx]
+        pts = pts + 0.01 * torch.randn(pts.shape, generator=g)          # small jitter (normalised units)
+        gi = np.concatenate([rng.choice(groups[k], n_g) for k in inst])
+        return pts, ds_grasps[torch.as_tensor(gi)]
+
+    val = None
+    if va is not None:
+        vg = [np.flatnonzero(va.owner == k) for k in range(len(va.clouds))]
+        val = (torch.as_tensor(va.clouds), torch.as_tensor(va.grasps), vg)
+
+    def val_loss():
+        if val is None:
+            return None
+        model.eval()
+        gv = torch.Generator().manual_seed(123)
+        tot = []
+        with torch.no_grad():
+            for rep in range(4):
+                pts, x0 = batch(val[0], val[1], val[2], min(32, len(val[2])), 8)
+                feat = model.encode(pts).repeat_interleave(8, 0)
+                tot.append(float(ddpm_loss(lambda x, t: model(x, t, feat), sched, x0, generator=gv)))
+        model.train()
+        return float(np.mean(tot))
+
+    log = []
+    t0 = time.time()
+    ema = None
+    bar = tqdm(range(args.iters), desc="train", unit="it")
+    it = 0
+    for it in bar:
+        for pg in opt.param_groups:
+            pg["lr"] = lr_at(it)
+        pts, x0 = batch(clouds, grasps, by_inst, args.batch_instances, args.grasps_per_instance)
+        feat = model.encode(pts).repeat_interleave(args.grasps_per_instance, 0)
+        loss = ddpm_loss(lambda x, t: model(x, t, feat), sched, x0, generator=g)
+        opt.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+        opt.step()
+        ema = float(loss) if ema is None else 0.98 * ema + 0.02 * float(loss)
+        if it % args.log_every == 0 or it == args.iters - 1:
+            vl = val_loss()
+            log.append(dict(it=it, loss=ema, val_loss=vl, seconds=round(time.time() - t0, 1)))
+            bar.set_postfix(loss=f"{ema:.4f}", val=f"{vl:.4f}" if vl is not None else "-")
+        if time.time() - t0 > args.minutes * 60:
+            print(f"time budget of {args.minutes} min reached at iteration {it}")
+            break
+    model.eval()
+    man = load_manifest(args.data)
+    cfg = dict(schedule=sched_cfg, n_points=args.points, clip_x0=3.0, sample_steps=None,
+               train=dict(iters_done=it + 1, iters_planned=args.iters, batch_instances=args.batch_instances,
+                          grasps_per_instance=args.grasps_per_instance, lr=args.lr, seed=args.seed,
+                          threads=args.threads, seconds=round(time.time() - t0, 1)),
+               data=dict(root=args.data, generator_config=man.get("config", {}),
+                         train_instances=len(tr.clouds), train_grasps=int(len(tr.grasps)),
+                         heldout_instances=0 if va is None else len(va.clouds),
+                         heldout_idx=[r["idx"] for r in (va.instances if va is not None else [])]))
+    s = GraspSampler(model, sched, cfg)
+    path = s.save(args.out)
+    metrics = dict(final_train_loss=log[-1]["loss"], final_val_loss=log[-1]["val_loss"], log=log,
+                   params=int(sum(p.numel() for p in model.parameters())),
+                   checkpoint_bytes=os.path.getsize(path))
+    with open(os.path.join(args.out, "train_metrics.json"), "w") as f:
+        json.dump(metrics, f, indent=1)
+    with open(os.path.join(args.out, "data_seed.json"), "w") as f:
+        json.dump(dict(seed=man.get("config", {}).get("seed"), generator=man.get("config", {}),
+                       command="disco data generate " + " ".join(f"--{k.replace('_', '-')} {v}" for k, v in man.get("config", {}).items()
+                                                                 if k in ("instances", "success_per_instance", "max_trials", "seed"))), f, indent=1)
+    print(f"wrote {path} ({os.path.getsize(path) / 1e6:.1f} MB); train loss {log[-1]['loss']:.4f}, "
+          f"held-out loss {log[-1]['val_loss']}")
+    return 0
