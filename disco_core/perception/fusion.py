@@ -28,6 +28,8 @@ class SceneParams:
     cluster_eps: float = 0.0095
     cluster_min_points: int = 8
     min_object_points: int = 40
+    fragment_points: int = 200       # clusters smaller than this merge into a bigger neighbour ...
+    fragment_merge_dist: float = 0.015  # ... whose nearest point is closer than this (depth dropouts split objects)
     seed: int = 0
 
 
@@ -130,6 +132,7 @@ def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | 
         return res
     opc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(obj_pts))
     labels = np.asarray(opc.cluster_dbscan(P.cluster_eps, P.cluster_min_points, print_progress=False))
+    labels = merge_fragments(obj_pts, labels, P.fragment_points, P.fragment_merge_dist)
     ids = [l for l in np.unique(labels) if l >= 0]
     ids.sort(key=lambda l: -np.sum(labels == l))
     obj_h = height[above]
@@ -143,6 +146,35 @@ def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | 
     for k, o in enumerate(res.objects):
         o.id = k
     return res
+
+
+def merge_fragments(points: np.ndarray, labels: np.ndarray, max_points: int, dist: float) -> np.ndarray:
+    """Relabel small clusters that touch (within ``dist``) a cluster at least twice their size.
+
+    Depth dropouts on thin parts (a mug handle, a fork's neck) split one object into pieces; a
+    piece that small next to a bigger cluster is part of it.
+    """
+    from scipy.spatial import cKDTree
+
+    labels = labels.copy()
+    ids, counts = np.unique(labels[labels >= 0], return_counts=True)
+    size = dict(zip(ids.tolist(), counts.tolist()))
+    for l in sorted(size, key=size.get):
+        if size[l] >= max_points:
+            break
+        m = labels == l
+        others = (labels >= 0) & ~m
+        if not others.any():
+            continue
+        tree = cKDTree(points[others])
+        d, j = tree.query(points[m], k=1)
+        k = int(np.argmin(d))
+        if d[k] < dist:
+            target = labels[others][j[k]]
+            if size.get(int(target), 0) >= 2 * size[l]:
+                labels[m] = target
+                size[int(target)] += size.pop(l)
+    return labels
 
 
 def describe_object(oid: int, pts: np.ndarray, cols: np.ndarray) -> SegmentedObject:

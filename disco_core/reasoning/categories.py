@@ -24,14 +24,15 @@ def family_scores(f: ShapeFeatures) -> dict:
     tall = _ramp(f.height, 0.14, 0.17)
     mid = (1.0 - flat) * (1.0 - tall)
     longish = _ramp(f.length, 0.21, 0.24)
-    handle = _ramp(f.protrusion, 0.01, 0.04)
+    handle = _ramp(f.protrusion, 6, 16)           # points of a handle-like protrusion
+    open_top = _ramp(f.hollow, 0.003, 0.01)       # the top camera sees inside: a cup, not a can
     square = _ramp(np.nan_to_num(f.squareness, nan=0.8), 0.84, 0.88)
     return {
         "hammer": flat * longish,
         "fork": flat * (1.0 - longish),
         "bottle": tall,
-        "mug": mid * handle * (1.0 - square),
-        "can": mid * (1.0 - handle) * (1.0 - square),
+        "mug": mid * max(handle, open_top) * (1.0 - square),
+        "can": mid * (1.0 - handle) * (1.0 - open_top) * (1.0 - square),
         "box": mid * square,
     }
 

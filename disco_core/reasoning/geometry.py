@@ -51,7 +51,7 @@ class ShapeFeatures:
     width: float           # xy footprint extent across it
     radius: float          # circle fit of the upper band (upright objects)
     circle_rms: float      # residual of that fit (relative to the radius below)
-    protrusion: float      # fraction of mid-height points well outside the fitted circle
+    protrusion: float      # number of mid-height points in one angular cluster outside the circle
     hollow: float          # fraction of top-view points inside the circle and below the rim
     squareness: float      # top face: convex-hull area / min-area rectangle (box ~0.9+, disc/ring ~0.79)
     n: int
@@ -79,7 +79,15 @@ def shape_features(points: np.ndarray, table_z: float = 0.0) -> ShapeFeatures:
     if len(mid) < 10:
         mid = p
     rad = np.linalg.norm(mid[:, :2] - cc, axis=1)
-    protrusion = float(np.mean(rad > r + 0.012))
+    out = rad > r + 0.010
+    # a handle is a coherent cluster of protruding points: count those within 45 degrees of their mean
+    protrusion = 0.0
+    if out.sum() >= 3:
+        v = mid[out, :2] - cc
+        m = v.mean(axis=0)
+        if np.linalg.norm(m) > 1e-6:
+            cosang = (v @ m) / (np.linalg.norm(v, axis=1) * np.linalg.norm(m))
+            protrusion = float(np.sum(cosang > 0.7))
     inside = (np.linalg.norm(p[:, :2] - cc, axis=1) < 0.7 * r) & (z < h - 0.02) & (z > 0.01)
     hollow = float(np.mean(inside))
     squareness = rectangularity(p, table_z)

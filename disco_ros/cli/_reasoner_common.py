@@ -4,7 +4,11 @@ Ground truth is returned separately and only the evaluation reads it.
 """
 from __future__ import annotations
 
+import os
+
 import numpy as np
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # before anything imports mujoco
 
 CAMERAS = ("front", "left", "top")
 
