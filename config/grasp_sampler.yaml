@@ -1,0 +1,23 @@
+# grasp_sampler node (disco_ros/nodes/grasp_sampler.py): diffusion grasps + DISCO inpainting.
+grasp_sampler:
+  ros__parameters:
+    model_path: ""                 # "" = the package's models/grasp_diffusion
+    device: cpu                    # cpu | cuda
+    torch_threads: 1
+    base_frame: panda_link0
+    default_mode: disco            # none | vanilla | disco (request mode "" uses this)
+    default_num_samples: 64
+    max_num_samples: 512
+    bound: excess                  # excess (NLL above its minimum, default) | nll (Eq. 12 literally)
+    center: sample                 # excess bound centred on the model's sample a~ (sample) or on mu (mean)
+    gamma_position: 0.01           # paper appendix: 1e-2 for position keyframes
+    gamma_velocity: 0.001          # 1e-3 for velocities
+    gamma_joint: 0.012345679       # 3^-4 for joint values
+    sample_steps: 0                # 0 = all diffusion steps; fewer = strided (DDIM-style, eta 1)
+    noise_known: true              # Eq. 9 noise on the known part
+    table_height: 0.0
+    table_clearance: 0.005         # TCP z >= table_height + clearance (exact, last reverse steps)
+    use_table_constraint: true
+    workspace: [0.25, 0.80, -0.40, 0.40, 0.0, 0.50]
+    use_workspace_constraint: false
+    min_points: 32

@@ -1,0 +1,179 @@
+"""grasp_sampler node: diffusion grasp sampling steered by keyframes (DISCO inpainting).
+
+Serves ``~/sample_grasps`` (disco_msgs/srv/SampleGrasps): object cloud (base frame) + keyframes
+-> GraspArray in the base frame, ranked by the model's score, each with its D_key. The model loads
+once at start-up (``model_path``); ``torch_threads`` and ``device`` (cpu | cuda) are parameters.
+Bad input never raises: empty / NaN / too-small clouds, frames other than the base frame and bad
+keyframes answer with a disco_msgs/ErrorCode and a message naming the field.
+"""
+from __future__ import annotations
+
+import os
+import threading
+import time
+
+import numpy as np
+
+from disco_ros import convert
+from disco_ros import runtime as rt
+
+SampleGrasps = rt.get_interface("disco_msgs/srv/SampleGrasps")
+ErrorCode = rt.get_interface("disco_msgs/msg/ErrorCode")
+GraspCandidate = rt.get_interface("disco_msgs/msg/GraspCandidate")
+GraspArray = rt.get_interface("disco_msgs/msg/GraspArray")
+PoseStamped = rt.get_interface("geometry_msgs/msg/PoseStamped")
+
+
+def default_model_path() -> str:
+    here = os.path.dirname(os.path.abspath(__file__))
+    for cand in (os.path.join(here, "..", "..", "models", "grasp_diffusion"),
+                 os.path.join(os.getcwd(), "models", "grasp_diffusion")):
+        if os.path.exists(os.path.join(cand, "model.pt")):
+            return os.path.normpath(cand)
+    return "models/grasp_diffusion"
+
+
+class GraspSamplerNode(rt.Node):
+    def __init__(self):
+        super().__init__("grasp_sampler")
+        p = self.declare_parameter
+        p("model_path", "")
+        p("device", "cpu")
+        p("torch_threads", 1)
+        p("base_frame", "panda_link0")
+        p("default_mode", "disco")
+        p("default_num_samples", 64)
+        p("max_num_samples", 512)
+        p("bound", "excess")                 # excess | nll
+        p("center", "sample")                # sample | mean (excess only)
+        p("gamma_position", 1e-2)
+        p("gamma_velocity", 1e-3)
+        p("gamma_joint", 3.0 ** -4)
+        p("sample_steps", 0)                 # 0: all diffusion steps; < N: strided (DDIM-style)
+        p("noise_known", True)
+        p("table_height", 0.0)
+        p("table_clearance", 0.005)
+        p("use_table_constraint", True)
+        p("workspace", [0.25, 0.80, -0.40, 0.40, 0.0, 0.50])   # xmin xmax ymin ymax zmin zmax
+        p("use_workspace_constraint", False)
+        p("min_points", 32)
+        g = lambda n: self.get_parameter(n).value  # noqa: E731
+        self.g = g
+        import torch
+
+        torch.set_num_threads(max(1, int(g("torch_threads"))))
+        device = str(g("device"))
+        if device.startswith("cuda") and not torch.cuda.is_available():
+            self.get_logger().warning("device cuda requested but not available; using cpu")
+            device = "cpu"
+        from disco_core.grasps import sampler as gs
+
+        self.gs = gs
+        gs.MIN_POINTS = int(g("min_points"))
+        path = str(g("model_path")) or default_model_path()
+        self.sampler = None
+        self.load_error = ""
+        try:
+            self.sampler = gs.GraspSampler.load(path, device=device)
+            self.get_logger().info(f"loaded grasp model {path} on {device}")
+        except Exception as e:  # reported on every request, never raised
+            self.load_error = f"model_path: cannot load '{path}': {e}"
+            self.get_logger().error(self.load_error)
+        self.lock = threading.Lock()
+        self.create_service(SampleGrasps, "~/sample_grasps", self.on_sample)
+        self.get_logger().info("ready")
+
+    # ------------------------------------------------------------------------------------
+    def _keyframes(self, req, base: str):
+        out = []
+        for k, kf in enumerate(req.keyframes):
+            fid = kf.header.frame_id
+            if fid and fid != base:
+                raise self.gs.SamplerInputError(
+                    "INVALID_KEYFRAME", f"keyframes[{k}].header.frame_id: '{fid}', expected '{base}'")
+            mask = [bool(v) for v in np.asarray(kf.axis_mask).tolist()]
+            if len(mask) != 3:
+                raise self.gs.SamplerInputError("INVALID_KEYFRAME", f"keyframes[{k}].axis_mask: need 3 entries")
+            pos = np.array([kf.position.x, kf.position.y, kf.position.z], float)
+            out.append(self.gs.KeyframeSpec(pos, tuple(mask), int(kf.type), str(kf.part)))
+        return out
+
+    def on_sample(self, req, res):
+        t0 = time.perf_counter()
+        try:
+            with self.lock:
+                self._sample(req, res)
+        except Exception as e:  # never let a request crash the node
+            res.error_code, res.message = ErrorCode.MODEL_FAILURE, f"sampling failed: {e!r}"
+        res.seconds = time.perf_counter() - t0
+        return res
+
+    def _sample(self, req, res):
+        g = self.g
+        base = str(g("base_frame"))
+        res.grasps = GraspArray()
+        res.grasps.header.frame_id = base
+        if self.sampler is None:
+            res.error_code, res.message = ErrorCode.MODEL_FAILURE, self.load_error
+            return
+        fid = req.object_cloud.header.frame_id
+        if fid and fid != base:
+            res.error_code = ErrorCode.INVALID_ARGUMENT
+            res.message = f"object_cloud.header.frame_id: '{fid}', expected '{base}'"
+            return
+        try:
+            cloud = convert.msg_to_cloud(req.object_cloud)
+        except convert.ConversionError as e:
+            res.error_code, res.message = ErrorCode.BAD_OBJECT_CLOUD, str(e)
+            return
+        mode = req.mode or str(g("default_mode"))
+        n = int(req.num_samples) or int(g("default_num_samples"))
+        if n > int(g("max_num_samples")):
+            res.error_code, res.message = ErrorCode.INVALID_ARGUMENT, f"num_samples: {n} > max_num_samples {g('max_num_samples')}"
+            return
+        if not np.isfinite(req.gamma):
+            res.error_code, res.message = ErrorCode.INVALID_ARGUMENT, "gamma: not finite"
+            return
+        steps = int(g("sample_steps")) or None
+        ws = np.asarray(g("workspace"), float).reshape(3, 2) if bool(g("use_workspace_constraint")) else None
+        try:
+            kfs = self._keyframes(req, base)
+            out = self.sampler.sample(
+                cloud, kfs, mode=mode, n=n, seed=int(req.seed), gamma=float(req.gamma) if req.gamma > 0 else None,
+                gamma_by_type={"position": float(g("gamma_position")), "velocity": float(g("gamma_velocity")),
+                               "joint": float(g("gamma_joint"))},
+                bound=str(g("bound")), center=str(g("center")), steps=steps, noise_known=bool(g("noise_known")),
+                table_z=float(g("table_height")) if bool(g("use_table_constraint")) else None,
+                clearance=float(g("table_clearance")), workspace=ws)
+        except self.gs.SamplerInputError as e:
+            res.error_code, res.message = getattr(ErrorCode, e.code, ErrorCode.INVALID_ARGUMENT), str(e)
+            return
+        stamp = req.object_cloud.header.stamp
+        grasps = []
+        for k in range(len(out.T)):
+            ps = PoseStamped(pose=convert.matrix_to_pose(out.T[k]))
+            ps.header.frame_id = base
+            ps.header.stamp = stamp
+            j = int(out.keyframe_index[k])
+            part = kfs[j].part if j >= 0 else ""
+            grasps.append(GraspCandidate(pose=ps, width=float(out.widths[k]), score=float(out.scores[k]),
+                                         keyframe_deviation=float(out.dkey[k]), part=part))
+        res.grasps.header.stamp = stamp
+        res.grasps.grasps = grasps
+        res.fallback_steps = int(out.fallback_steps)
+        res.error_code = ErrorCode.SUCCESS
+        res.message = f"{len(grasps)} grasps ({mode}, seed {out.stats['seed']})"
+
+
+def main(args=None):
+    rt.init(args=args)
+    node = GraspSamplerNode()
+    try:
+        rt.spin(node)
+    finally:
+        node.destroy_node()
+        rt.shutdown()
+
+
+if __name__ == "__main__":
+    main()
