@@ -1,0 +1,24 @@
+# capture node (disco_ros/nodes/capture.py): realsense2_camera topic layout, fusion and segmentation.
+capture:
+  ros__parameters:
+    cameras: [front, left, top]
+    color_topic: /{camera}/color/image_raw
+    depth_topic: /{camera}/aligned_depth_to_color/image_raw
+    info_topic: /{camera}/color/camera_info
+    base_frame: panda_link0
+    sync_slop: 0.05          # s: max spread of the stamps of one synchronised set
+    max_age: 2.0             # s: frames older than this are stale (Capture.max_age overrides)
+    depth_scale: 0.001       # m per depth unit (16UC1 mm)
+    stride: 2                # back-project every 2nd pixel (the voxel grid is coarser anyway)
+    voxel_size: 0.004
+    box_min: [0.20, -0.45, -0.03]   # workspace crop in panda_link0 (kept below z=0 so RANSAC sees the table)
+    box_max: [0.85, 0.45, 0.50]
+    view_box_min: [0.30, -0.32, 0.0] # region each view's ROI shows the reasoner
+    view_box_max: [0.78, 0.32, 0.28]
+    outlier_neighbors: 16
+    outlier_std: 2.5
+    plane_distance: 0.006
+    table_clearance: 0.006
+    cluster_eps: 0.0095
+    min_object_points: 40
+    label_objects: true      # fill Object.label from the cloud's geometry

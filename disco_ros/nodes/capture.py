@@ -1,0 +1,273 @@
+"""capture node: N RGB-D cameras -> one consistent snapshot of the workspace.
+
+Subscribes, per camera, to the realsense2_camera topics (colour, aligned depth, camera_info; names
+from parameters, remappable) and to /tf_static + /tf for the optical frames; approximately
+synchronises the 3N streams (``disco_core.perception.sync``); on ``~/capture`` back-projects and
+fuses the synchronised frames in the base frame, downsamples, removes outliers, crops to the
+workspace box, removes the table plane (RANSAC), clusters the objects and names their colours and
+categories (``disco_core.perception``, ``disco_core.reasoning.categories``); publishes
+``~/scene_cloud`` (PointCloud2) and ``~/objects`` (disco_msgs/ObjectArray) and answers with the
+Snapshot (clouds, camera images and the paper's three calibrated views with their ROIs).
+Missing or stale cameras, missing transforms, NaNs and empty clouds get error codes naming them.
+"""
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from disco_core.perception.fusion import PerceptionError, SceneParams
+from disco_core.perception.pipeline import VIEW_BOX, Frame, capture
+from disco_core.perception.sync import ApproximateSync
+from disco_ros import convert
+from disco_ros import runtime as rt
+
+Capture = rt.get_interface("disco_msgs/srv/Capture")
+ErrorCode = rt.get_interface("disco_msgs/msg/ErrorCode")
+Snapshot = rt.get_interface("disco_msgs/msg/Snapshot")
+CameraView = rt.get_interface("disco_msgs/msg/CameraView")
+ObjectMsg = rt.get_interface("disco_msgs/msg/Object")
+ObjectArray = rt.get_interface("disco_msgs/msg/ObjectArray")
+Image = rt.get_interface("sensor_msgs/msg/Image")
+CameraInfo = rt.get_interface("sensor_msgs/msg/CameraInfo")
+PointCloud2 = rt.get_interface("sensor_msgs/msg/PointCloud2")
+RegionOfInterest = rt.get_interface("sensor_msgs/msg/RegionOfInterest")
+PoseStamped = rt.get_interface("geometry_msgs/msg/PoseStamped")
+TFMessage = rt.get_interface("tf2_msgs/msg/TFMessage")
+Vector3 = rt.get_interface("geometry_msgs/msg/Vector3")
+
+
+class CaptureError(Exception):
+    def __init__(self, code: str, message: str):
+        super().__init__(message)
+        self.code, self.message = code, message
+
+
+class TransformBuffer:
+    """Static + dynamic transforms; lookup(parent, child) chains through the tree (numpy 4x4)."""
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._parent: dict[str, tuple[str, np.ndarray]] = {}
+
+    def add(self, msg) -> None:
+        with self._lock:
+            for t in msg.transforms:
+                self._parent[t.child_frame_id.lstrip("/")] = (t.header.frame_id.lstrip("/"),
+                                                               convert.transform_to_matrix(t.transform))
+
+    def lookup(self, base: str, frame: str) -> np.ndarray | None:
+        """T_base_frame or None if the chain does not reach ``base``."""
+        with self._lock:
+            T = np.eye(4)
+            f = frame
+            for _ in range(64):
+                if f == base:
+                    return T
+                if f not in self._parent:
+                    return None
+                p, Tpf = self._parent[f]
+                T = Tpf @ T
+                f = p
+        return None
+
+
+class CaptureNode(rt.Node):
+    def __init__(self):
+        super().__init__("capture")
+        P = SceneParams()
+        d = self.declare_parameter
+        d("cameras", ["front", "left", "top"])
+        d("color_topic", "/{camera}/color/image_raw")
+        d("depth_topic", "/{camera}/aligned_depth_to_color/image_raw")
+        d("info_topic", "/{camera}/color/camera_info")
+        d("base_frame", "panda_link0")
+        d("sync_slop", 0.05)
+        d("max_age", 2.0)
+        d("depth_scale", 0.001)
+        d("stride", 2)
+        d("voxel_size", P.voxel_size)
+        d("box_min", list(P.box_min))
+        d("box_max", list(P.box_max))
+        d("view_box_min", list(VIEW_BOX[0]))
+        d("view_box_max", list(VIEW_BOX[1]))
+        d("outlier_neighbors", P.outlier_neighbors)
+        d("outlier_std", P.outlier_std)
+        d("plane_distance", P.plane_distance)
+        d("table_clearance", P.table_clearance)
+        d("cluster_eps", P.cluster_eps)
+        d("min_object_points", P.min_object_points)
+        d("label_objects", True)
+        g = lambda n: self.get_parameter(n).value  # noqa: E731
+        self.cameras = [str(c) for c in g("cameras")]
+        if not self.cameras:
+            raise ValueError("parameter cameras: empty list")
+        self.base_frame = g("base_frame")
+        self.max_age = float(g("max_age"))
+        self.depth_scale = float(g("depth_scale"))
+        self.stride = int(g("stride"))
+        self.label = bool(g("label_objects"))
+        self.params = SceneParams(voxel_size=float(g("voxel_size")), box_min=tuple(g("box_min")),
+                                  box_max=tuple(g("box_max")), outlier_neighbors=int(g("outlier_neighbors")),
+                                  outlier_std=float(g("outlier_std")), plane_distance=float(g("plane_distance")),
+                                  table_clearance=float(g("table_clearance")), cluster_eps=float(g("cluster_eps")),
+                                  min_object_points=int(g("min_object_points")))
+        self.view_box = (tuple(g("view_box_min")), tuple(g("view_box_max")))
+        streams = [f"{c}/{k}" for c in self.cameras for k in ("color", "depth", "info")]
+        self.sync = ApproximateSync(streams, slop=float(g("sync_slop")), queue_size=5)
+        self._lock = threading.Lock()
+        self.tf = TransformBuffer()
+        qos = rt.qos_profile_sensor_data
+        for c in self.cameras:
+            for kind, typ, topic in (("color", Image, g("color_topic")), ("depth", Image, g("depth_topic")),
+                                     ("info", CameraInfo, g("info_topic"))):
+                self.create_subscription(typ, topic.format(camera=c), self._on_stream(f"{c}/{kind}"), qos)
+        tf_static_qos = rt.QoSProfile(depth=100, durability=rt.DurabilityPolicy.TRANSIENT_LOCAL,
+                                      reliability=rt.ReliabilityPolicy.RELIABLE)
+        self.create_subscription(TFMessage, "/tf_static", self.tf.add, tf_static_qos)
+        self.create_subscription(TFMessage, "/tf", self.tf.add, 100)
+        self.pub_cloud = self.create_publisher(PointCloud2, "~/scene_cloud", 1)
+        self.pub_objects = self.create_publisher(ObjectArray, "~/objects", 1)
+        self.create_service(Capture, "~/capture", self.on_capture)
+        self.get_logger().info(f"capture ready: cameras {self.cameras}, base {self.base_frame}")
+
+    def _on_stream(self, stream: str):
+        def cb(msg):
+            try:
+                stamp = convert.ns_from_stamp(msg.header.stamp) * 1e-9
+            except Exception as e:  # malformed header: drop with a log line
+                self.get_logger().warn(f"{stream}: bad header: {e}")
+                return
+            with self._lock:
+                self.sync.push(stream, stamp, msg)
+        return cb
+
+    # ------------------------------------------------------------------ snapshot
+    def frames(self, max_age: float):
+        with self._lock:
+            missing = self.sync.missing()
+            synced = self.sync.latest()
+        if missing:
+            cams = sorted({m.split("/")[0] for m in missing})
+            raise CaptureError("NO_CAMERA_DATA", f"no data yet from camera(s) {cams} (streams {missing})")
+        if synced is None:
+            raise CaptureError("STALE_CAMERA_DATA", f"camera streams are not synchronised within "
+                               f"{self.sync.slop:.3f} s")
+        now = self.get_clock().now().nanoseconds * 1e-9
+        age = now - min(synced.stamps.values())
+        if max_age > 0 and age > max_age:
+            old = [s for s, t in synced.stamps.items() if now - t > max_age]
+            raise CaptureError("STALE_CAMERA_DATA", f"camera frames are {age:.2f} s old (max_age {max_age:.2f} s): "
+                               f"{sorted(old)}")
+        frames, msgs = [], {}
+        for c in self.cameras:
+            cm, dm, im = (synced.items[f"{c}/{k}"] for k in ("color", "depth", "info"))
+            try:
+                rgb = convert.msg_to_image(cm)
+                depth = convert.msg_to_image(dm)
+                K = convert.msg_to_intrinsics(im)
+            except Exception as e:
+                raise CaptureError("INVALID_ARGUMENT", f"camera {c}: {e}") from None
+            if cm.encoding == "bgr8":
+                rgb = rgb[..., ::-1].copy()
+            if rgb.ndim != 3 or depth.ndim != 2 or rgb.shape[:2] != depth.shape:
+                raise CaptureError("INVALID_ARGUMENT", f"camera {c}: colour {rgb.shape} and depth {depth.shape} "
+                                   "are not aligned")
+            if not np.all(np.isfinite(K)):
+                raise CaptureError("NAN_IN_INPUT", f"camera {c}: camera_info.k has NaN/inf")
+            if depth.dtype.kind == "f":
+                if np.isnan(depth).all():
+                    raise CaptureError("NAN_IN_INPUT", f"camera {c}: depth image is all NaN")
+                depth = np.nan_to_num(depth / self.depth_scale * 1e-3 if self.depth_scale != 1e-3 else depth * 1000.0)
+                depth = np.clip(depth, 0, 65535).astype(np.uint16)
+            frame = dm.header.frame_id.lstrip("/") or im.header.frame_id.lstrip("/") or f"{c}_color_optical_frame"
+            T = self.tf.lookup(self.base_frame, frame)
+            if T is None:
+                raise CaptureError("NO_CAMERA_DATA", f"camera {c}: no transform {self.base_frame} -> {frame} "
+                                   "on /tf_static or /tf")
+            frames.append(Frame(c, rgb[..., :3], depth, K, T, synced.stamps[f"{c}/color"]))
+            msgs[c] = (cm, dm, im)
+        return frames, msgs, synced
+
+    def on_capture(self, req, res):
+        try:
+            max_age = float(req.max_age) if req.max_age > 0 else self.max_age
+            if not np.isfinite(max_age):
+                raise CaptureError("INVALID_ARGUMENT", "max_age is not finite")
+            frames, msgs, synced = self.frames(max_age)
+            try:
+                scene, views = capture(frames, self.params, self.stride, self.view_box)
+            except PerceptionError as e:
+                raise CaptureError(e.code, str(e)) from None
+            snap = self.snapshot(scene, views, msgs, synced, bool(req.include_images))
+            if not scene.objects:
+                raise CaptureError("NO_OBJECTS", "no objects above the table in the workspace box")
+        except CaptureError as e:
+            res.error_code = int(getattr(ErrorCode, e.code))
+            res.message = e.message
+            self.get_logger().warn(f"capture: {e.code}: {e.message}")
+            return res
+        except Exception as e:  # never crash the node on one bad capture
+            res.error_code = int(ErrorCode.INTERNAL_ERROR)
+            res.message = f"capture failed: {type(e).__name__}: {e}"
+            self.get_logger().error(res.message)
+            return res
+        self.pub_cloud.publish(snap.scene_cloud)
+        self.pub_objects.publish(snap.objects)
+        res.error_code = int(ErrorCode.SUCCESS)
+        res.message = f"{len(snap.objects.objects)} object(s), {len(scene.points)} points, table z={scene.table_height:+.4f}"
+        res.snapshot = snap
+        return res
+
+    def snapshot(self, scene, views, msgs, synced, include_images: bool):
+        from disco_core.reasoning.categories import recognise
+
+        stamp_ns = int(round(synced.stamp * 1e9))
+        hdr = convert.make_header(self.base_frame, stamp_ns)
+        cloud = convert.cloud_to_msg(scene.points, (np.clip(scene.colors, 0, 1) * 255).astype(np.uint8),
+                                     self.base_frame, stamp_ns)
+        objs = []
+        for o in scene.objects:
+            label = recognise(o.points, scene.table_height)[0] if self.label else ""
+            m = ObjectMsg(id=int(o.id), label=label, color=o.color, num_points=int(len(o.points)))
+            m.centroid = convert.array_to_point(o.centroid)
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = o.box_rotation, o.box_center
+            m.box_pose = convert.matrix_to_pose(T)
+            m.box_size = Vector3(x=float(o.box_size[0]), y=float(o.box_size[1]), z=float(o.box_size[2]))
+            m.cloud = convert.cloud_to_msg(o.points, (np.clip(o.colors, 0, 1) * 255).astype(np.uint8),
+                                           self.base_frame, stamp_ns)
+            objs.append(m)
+        arr = ObjectArray(objects=objs)
+        arr.header = hdr
+        vmsgs = []
+        for name, v in views.items():
+            cm, dm, im = msgs[name]
+            cv = CameraView(name=name)
+            if include_images:
+                cv.image, cv.depth = cm, dm
+            cv.camera_info = im
+            ps = PoseStamped()
+            ps.header = convert.make_header(self.base_frame, stamp_ns)
+            ps.pose = convert.matrix_to_pose(v.T_base_optical)
+            cv.camera_pose = ps
+            x0, y0, w, h = v.roi
+            cv.roi = RegionOfInterest(x_offset=int(x0), y_offset=int(y0), width=int(w), height=int(h), do_rectify=False)
+            vmsgs.append(cv)
+        snap = Snapshot(scene_cloud=cloud, objects=arr, views=vmsgs, table_height=float(scene.table_height))
+        snap.header = hdr
+        return snap
+
+
+def main(args=None):
+    rt.init(args=args)
+    node = CaptureNode()
+    try:
+        rt.spin(node)
+    finally:
+        node.destroy_node()
+        rt.shutdown()
+
+
+if __name__ == "__main__":
+    main()
