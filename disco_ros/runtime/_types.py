@@ -221,6 +221,8 @@ def _make_class(typename: str, base: type, store) -> type:
         "__module__": f"disco_ros.runtime.types.{typename.split('/')[0]}",
         "__qualname__": short,
         "_fields_and_field_types": dict(zip(names, [_desc_str(d) for d in descs])),
+        "get_fields_and_field_types": classmethod(lambda c: dict(c._fields_and_field_types)),
+        "__slots__": (),
         "__typename__": typename,
     })
     for cname, _ctype, cval in store.fielddefs[typename][0]:
