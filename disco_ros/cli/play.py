@@ -1,0 +1,66 @@
+"""`disco play BAG`: publish a bag onto live topics with its original timing (like `ros2 bag play`).
+
+Messages go out as the CDR bytes stored in the bag (no deserialisation), at the bag's log-time
+spacing scaled by --rate; /tf_static is published latched. A damaged bag plays up to the damage
+and then reports where it is.
+"""
+from __future__ import annotations
+
+HELP = "publish a rosbag2 MCAP bag onto live topics with its original timing"
+
+
+def add_arguments(p) -> None:
+    p.add_argument("bag", help="bag directory or .mcap file")
+    p.add_argument("--rate", type=float, default=1.0, help="playback speed factor")
+    p.add_argument("--loop", action="store_true")
+    p.add_argument("--topics", default="", help="comma-separated topics to play (default: all)")
+    p.add_argument("--start-delay", type=float, default=1.0, help="seconds to wait for subscribers")
+
+
+def main(args) -> int:
+    import time
+
+    from disco_ros import runtime as rt
+    from disco_ros.bags import BagError, read_messages
+
+    if args.rate <= 0:
+        print("--rate must be > 0")
+        return 2
+    only = {t for t in args.topics.split(",") if t} or None
+    rt.init(args=[])
+    node = rt.Node("disco_play")
+    pubs = {}
+    n = 0
+    code = 0
+    try:
+        time.sleep(args.start_delay)
+        while True:
+            t_bag0 = t_wall0 = None
+            try:
+                for m in read_messages(args.bag, only):
+                    if m.topic not in pubs:
+                        latched = m.topic == "/tf_static"
+                        qos = rt.QoSProfile(depth=10, durability=rt.DurabilityPolicy.TRANSIENT_LOCAL) if latched else 50
+                        pubs[m.topic] = node.create_publisher(rt.get_interface(m.typename), m.topic, qos)
+                    if t_bag0 is None:
+                        t_bag0, t_wall0 = m.log_time, time.monotonic()
+                    due = t_wall0 + (m.log_time - t_bag0) * 1e-9 / args.rate
+                    delay = due - time.monotonic()
+                    if delay > 0:
+                        time.sleep(delay)
+                    pubs[m.topic].publish(m.data)
+                    n += 1
+            except BagError as e:
+                print(f"error: {e}")
+                code = 1
+                break
+            if not args.loop:
+                break
+    except KeyboardInterrupt:
+        pass
+    finally:
+        time.sleep(0.2)
+        node.destroy_node()
+        rt.shutdown()
+    print(f"played {n} messages on {len(pubs)} topics")
+    return code

@@ -1,0 +1,102 @@
+"""`disco record OUT`: write the cell's camera, joint and TF topics to a rosbag2 (MCAP) with rosbags.
+
+Subscribes raw (no deserialisation: the CDR bytes go into the bag as they came), stamps each
+message with its receive time, and keeps /tf_static latched (transient local) in the bag's QoS.
+"""
+from __future__ import annotations
+
+HELP = "record camera, joint and TF topics to a rosbag2 MCAP bag"
+
+CAMERA_TOPICS = {
+    "/{cam}/color/image_raw": "sensor_msgs/msg/Image",
+    "/{cam}/aligned_depth_to_color/image_raw": "sensor_msgs/msg/Image",
+    "/{cam}/color/camera_info": "sensor_msgs/msg/CameraInfo",
+}
+CELL_TOPICS = {
+    "/joint_states": "sensor_msgs/msg/JointState",
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/clock": "rosgraph_msgs/msg/Clock",
+}
+
+
+def default_topics(cameras) -> dict:
+    out = {t.format(cam=c): typ for c in cameras for t, typ in CAMERA_TOPICS.items()}
+    out.update(CELL_TOPICS)
+    return out
+
+
+def add_arguments(p) -> None:
+    p.add_argument("out", help="output bag directory (rosbag2, MCAP storage)")
+    p.add_argument("--cameras", default="front,left,top", help="comma-separated camera names")
+    p.add_argument("--topic", action="append", default=[], metavar="TOPIC:TYPE",
+                   help="extra topic, e.g. /disco/markers:visualization_msgs/msg/MarkerArray")
+    p.add_argument("--duration", type=float, default=0.0, help="seconds to record (0: until Ctrl-C)")
+    p.add_argument("--max-messages", type=int, default=0, help="stop after this many messages (0: no limit)")
+    p.add_argument("--overwrite", action="store_true")
+
+
+def main(args) -> int:
+    import signal
+    import threading
+    import time
+
+    from disco_ros import runtime as rt
+    from disco_ros.bags import BagError, BagWriter
+
+    topics = default_topics([c for c in args.cameras.split(",") if c])
+    for spec in args.topic:
+        name, _, typ = spec.partition(":")
+        if not typ:
+            print(f"--topic {spec!r}: expected TOPIC:TYPE")
+            return 2
+        topics[name] = typ
+    try:
+        writer = BagWriter(args.out, overwrite=args.overwrite)
+    except BagError as e:
+        print(f"error: {e}")
+        return 2
+    rt.init(args=[])
+    node = rt.Node("disco_record")
+    lock = threading.Lock()
+    counts = {t: 0 for t in topics}
+    stop = threading.Event()
+    total = [0]
+    with writer:
+        def make_cb(topic, typ, latched):
+            def cb(data):
+                t = time.time_ns()
+                with lock:
+                    if stop.is_set():
+                        return
+                    writer.write(topic, typ, t, data, latched=latched)
+                    counts[topic] += 1
+                    total[0] += 1
+                    if args.max_messages and total[0] >= args.max_messages:
+                        stop.set()
+            return cb
+
+        for topic, typ in topics.items():
+            latched = topic == "/tf_static"
+            qos = rt.QoSProfile(depth=10, durability=rt.DurabilityPolicy.TRANSIENT_LOCAL) if latched else 50
+            node.create_subscription(rt.get_interface(typ), topic, make_cb(topic, typ, latched), qos, raw=True)
+        spinner = threading.Thread(target=rt.spin, args=(node,), daemon=True)
+        spinner.start()
+        signal.signal(signal.SIGINT, lambda *_: stop.set())
+        signal.signal(signal.SIGTERM, lambda *_: stop.set())
+        print(f"recording {len(topics)} topics to {args.out} " +
+              (f"for {args.duration:.1f} s" if args.duration else "until Ctrl-C"), flush=True)
+        t0 = time.time()
+        while not stop.is_set() and (not args.duration or time.time() - t0 < args.duration):
+            stop.wait(0.1)
+        with lock:
+            stop.set()
+    try:
+        node.destroy_node()
+        rt.shutdown()
+    except Exception:  # noqa: BLE001
+        pass
+    for t, n in counts.items():
+        print(f"  {t}: {n}")
+    print(f"wrote {sum(counts.values())} messages to {args.out}")
+    return 0

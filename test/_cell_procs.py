@@ -1,0 +1,195 @@
+"""Process helpers for the cell's tests (executor, e2e, bags): a private Zenoh router on a free
+port, node processes with the right environment, and a fake arm/gripper controller.
+
+Run as a script it is the fake controller node:
+    python test/_cell_procs.py fake_controller LOG.jsonl [--object-width W] [--arm-fail]
+It serves FollowJointTrajectory (jumps to each point in time, publishes /joint_states at 50 Hz)
+and GripperCommand (closing stops at --object-width, i.e. an object of that width is between the
+fingers; 0 = nothing), and appends every goal it receives to LOG.jsonl.
+"""
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PY = sys.executable
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+ROUTER_SRC = (
+    "import sys, time, zenoh\n"
+    "from disco_ros.runtime._zenoh import make_config\n"
+    "cfg = make_config('router')\n"
+    "cfg.insert_json5('listen/endpoints', '[\"tcp/127.0.0.1:%s\"]' % sys.argv[1])\n"
+    "s = zenoh.open(cfg)\n"
+    "print('router up', flush=True)\n"
+    "while True: time.sleep(1)\n"
+)
+
+
+class Cell:
+    """A private router and the processes started against it; stop() ends them all."""
+
+    def __init__(self, tmp: Path):
+        self.tmp = Path(tmp)
+        self.port = free_port()
+        self.env = dict(os.environ)
+        self.env["ZENOH_CONFIG_OVERRIDE"] = f'connect/endpoints=["tcp/127.0.0.1:{self.port}"]'
+        self.env.setdefault("OMP_NUM_THREADS", "1")
+        self.env["PYTHONUNBUFFERED"] = "1"
+        self.env["DISCO_ROUTER_ENDPOINT"] = f"tcp/127.0.0.1:{self.port}"
+        self.procs: dict = {}
+        self.start("router", [PY, "-c", ROUTER_SRC, str(self.port)])
+        deadline = time.time() + 20
+        while time.time() < deadline:
+            try:
+                socket.create_connection(("127.0.0.1", self.port), 0.2).close()
+                break
+            except OSError:
+                time.sleep(0.1)
+
+    def start(self, name: str, cmd: list, extra_env: dict | None = None):
+        log = open(self.tmp / f"{name}.log", "ab")
+        env = dict(self.env, **(extra_env or {}))
+        p = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        self.procs[name] = p
+        return p
+
+    def node(self, name: str, module: str, params: list | None = None, param_file: str | None = None):
+        args = ["--ros-args"]
+        if param_file:
+            args += ["--params-file", param_file]
+        for p in params or []:
+            args += ["-p", p]
+        return self.start(name, [PY, "-c", f"import sys; from {module} import main; sys.exit(main())", *args])
+
+    def log(self, name: str) -> str:
+        p = self.tmp / f"{name}.log"
+        return p.read_text(errors="replace") if p.exists() else ""
+
+    def kill(self, name: str, sig: int = 9) -> None:
+        p = self.procs.get(name)
+        if p and p.poll() is None:
+            os.kill(p.pid, sig)
+            p.wait(10)
+
+    def stop(self) -> None:
+        for name in reversed(list(self.procs)):
+            p = self.procs[name]
+            if p.poll() is None:
+                p.terminate()
+        for p in self.procs.values():
+            try:
+                p.wait(5)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def wait_for(pred, timeout: float, step: float = 0.1):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        v = pred()
+        if v:
+            return v
+        time.sleep(step)
+    return None
+
+
+# --------------------------------------------------------------------------------------------- fake
+def fake_controller(log_path: str, object_width: float, arm_fail: bool) -> int:
+    import threading
+
+    import numpy as np
+
+    from disco_ros import runtime as rt
+
+    FJT = rt.get_interface("control_msgs/action/FollowJointTrajectory")
+    GC = rt.get_interface("control_msgs/action/GripperCommand")
+    JS = rt.get_interface("sensor_msgs/msg/JointState")
+    home = [0.0, -0.785398, 0.0, -2.356194, 0.0, 1.570796, 0.785398]
+    names = [f"panda_joint{i}" for i in range(1, 8)] + ["panda_finger_joint1", "panda_finger_joint2"]
+
+    class Fake(rt.Node):
+        def __init__(self):
+            super().__init__("fake_controller")
+            self.q = list(home)
+            self.w = 0.08
+            self.lock = threading.Lock()
+            self.pub = self.create_publisher(JS, "/joint_states", 10)
+            rt.ActionServer(self, FJT, "/panda_arm_controller/follow_joint_trajectory", self.on_fjt)
+            rt.ActionServer(self, GC, "/panda_gripper/gripper_action", self.on_grip)
+            self.create_timer(0.02, self.tick)
+
+        def record(self, d):
+            with open(log_path, "a") as f:
+                f.write(json.dumps(d) + "\n")
+
+        def tick(self):
+            with self.lock:
+                q, w = list(self.q), self.w
+            self.pub.publish(JS(name=names, position=np.array(q + [w / 2, w / 2]), velocity=np.zeros(0), effort=np.zeros(0)))
+
+        def on_fjt(self, gh):
+            tr = gh.request.trajectory
+            pts = [[float(x) for x in np.asarray(p.positions)] for p in tr.points]
+            ts = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in tr.points]
+            self.record({"kind": "fjt", "joint_names": list(tr.joint_names), "positions": pts, "t": ts,
+                         "velocities": [[float(x) for x in np.asarray(p.velocities)] for p in tr.points]})
+            res = FJT.Result()
+            if arm_fail:
+                res.error_code, res.error_string = -4, "path tolerance violated (fake)"
+                gh.abort()
+                return res
+            t0 = time.time()
+            for t, p in zip(ts, pts):
+                while time.time() - t0 < t * 0.2:      # 5x faster than real time
+                    time.sleep(0.005)
+                with self.lock:
+                    self.q = p
+            gh.succeed()
+            return res
+
+        def on_grip(self, gh):
+            c = gh.request.command
+            self.record({"kind": "gripper", "position": float(c.position), "max_effort": float(c.max_effort)})
+            target = float(c.position)
+            with self.lock:
+                self.w = max(target, object_width) if target < self.w else target
+                w = self.w
+            res = GC.Result(position=w, effort=float(c.max_effort) if w > target + 1e-4 else 0.0,
+                            stalled=w > target + 1e-4, reached_goal=abs(w - target) < 1e-4)
+            gh.succeed()
+            return res
+
+    rt.init(args=[])
+    node = Fake()
+    try:
+        rt.spin(node)
+    finally:
+        node.destroy_node()
+        rt.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    if sys.argv[1] == "fake_controller":
+        import argparse
+
+        ap = argparse.ArgumentParser()
+        ap.add_argument("cmd")
+        ap.add_argument("log")
+        ap.add_argument("--object-width", type=float, default=0.0)
+        ap.add_argument("--arm-fail", action="store_true")
+        a = ap.parse_args()
+        sys.exit(fake_controller(a.log, a.object_width, a.arm_fail))

@@ -1,0 +1,165 @@
+"""executor node as a real process over a private Zenoh router, against a fake arm/gripper
+controller process (test/_cell_procs.py): request validation, plan-only, unreachable, collision,
+execution with the gripper holding / not holding, and a failing arm controller."""
+import json
+import os
+import sys
+import time
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, os.path.dirname(__file__))
+from _cell_procs import PY, Cell, wait_for  # noqa: E402
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def cell(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("executor")
+    c = Cell(tmp)
+    os.environ["ZENOH_CONFIG_OVERRIDE"] = c.env["ZENOH_CONFIG_OVERRIDE"]
+    c.fake_log = tmp / "fake.jsonl"
+    c.start_fake = lambda *flags: c.start("fake", [PY, "test/_cell_procs.py", "fake_controller", str(c.fake_log), *flags])
+    c.start_fake("--object-width", "0.03")
+    c.node("executor", "disco_ros.nodes.executor", param_file="config/executor.yaml")
+    from disco_ros import runtime as rt
+
+    rt.init(args=[])
+    c.rt = rt
+    c.client_node = rt.Node("test_executor_client")
+    import threading
+
+    threading.Thread(target=rt.spin, args=(c.client_node,), daemon=True).start()
+    c.srv = rt.get_interface("disco_msgs/srv/ExecuteGrasp")
+    c.cli = c.client_node.create_client(c.srv, "/executor/execute_grasp")
+    assert c.cli.wait_for_service(timeout_sec=90), c.log("executor")
+    yield c
+    rt.shutdown()
+    c.stop()
+
+
+def fake_goals(cell):
+    if not cell.fake_log.exists():
+        return []
+    return [json.loads(x) for x in cell.fake_log.read_text().splitlines() if x.strip()]
+
+
+def top_grasp(x, y, z, width=0.04, yaw=0.3):
+    from disco_ros import convert
+    from disco_ros import runtime as rt
+
+    c, s = np.cos(yaw), np.sin(yaw)
+    T = np.eye(4)
+    T[:3, :3] = [[c, s, 0], [s, -c, 0], [0, 0, -1.0]]
+    T[:3, 3] = [x, y, z]
+    g = rt.get_interface("disco_msgs/msg/GraspCandidate")(width=width, score=1.0)
+    g.pose.header.frame_id = "panda_link0"
+    g.pose.pose = convert.matrix_to_pose(T)
+    return g
+
+
+def request(cell, grasps, plan_only=False, cloud=None, table_height=0.0, frame=None):
+    from disco_ros import convert
+
+    req = cell.srv.Request(plan_only=plan_only, table_height=table_height)
+    req.candidates.grasps = grasps
+    if frame is not None:
+        for g in grasps:
+            g.pose.header.frame_id = frame
+    if cloud is not None:
+        req.scene_cloud = convert.cloud_to_msg(np.asarray(cloud, np.float32))
+    return cell.rt.call_service(cell.cli, req, timeout_sec=120)
+
+
+def codes(cell):
+    return cell.rt.get_interface("disco_msgs/msg/ErrorCode")
+
+
+def test_bad_requests_name_the_field(cell):
+    E = codes(cell)
+    r = request(cell, [])
+    assert r.error_code == E.INVALID_ARGUMENT and "candidates" in r.message
+    g = top_grasp(0.5, 0, 0.05)
+    g.pose.pose.position.x = float("nan")
+    r = request(cell, [g])
+    assert r.error_code == E.INVALID_ARGUMENT and "grasps[0].pose" in r.message
+    r = request(cell, [top_grasp(0.5, 0, 0.05)], frame="world")
+    assert r.error_code == E.INVALID_ARGUMENT and "frame_id" in r.message
+    r = request(cell, [top_grasp(0.5, 0, 0.05, width=0.2)])
+    assert r.error_code == E.INVALID_ARGUMENT and "width" in r.message
+    assert fake_goals(cell) == []
+
+
+def test_plan_only_sends_nothing_and_returns_safe_trajectory(cell):
+    from disco_core.kinematics import PandaKinematics, SafetyLimits, check_trajectory
+    from disco_ros.nodes.executor import msg_to_arrays
+
+    E = codes(cell)
+    far = top_grasp(1.3, 0.0, 0.05)
+    r = request(cell, [far, top_grasp(0.5, 0.1, 0.05)], plan_only=True)
+    assert r.error_code == E.SUCCESS, r.message
+    assert r.chosen_index == 1 and not r.lifted
+    kin = PandaKinematics(with_geometry=False)
+    t, q, qd, qdd = msg_to_arrays(r.trajectory)
+    assert list(r.trajectory.joint_names) == kin.joint_names and len(t) > 10
+    assert check_trajectory(t, q, qd, qdd, SafetyLimits.for_panda(kin), kin.fk) == []
+    end = kin.fk(q[-1])[:3, 3]
+    assert np.allclose(end, [0.5, 0.1, 0.05 + 0.10], atol=2e-3)     # ends at the lift
+    assert fake_goals(cell) == []
+
+
+def test_unreachable_and_collision_mean_no_motion(cell):
+    E = codes(cell)
+    r = request(cell, [top_grasp(1.3, 0.0, 0.05), top_grasp(0.0, 0.9, 0.05)])
+    assert r.error_code == E.UNREACHABLE and r.chosen_index == -1, r.message
+    assert "2 candidates" in r.message
+    xs, ys = np.meshgrid(np.linspace(0.35, 0.65, 40), np.linspace(-0.15, 0.15, 40))
+    shelf = np.c_[xs.ravel(), ys.ravel(), np.full(xs.size, 0.12)]       # a plate above the object
+    r = request(cell, [top_grasp(0.5, 0.0, 0.05)], cloud=shelf)
+    assert r.error_code == E.IN_COLLISION, r.message
+    assert fake_goals(cell) == []
+
+
+def test_execute_holds_object_and_respects_limits(cell):
+    from disco_core.kinematics import PandaKinematics, SafetyLimits, check_trajectory
+
+    E = codes(cell)
+    r = request(cell, [top_grasp(0.5, -0.1, 0.05)])
+    assert r.error_code == E.SUCCESS, r.message
+    assert r.lifted and abs(r.gripper_width - 0.03) < 2e-3
+    goals = fake_goals(cell)
+    kinds = [g["kind"] for g in goals]
+    assert kinds == ["gripper", "fjt", "gripper", "fjt"], kinds
+    assert goals[0]["position"] >= 0.04 and goals[2]["position"] == 0.0 and goals[2]["max_effort"] == 70.0
+    kin = PandaKinematics(with_geometry=False)
+    lim = SafetyLimits.for_panda(kin)
+    for g in (goals[1], goals[3]):
+        q = np.array(g["positions"])
+        t = np.array(g["t"])
+        assert check_trajectory(t, q, np.array(g["velocities"]), None, lim, kin.fk) == []
+    # the lift goes straight up from the grasp
+    a, b = kin.fk(np.array(goals[3]["positions"][0])), kin.fk(np.array(goals[3]["positions"][-1]))
+    assert np.allclose(b[:3, 3] - a[:3, 3], [0, 0, 0.10], atol=2e-3)
+
+
+def test_nothing_held_and_failing_arm_open_the_gripper(cell):
+    E = codes(cell)
+    cell.kill("fake")
+    cell.fake_log.unlink(missing_ok=True)
+    cell.start_fake("--object-width", "0.0")
+    time.sleep(2.0)
+    assert wait_for(lambda: request(cell, [top_grasp(0.55, 0.0, 0.05)]).error_code == E.GRASP_NOT_HELD, 60, 1.0)
+    goals = fake_goals(cell)
+    assert goals[-1]["kind"] == "gripper" and goals[-1]["position"] >= 0.079      # opened again
+    cell.kill("fake")
+    cell.fake_log.unlink(missing_ok=True)
+    cell.start_fake("--arm-fail")
+    time.sleep(2.0)
+    r = wait_for(lambda: (lambda x: x if x.error_code == E.EXECUTION_FAILED else None)(
+        request(cell, [top_grasp(0.5, 0.05, 0.06)])), 60, 1.0)
+    assert r and "path tolerance" in r.message and not r.lifted
+    goals = fake_goals(cell)
+    assert [g["kind"] for g in goals][-3:] == ["gripper", "fjt", "gripper"]
+    assert goals[-1]["position"] >= 0.079
