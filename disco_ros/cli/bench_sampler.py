@@ -1,0 +1,125 @@
+"""disco bench sampler: grasp sampling latency per mode and inpainting solve time vs CVXPY."""
+from __future__ import annotations
+
+HELP = "median latency for 64 grasps per mode; inpainting solve time vs a CVXPY-per-sample reference"
+
+
+def add_arguments(p):
+    p.add_argument("--model", default="models/grasp_diffusion")
+    p.add_argument("--data", default="data/grasps", help="a held-out cloud is used if present")
+    p.add_argument("-n", "--num-samples", type=int, default=64)
+    p.add_argument("--repeats", type=int, default=7)
+    p.add_argument("--steps", type=int, default=0, help="reverse steps (0 = the model's default)")
+    p.add_argument("--cvxpy-steps", type=int, default=3, help="reverse steps solved by the CVXPY reference")
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--json", action="store_true")
+
+
+def _cloud(args):
+    import glob
+    import os
+
+    import numpy as np
+
+    from disco_core.grasps import dataset as ds
+
+    man = ds.load_manifest(args.data)
+    for r in man.get("instances", []):
+        if r.get("split") == "heldout":
+            return ds.read_shard(os.path.join(args.data, r["file"]))["cloud"].astype(float), r["family"]
+    files = sorted(glob.glob(os.path.join(args.data, "shards", "*.npz")))
+    if files:
+        return ds.read_shard(files[0])["cloud"].astype(float), "train-instance"
+    rng = np.random.default_rng(0)
+    phi = rng.uniform(0, 2 * np.pi, 600)
+    return np.stack([0.5 + 0.04 * np.cos(phi), 0.04 * np.sin(phi), rng.uniform(0, 0.1, 600)], 1), "synthetic cylinder"
+
+
+def main(args) -> int:
+    import json
+    import statistics
+    import time
+
+    import numpy as np
+    import torch
+
+    from disco_core import inpainting as ip
+    from disco_core.grasps import sampler as gs
+
+    torch.set_num_threads(args.threads)
+    try:
+        s = gs.GraspSampler.load(args.model)
+    except Exception as e:
+        print(f"error: --model {args.model}: {e}")
+        return 1
+    cloud, what = _cloud(args)
+    kf = gs.KeyframeSpec(cloud.mean(0) + np.array([0.0, 0.03, 0.02]), (True, True, True), 0, "")
+    steps = args.steps or None
+    n = args.num_samples
+    s.sample(cloud, [kf], mode="disco", n=n, seed=0)          # warm-up
+    lat, solve = {}, {}
+    for mode in ("none", "vanilla", "disco"):
+        ts, ss = [], []
+        for r in range(args.repeats):
+            t0 = time.perf_counter()
+            out = s.sample(cloud, [kf], mode=mode, n=n, seed=r, steps=steps, rank=False)
+            ts.append(time.perf_counter() - t0)
+            ss.append(out.solve_seconds)
+        lat[mode], solve[mode] = statistics.median(ts), statistics.median(ss)
+    # with ranking (the node's path) for disco
+    t_rank = statistics.median([(lambda t0: (s.sample(cloud, [kf], mode="disco", n=n, seed=r, steps=steps),
+                                             time.perf_counter() - t0)[1])(time.perf_counter()) for r in range(3)])
+
+    # inpainting solve per reverse step: ours (batched, exact) vs CVXPY per sample (published code's way)
+    recorded = []
+    orig = ip.inpaint_step
+
+    def rec(cfg, a_t, mu, var, known, mask, gamma, linear=None):
+        recorded.append((a_t.clone(), mu.clone(), var.clone(), known.clone(), mask.clone(),
+                         torch.as_tensor(gamma).clone()))
+        return orig(cfg, a_t, mu, var, known, mask, gamma, linear=linear)
+
+    ip.inpaint_step = rec
+    try:
+        out = s.sample(cloud, [kf], mode="disco", n=n, seed=0, steps=steps, rank=False)
+    finally:
+        ip.inpaint_step = orig
+    n_steps = len(recorded)
+    ours_per_step = out.solve_seconds / max(n_steps, 1)
+    pick = np.linspace(0, n_steps - 1, min(args.cvxpy_steps, n_steps)).round().astype(int)
+    cfg = ip.InpaintConfig(mode="disco")
+    t_cvx, solves, max_err = 0.0, 0, 0.0
+    for k in pick:
+        a_t, mu, var, known, mask, gam = recorded[k]
+        B, d = a_t.shape
+        a64 = a_t.double().numpy()
+        budget = torch.as_tensor(gam, dtype=torch.float64).expand(B).numpy()
+        t0 = time.perf_counter()
+        ref, ok = ip.cvxpy_reference(known.double().numpy(), a64, var.double().expand(B, d).numpy(),
+                                     mask.expand(B, d).numpy(), budget, a64.copy())
+        t_cvx += time.perf_counter() - t0
+        solves += B
+        ours = orig(cfg, a_t.double(), mu.double(), var.double(), known.double(), mask, gam).a.numpy()
+        max_err = max(max_err, float(np.abs(ours[ok] - ref[ok]).max()) if ok.any() else 0.0)
+    cvx_per_step = t_cvx / max(len(pick), 1)
+    res = dict(
+        device="cpu", torch_threads=args.threads, num_samples=n, reverse_steps=n_steps, cloud=what,
+        latency_median_s={k: round(v, 4) for k, v in lat.items()},
+        latency_disco_with_ranking_s=round(t_rank, 4),
+        disco_over_none=round(lat["disco"] / lat["none"], 3),
+        vanilla_over_none=round(lat["vanilla"] / lat["none"], 3),
+        inpaint_solve_per_step_s=dict(ours=ours_per_step, cvxpy_reference=cvx_per_step,
+                                      cvxpy_per_sample=cvx_per_step / n),
+        solver_speedup_vs_cvxpy=round(cvx_per_step / max(ours_per_step, 1e-12), 1),
+        cvxpy_reference_solves=solves, max_abs_diff_vs_cvxpy=max_err)
+    if args.json:
+        print(json.dumps(res, indent=1))
+        return 0
+    print(f"grasp sampler bench: {n} grasps, {n_steps} reverse steps, cpu x{args.threads}, cloud: {what}")
+    for m in ("none", "vanilla", "disco"):
+        print(f"  {m:8s} median {1e3 * lat[m]:8.1f} ms  ({lat[m] / lat['none']:.3f}x none)")
+    print(f"  disco + ranking (node path) {1e3 * t_rank:.1f} ms")
+    print(f"  inpainting solve per reverse step (batch of {n}): ours {1e6 * ours_per_step:.1f} us, "
+          f"CVXPY per sample {1e3 * cvx_per_step:.1f} ms ({1e3 * cvx_per_step / n:.2f} ms/sample) "
+          f"-> ratio {cvx_per_step / max(ours_per_step, 1e-12):.0f}x; max |diff| {max_err:.1e} over {solves} solves")
+    return 0
