@@ -1,0 +1,59 @@
+"""`disco service call NAME TYPE [VALUES]`: call a service with a YAML request (like ros2)."""
+from __future__ import annotations
+
+HELP = "call a service with a request given as YAML"
+
+
+def add_arguments(p) -> None:
+    p.add_argument("service_name", help="e.g. /disco/language_grasp")
+    p.add_argument("service_type", help="e.g. disco_msgs/srv/LanguageGrasp")
+    p.add_argument("values", nargs="?", default="{}",
+                   help="request fields as YAML, e.g. \"{instruction: 'pick up the mug'}\"")
+    p.add_argument("--timeout", type=float, default=30.0,
+                   help="seconds to wait for the service and for its answer (default 30)")
+    p.add_argument("--no-arr", action="store_true", help="don't print array contents")
+    p.add_argument("--truncate-length", type=int, default=128)
+
+
+def main(args) -> int:
+    import sys
+    import time
+
+    import yaml
+
+    from disco_ros import runtime as rt
+    from disco_ros.cli._introspect import FieldError, cli_node, fill, resolve, to_yaml
+
+    name = resolve(args.service_name)
+    try:
+        srv = rt.get_interface(args.service_type)
+        data = yaml.safe_load(args.values)
+        request = fill(srv.Request(), data if data is not None else {})
+    except yaml.YAMLError as e:
+        print(f"disco service call: the values are not valid YAML: {e}", file=sys.stderr)
+        return 2
+    except FieldError as e:
+        print(f"disco service call: bad request field: {e}", file=sys.stderr)
+        return 2
+    except Exception as e:  # noqa: BLE001 - unknown type (InterfaceError) etc.
+        print(f"disco service call: {e}", file=sys.stderr)
+        return 2
+    with cli_node("service_call", 0.0) as node:
+        client = node.create_client(srv, name)
+        print(f"requester: making request: {to_yaml(request, truncate=64).strip()}")
+        start = time.monotonic()
+        if not client.wait_for_service(timeout_sec=args.timeout):
+            print(f"disco service call: service {name} not available within {args.timeout:g} s",
+                  file=sys.stderr)
+            return 1
+        left = max(args.timeout - (time.monotonic() - start), 0.1)
+        try:
+            response = rt.call_service(client, request, timeout_sec=left)
+        except rt.RuntimeCallError as e:
+            print(f"disco service call: {e}", file=sys.stderr)
+            return 1
+        took = time.monotonic() - start
+    trunc = args.truncate_length if args.truncate_length > 0 else None
+    print(f"\nresponse ({took * 1000:.1f} ms):")
+    print(to_yaml(response, truncate=trunc, no_arr=args.no_arr), end="")
+    return 0
