@@ -240,7 +240,7 @@ class _Graph:
         self._tokens: dict[str, GraphEntity] = {}
         self._cv = threading.Condition()
         key = f"@ros2_lv/{ctx.domain_id}/**"
-        self._sub = ctx.session.liveliness().declare_subscriber(key, self._on_sample)
+        self._sub = ctx.session.liveliness().declare_subscriber(key, self._on_sample, history=True)
         try:
             for reply in ctx.session.liveliness().get(key, timeout=2.0):
                 if reply.ok is not None:
@@ -313,18 +313,25 @@ class Context:
         setup_logging(args.log_level)
         self.session = zenoh.open(make_config("session"))
         self.zid = str(self.session.zid())
+        # like rmw_zenoh's router check: give the connection to the router a moment before the
+        # graph is read, so tokens that already exist are seen (a late router still works)
+        wait_s = float(os.environ.get("DISCO_ROUTER_WAIT_S", "3"))
+        deadline = time.monotonic() + wait_s
+        while not self.session.info.routers_zid() and time.monotonic() < deadline:
+            time.sleep(0.02)
         self._ids = itertools.count()
         self.executor = _Executor()
         self.graph = _Graph(self)
         self.timers = _TimerThread(self)
-        self._shutdown = threading.Event()
+        self._shutdown = threading.Event()  # requested (rt.shutdown, SIGINT/SIGTERM while spinning)
+        self._closed = False  # resources released
         self.nodes: list["Node"] = []
         self._lock = threading.Lock()
         self.enclave = args.enclave or "/"
         if not self.session.info.routers_zid() and os.environ.get("DISCO_WARN_NO_ROUTER", "1") == "1":
             RcutilsLogger("rt").warn(
-                "no Zenoh router reachable (start one with `disco router`); "
-                "this process only talks to peers it finds itself")
+                f"no Zenoh router reachable after {wait_s:g} s (start one with `disco router`); "
+                "continuing, nodes connect when it appears")
 
     def next_id(self) -> int:
         return next(self._ids)
@@ -333,8 +340,10 @@ class Context:
         return not self._shutdown.is_set()
 
     def shutdown(self) -> None:
-        if self._shutdown.is_set():
-            return
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
         self._shutdown.set()
         for n in list(self.nodes):
             try:
@@ -372,6 +381,8 @@ def init(*, args: list[str] | None = None, context: Any = None, domain_id: int |
     with _CTX_LOCK:
         if _CTX is not None and _CTX.ok():
             raise RuntimeError("rt.init() called twice without rt.shutdown()")
+        if _CTX is not None:
+            _CTX.shutdown()  # a context stopped by a signal: release it before opening a new one
         parsed = parse_ros_args(list(sys.argv if args is None else args))
         _CTX = Context(parsed, domain_id)
     if threading.current_thread() is threading.main_thread():
@@ -398,11 +409,11 @@ def _install_signal_handlers() -> None:
 
 def get_context(auto: bool = True) -> Context:
     global _CTX
-    if _CTX is None or not _CTX.ok():
+    if _CTX is None or _CTX._closed:
         if not auto:
             raise RuntimeError("rt.init() has not been called")
         with _CTX_LOCK:
-            if _CTX is None or not _CTX.ok():
+            if _CTX is None or _CTX._closed:
                 _CTX = Context(parse_ros_args([]))
     return _CTX
 
