@@ -154,6 +154,7 @@ def run_bench(count: int, calls: int, warmup: int, points: int, private_router: 
 
     router = peer = None
     endpoint = None
+    saved_override = os.environ.get("ZENOH_CONFIG_OVERRIDE")
     try:
         if private_router:
             with socket.socket() as s:
@@ -270,6 +271,11 @@ def run_bench(count: int, calls: int, warmup: int, points: int, private_router: 
     finally:
         _stop(peer)
         _stop(router)
+        if private_router:  # leave the caller's environment as it was
+            if saved_override is None:
+                os.environ.pop("ZENOH_CONFIG_OVERRIDE", None)
+            else:
+                os.environ["ZENOH_CONFIG_OVERRIDE"] = saved_override
 
 
 def format_report(r: dict) -> str:
