@@ -1,0 +1,411 @@
+"""`sim_bridge` node: the MuJoCo cell behind the same topics and actions as the real drivers.
+
+Publishes (realsense2_camera / ros2_control / robot_state_publisher layout):
+  /<cam>/color/image_raw (rgb8), /<cam>/color/camera_info,
+  /<cam>/aligned_depth_to_color/image_raw (16UC1 mm), /<cam>/aligned_depth_to_color/camera_info
+  /joint_states, /tf (Panda links), /tf_static (panda_link0 -> <cam>_color_optical_frame), /clock
+Actions: FollowJointTrajectory (param `arm_action`, default
+  /panda_arm_controller/follow_joint_trajectory), GripperCommand (param `gripper_action`, default
+  /panda_gripper/gripper_action; command.position = per-finger opening in m = width / 2 like
+  franka_gripper, command.max_effort = grasp force in N, <= 0 -> 70 N continuous).
+Services: ~/reset_scene (disco_msgs/ResetScene), ~/ground_truth (GetGroundTruth),
+  ~/set_rate (SetSimRate).
+Physics runs in its own thread (dt 2 ms); cameras render in another from state snapshots.
+Parameters: see config/sim_bridge.yaml.
+"""
+from __future__ import annotations
+
+import copy
+import threading
+import time
+
+import mujoco
+import numpy as np
+
+from disco_ros import convert
+from disco_ros import runtime as rt
+
+from .controller import validate_trajectory
+from .scene import SceneSpec, make_scene
+
+FJT = rt.get_interface("control_msgs/action/FollowJointTrajectory")
+GripperCommand = rt.get_interface("control_msgs/action/GripperCommand")
+Image = rt.get_interface("sensor_msgs/msg/Image")
+CameraInfo = rt.get_interface("sensor_msgs/msg/CameraInfo")
+JointState = rt.get_interface("sensor_msgs/msg/JointState")
+TFMessage = rt.get_interface("tf2_msgs/msg/TFMessage")
+TransformStamped = rt.get_interface("geometry_msgs/msg/TransformStamped")
+Clock = rt.get_interface("rosgraph_msgs/msg/Clock")
+ResetScene = rt.get_interface("disco_msgs/srv/ResetScene")
+GetGroundTruth = rt.get_interface("disco_msgs/srv/GetGroundTruth")
+SetSimRate = rt.get_interface("disco_msgs/srv/SetSimRate")
+GroundTruthObject = rt.get_interface("disco_msgs/msg/GroundTruthObject")
+
+TF_LINKS = ("panda_link1", "panda_link2", "panda_link3", "panda_link4", "panda_link5", "panda_link6",
+            "panda_link7", "panda_link8", "panda_hand", "panda_hand_tcp", "panda_leftfinger", "panda_rightfinger")
+
+
+def _dur(d) -> float:
+    return float(d.sec) + 1e-9 * float(d.nanosec)
+
+
+class SimBridge(rt.Node):
+    def __init__(self):
+        super().__init__("sim_bridge")
+        P = self.declare_parameter
+        P("seed", 0)
+        P("scene_spec", "")
+        P("cameras", ["front", "left", "top"])
+        P("camera_rate", 2.0)          # Hz of sim time; 0 = no images
+        P("depth_noise", True)
+        P("joint_state_rate", 50.0)
+        P("realtime", True)
+        P("rate", 1.0)
+        P("arm_action", "/panda_arm_controller/follow_joint_trajectory")
+        P("gripper_action", "/panda_gripper/gripper_action")
+        P("goal_tolerance", 0.002)     # rad, default per-joint goal tolerance
+        P("goal_time_tolerance", 1.0)  # s of sim time allowed after the end to settle
+        g = lambda n: self.get_parameter(n).value  # noqa: E731
+        self.realtime, self.rate = bool(g("realtime")), float(g("rate"))
+        self.cam_names = list(g("cameras"))
+        self.camera_rate, self.depth_noise = float(g("camera_rate")), bool(g("depth_noise"))
+        self.js_period = 1.0 / max(1e-3, float(g("joint_state_rate")))
+        self.goal_tol, self.goal_time_tol = float(g("goal_tolerance")), float(g("goal_time_tolerance"))
+        self.lock = threading.RLock()
+        self.generation = 0
+        self.pace_gen = 0          # bumped by ~/set_rate: the real-time pacing restarts from now
+        self._build(int(g("seed")), SceneSpec.from_json(str(g("scene_spec"))))
+        self.traj, self.traj_t0, self.traj_id = None, 0.0, 0
+        self.grip_target = 0.08
+
+        sensor = rt.qos_profile_sensor_data
+        self.pub_js = self.create_publisher(JointState, "/joint_states", 10)
+        self.pub_tf = self.create_publisher(TFMessage, "/tf", 10)
+        static_qos = rt.QoSProfile(depth=1, durability=rt.DurabilityPolicy.TRANSIENT_LOCAL)
+        self.pub_tf_static = self.create_publisher(TFMessage, "/tf_static", static_qos)
+        self.pub_clock = self.create_publisher(Clock, "/clock", 10)
+        self.cam_pubs = {}
+        for c in self.cam_names:
+            if c not in self.scene.cameras:
+                raise ValueError(f"cameras: unknown camera {c!r}; expected from {tuple(self.scene.cameras)}")
+            self.cam_pubs[c] = dict(
+                rgb=self.create_publisher(Image, f"/{c}/color/image_raw", sensor),
+                info=self.create_publisher(CameraInfo, f"/{c}/color/camera_info", sensor),
+                depth=self.create_publisher(Image, f"/{c}/aligned_depth_to_color/image_raw", sensor),
+                dinfo=self.create_publisher(CameraInfo, f"/{c}/aligned_depth_to_color/camera_info", sensor))
+        self.create_service(ResetScene, "~/reset_scene", self.on_reset)
+        self.create_service(GetGroundTruth, "~/ground_truth", self.on_ground_truth)
+        self.create_service(SetSimRate, "~/set_rate", self.on_set_rate)
+        self.arm_server = rt.ActionServer(self, FJT, str(g("arm_action")), self.execute_trajectory,
+                                          goal_callback=self.on_trajectory_goal,
+                                          cancel_callback=lambda gh: rt.CancelResponse.ACCEPT)
+        self.grip_server = rt.ActionServer(self, GripperCommand, str(g("gripper_action")), self.execute_gripper,
+                                           goal_callback=self.on_gripper_goal,
+                                           cancel_callback=lambda gh: rt.CancelResponse.ACCEPT)
+        self._publish_static()
+        self.running = True
+        self.physics = threading.Thread(target=self._physics_loop, name="sim_physics", daemon=True)
+        self.physics.start()
+        self.cam_thread = None
+        if self.camera_rate > 0 and self.cam_names:
+            self.cam_thread = threading.Thread(target=self._camera_loop, name="sim_cameras", daemon=True)
+            self.cam_thread.start()
+        self.get_logger().info(f"ready: {len(self.scene.objects)} objects {[o.family for o in self.scene.objects]}, "
+                               f"cameras {self.cam_names} at {self.camera_rate} Hz, realtime={self.realtime}")
+
+    # ------------------------------------------------------------------ scene
+    def _build(self, seed: int, spec: SceneSpec) -> None:
+        scene = make_scene(seed, spec)
+        with self.lock:
+            self.scene = scene
+            self.model, self.data = scene.model, scene.data
+            self.snapshot = mujoco.MjData(scene.model)
+            self.traj = None
+            self.grip_target = scene.gripper_width()
+            self.generation += 1
+
+    def sim_ns(self) -> int:
+        return int(round(self.data.time * 1e9))
+
+    # ------------------------------------------------------------------ physics thread
+    def _physics_loop(self) -> None:
+        next_js, wall0, sim0, gen, pace = 0.0, time.monotonic(), None, -1, -1
+        while self.running and rt.ok():
+            with self.lock:
+                if gen != self.generation or pace != self.pace_gen:
+                    if gen != self.generation:
+                        next_js = self.data.time
+                    gen, pace = self.generation, self.pace_gen
+                    wall0, sim0 = time.monotonic(), self.data.time
+                if self.traj is not None:
+                    q, qd = self.traj.sample(self.data.time - self.traj_t0)
+                    kv_kp = 0.1  # ARM_KV / ARM_KP: velocity feed-forward through the position servo
+                    self.data.ctrl[self.scene.arm_act] = q + kv_kp * qd
+                self.data.ctrl[self.scene.grip_act] = self.grip_target
+                for _ in range(5):
+                    mujoco.mj_step(self.model, self.data)
+                t = self.data.time
+                publish_js = t >= next_js
+                if publish_js:
+                    next_js = t + self.js_period
+                    js, tf = self._joint_state_msgs()
+                realtime, rate = self.realtime, self.rate
+            if publish_js:
+                self.pub_js.publish(js)
+                self.pub_tf.publish(tf)
+                self.pub_clock.publish(Clock(clock=convert.stamp_from_ns(int(t * 1e9))))
+            if realtime:
+                ahead = (t - sim0) / max(rate, 1e-6) - (time.monotonic() - wall0)
+                if ahead > 0:
+                    time.sleep(ahead)
+            else:
+                time.sleep(0)  # let other threads in
+
+    def _joint_state_msgs(self):
+        s, d = self.scene, self.data
+        names = list(s.desc.arm_joints) + list(s.desc.finger_joints)
+        m = self.model
+        qadr = list(s.arm_qadr) + list(s.finger_qadr)
+        dadr = [m.jnt_dofadr[m.joint(n).id] for n in names]
+        stamp = convert.stamp_from_ns(self.sim_ns())
+        eff = np.concatenate([d.actuator_force[s.arm_act], [0.5 * d.actuator_force[s.grip_act]] * 2])
+        js = JointState(header=convert.make_header("", self.sim_ns()), name=names,
+                        position=np.asarray(d.qpos[qadr], float), velocity=np.asarray(d.qvel[dadr], float),
+                        effort=np.asarray(eff, float))
+        tfs = []
+        for link in TF_LINKS:
+            b = m.body(link).id
+            p = m.body_parentid[b]
+            T_p, T_b = self._xform(p), self._xform(b)
+            T = np.linalg.solve(T_p, T_b)
+            tfs.append(TransformStamped(header=convert.make_header(m.body(p).name, self.sim_ns()),
+                                        child_frame_id=link, transform=convert.matrix_to_transform(T)))
+        del stamp
+        return js, TFMessage(transforms=tfs)
+
+    def _xform(self, b) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3] = self.data.xmat[b].reshape(3, 3)
+        T[:3, 3] = self.data.xpos[b]
+        return T
+
+    def _publish_static(self) -> None:
+        tfs = []
+        for c in self.cam_names:
+            T = self.scene.camera_pose(c)
+            tfs.append(TransformStamped(header=convert.make_header("panda_link0", 0),
+                                        child_frame_id=self.scene.cameras[c].frame_id,
+                                        transform=convert.matrix_to_transform(T)))
+        msg = TFMessage(transforms=tfs)
+        try:
+            self.pub_tf_static.publish(msg)
+        except TypeError:
+            # work-around: the zenoh backend's transient-local publisher rejected a memoryview
+            # payload at the time of writing; raw CDR bytes go through.
+            from disco_ros.runtime import _types  # noqa: PLC0415
+
+            self.pub_tf_static.publish(bytes(_types.serialize(msg, self.pub_tf_static.typename)))
+
+    # ------------------------------------------------------------------ camera thread
+    def _camera_loop(self) -> None:
+        next_t, gen, scene = 0.0, -1, None
+        while self.running and rt.ok():
+            with self.lock:
+                t = self.data.time
+                if gen != self.generation:
+                    if scene is not None:
+                        scene.close()
+                    gen, scene, next_t = self.generation, self.scene, t
+                due = t >= next_t
+                if due:
+                    snap = self.snapshot
+                    mujoco.mj_copyData(snap, self.model, self.data)
+                    stamp = self.sim_ns()
+                    next_t = t + 1.0 / self.camera_rate
+            if not due:
+                time.sleep(0.005)
+                continue
+            for c in self.cam_names:
+                f = scene.render_rgbd(c, noise=self.depth_noise, data=snap)
+                cfg = scene.cameras[c]
+                pubs = self.cam_pubs[c]
+                info = convert.camera_info_to_msg(f.K, cfg.width, cfg.height, f.frame_id, stamp)
+                pubs["rgb"].publish(convert.image_to_msg(f.rgb, "rgb8", f.frame_id, stamp))
+                pubs["info"].publish(info)
+                pubs["depth"].publish(convert.image_to_msg(f.depth_mm, "16UC1", f.frame_id, stamp))
+                pubs["dinfo"].publish(info)
+        if scene is not None:
+            scene.close()
+
+    # ------------------------------------------------------------------ arm action
+    def _validate(self, goal):
+        tr = goal.trajectory
+        times = [_dur(p.time_from_start) for p in tr.points]
+        pos = [np.asarray(p.positions, float) for p in tr.points]
+        vel = [np.asarray(p.velocities, float) for p in tr.points]
+        with self.lock:
+            q_now = self.scene.arm_q()
+        return validate_trajectory(list(tr.joint_names), times, pos, vel, q_now, self.scene.desc.arm_joints)
+
+    def on_trajectory_goal(self, goal):
+        traj, err = self._validate(goal)
+        if traj is None:
+            self.get_logger().warning(f"FollowJointTrajectory goal rejected: {err}")
+            self.last_rejection = err
+            return rt.GoalResponse.REJECT
+        return rt.GoalResponse.ACCEPT
+
+    def execute_trajectory(self, gh):
+        res = FJT.Result()
+        traj, err = self._validate(gh.request)  # re-check against the state at start
+        if traj is None:
+            res.error_code, res.error_string = FJT.Result.INVALID_GOAL, err
+            gh.abort()
+            return res
+        tr = gh.request.trajectory
+        tol = np.full(7, self.goal_tol)
+        for gt in gh.request.goal_tolerance:
+            if gt.name in self.scene.desc.arm_joints and gt.position > 0:
+                tol[self.scene.desc.arm_joints.index(gt.name)] = gt.position
+        gtt = _dur(gh.request.goal_time_tolerance) or self.goal_time_tol
+        with self.lock:
+            self.traj_id += 1
+            my_id = self.traj_id
+            self.traj, self.traj_t0 = traj, self.data.time
+            t0 = self.traj_t0
+        names = list(self.scene.desc.arm_joints)
+        last_fb = 0.0
+        while True:
+            time.sleep(0.01)
+            with self.lock:
+                superseded = self.traj_id != my_id
+                t = self.data.time - t0
+                q = self.scene.arm_q()
+                q_des, _ = traj.sample(t)
+            if superseded:
+                res.error_code, res.error_string = FJT.Result.INVALID_GOAL, "preempted by a newer goal"
+                gh.abort()
+                return res
+            if gh.is_cancel_requested:
+                with self.lock:
+                    self.traj = None
+                    self.data.ctrl[self.scene.arm_act] = self.scene.arm_q()
+                gh.canceled()
+                res.error_string = "canceled"
+                return res
+            if time.monotonic() - last_fb > 0.1:
+                last_fb = time.monotonic()
+                P = rt.get_interface("trajectory_msgs/msg/JointTrajectoryPoint")
+                gh.publish_feedback(FJT.Feedback(joint_names=names, desired=P(positions=q_des), actual=P(positions=q),
+                                                 error=P(positions=q_des - q)))
+            if t >= traj.duration:
+                err = np.abs(q - traj.q[-1])
+                if np.all(err <= tol):
+                    res.error_code = FJT.Result.SUCCESSFUL
+                    gh.succeed()
+                    return res
+                if t > traj.duration + gtt:
+                    j = int(np.argmax(err / tol))
+                    res.error_code = FJT.Result.GOAL_TOLERANCE_VIOLATED
+                    res.error_string = f"{names[j]} off by {err[j]:.4f} rad after goal_time_tolerance {gtt} s"
+                    gh.abort()
+                    return res
+        del tr
+
+    # ------------------------------------------------------------------ gripper action
+    def on_gripper_goal(self, goal):
+        p, f = float(goal.command.position), float(goal.command.max_effort)
+        if not (np.isfinite(p) and 0.0 <= p <= 0.04 + 1e-6) or not np.isfinite(f) or f > 140.0:
+            self.get_logger().warning(f"GripperCommand rejected: command.position {p} must be in [0, 0.04] m "
+                                      f"(per finger), command.max_effort {f} <= 140 N")
+            return rt.GoalResponse.REJECT
+        return rt.GoalResponse.ACCEPT
+
+    def execute_gripper(self, gh):
+        p, f = float(gh.request.command.position), float(gh.request.command.max_effort)
+        force = 70.0 if f <= 0 else f
+        with self.lock:
+            self.model.actuator_forcerange[self.scene.grip_act] = (-force, force)
+            self.grip_target = 2 * p
+            t0 = self.data.time
+        still, last_w = 0, None
+        res = GripperCommand.Result()
+        while True:
+            time.sleep(0.01)
+            with self.lock:
+                w = self.scene.gripper_width()
+                t = self.data.time - t0
+                eff = abs(float(self.data.actuator_force[self.scene.grip_act]))
+            if gh.is_cancel_requested:
+                gh.canceled()
+                return res
+            still = still + 1 if last_w is not None and abs(w - last_w) < 1e-5 else 0
+            last_w = w
+            if (t > 0.1 and still >= 5) or t > 3.0:
+                break
+            gh.publish_feedback(GripperCommand.Feedback(position=w / 2, effort=eff))
+        res.position, res.effort = w / 2, eff
+        res.reached_goal = abs(w - 2 * p) < 0.002
+        res.stalled = not res.reached_goal
+        gh.succeed()
+        return res
+
+    # ------------------------------------------------------------------ services
+    def on_reset(self, req, res):
+        try:
+            spec = SceneSpec.from_json(req.scene_spec)
+            self._build(int(req.seed), spec)
+        except (ValueError, TypeError, RuntimeError) as e:
+            res.success, res.message = False, str(e)
+            return res
+        res.success = True
+        res.object_ids = np.array([o.id for o in self.scene.objects], np.uint32)
+        res.message = ", ".join(f"{o.id}: {o.color} {o.family}" for o in self.scene.objects)
+        self._publish_static()
+        return res
+
+    def on_ground_truth(self, req, res):
+        Point = rt.get_interface("geometry_msgs/msg/Point")
+        with self.lock:
+            gts = self.scene.ground_truth()
+            res.table_height = float(self.scene.table_height)
+        res.objects = [GroundTruthObject(id=g.id, family=g.family, color=g.color, pose=convert.matrix_to_pose(g.T_base_obj),
+                                         mass=float(g.mass), part_names=list(g.part_names),
+                                         part_centroids=[Point(x=float(c[0]), y=float(c[1]), z=float(c[2]))
+                                                         for c in (g.part_centroids[p] for p in g.part_names)])
+                       for g in gts]
+        return res
+
+    def on_set_rate(self, req, res):
+        rate = float(req.rate)
+        if req.realtime and not (np.isfinite(rate) and rate > 0):
+            res.success, res.message = False, f"rate: must be > 0 when realtime, got {req.rate}"
+            return res
+        with self.lock:
+            self.realtime = bool(req.realtime)
+            self.rate = rate if req.realtime else self.rate
+            self.pace_gen += 1
+        res.success = True
+        res.message = f"realtime x{self.rate}" if self.realtime else "as fast as possible"
+        return res
+
+    def destroy_node(self):
+        self.running = False
+        for th in (self.physics, self.cam_thread):
+            if th is not None:
+                th.join(timeout=2.0)
+        super().destroy_node()
+
+
+def main(args=None):
+    rt.init(args=args)
+    node = SimBridge()
+    try:
+        rt.spin(node)
+    finally:
+        node.destroy_node()
+        rt.shutdown()
+
+
+if __name__ == "__main__":
+    main()
