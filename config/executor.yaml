@@ -1,7 +1,8 @@
 # executor node (disco_ros/nodes/executor.py): Pinocchio IK + coal collision + time parametrisation.
 # Action names follow ros2_control's joint_trajectory_controller and the Franka gripper; a real
-# franka_ros2 cell changes only these names (and gripper_position_per_width: franka_gripper's
-# GripperCommand takes the finger position, i.e. half the width -> 0.5).
+# franka_ros2 cell changes only these names. gripper_position_per_width: franka_gripper (and our
+# sim_bridge) take GripperCommand.position per finger = width / 2 -> 0.5; a gripper controller that
+# takes the gap itself -> 1.0.
 executor:
   ros__parameters:
     arm_action: /panda_arm_controller/follow_joint_trajectory
@@ -20,7 +21,7 @@ executor:
     max_candidates: 16
     ik_restarts: 12
     gripper_max_effort: 70.0       # N (Franka Hand: 70 N continuous)
-    gripper_position_per_width: 1.0
+    gripper_position_per_width: 0.5
     empty_width: 0.004             # m; closed narrower = nothing held
     server_timeout: 5.0
     motion_timeout_margin: 10.0

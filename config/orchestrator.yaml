@@ -6,7 +6,7 @@ orchestrator:
     sample_service: /grasp_sampler/sample_grasps
     execute_service: /executor/execute_grasp
     capture_timeout: 15.0       # s per stage; a stage past its timeout ends the goal with TIMEOUT
-    reason_timeout: 20.0
+    reason_timeout: 60.0        # the first call may load the text embedder
     sample_timeout: 30.0
     execute_timeout: 120.0
     default_mode: disco         # none | vanilla | disco

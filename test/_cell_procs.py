@@ -4,7 +4,7 @@ port, node processes with the right environment, and a fake arm/gripper controll
 Run as a script it is the fake controller node:
     python test/_cell_procs.py fake_controller LOG.jsonl [--object-width W] [--arm-fail]
 It serves FollowJointTrajectory (jumps to each point in time, publishes /joint_states at 50 Hz)
-and GripperCommand (closing stops at --object-width, i.e. an object of that width is between the
+and GripperCommand (position = width / 2 per finger as franka_gripper; closing stops at --object-width, i.e. an object of that width is between the
 fingers; 0 = nothing), and appends every goal it receives to LOG.jsonl.
 """
 from __future__ import annotations
@@ -163,11 +163,11 @@ def fake_controller(log_path: str, object_width: float, arm_fail: bool) -> int:
         def on_grip(self, gh):
             c = gh.request.command
             self.record({"kind": "gripper", "position": float(c.position), "max_effort": float(c.max_effort)})
-            target = float(c.position)
+            target = 2.0 * float(c.position)     # franka_gripper convention: position per finger
             with self.lock:
                 self.w = max(target, object_width) if target < self.w else target
                 w = self.w
-            res = GC.Result(position=w, effort=float(c.max_effort) if w > target + 1e-4 else 0.0,
+            res = GC.Result(position=w / 2, effort=float(c.max_effort) if w > target + 1e-4 else 0.0,
                             stalled=w > target + 1e-4, reached_goal=abs(w - target) < 1e-4)
             gh.succeed()
             return res

@@ -132,7 +132,7 @@ def test_execute_holds_object_and_respects_limits(cell):
     goals = fake_goals(cell)
     kinds = [g["kind"] for g in goals]
     assert kinds == ["gripper", "fjt", "gripper", "fjt"], kinds
-    assert goals[0]["position"] >= 0.04 and goals[2]["position"] == 0.0 and goals[2]["max_effort"] == 70.0
+    assert goals[0]["position"] >= 0.02 and goals[2]["position"] == 0.0 and goals[2]["max_effort"] == 70.0
     kin = PandaKinematics(with_geometry=False)
     lim = SafetyLimits.for_panda(kin)
     for g in (goals[1], goals[3]):
@@ -152,7 +152,7 @@ def test_nothing_held_and_failing_arm_open_the_gripper(cell):
     time.sleep(2.0)
     assert wait_for(lambda: request(cell, [top_grasp(0.55, 0.0, 0.05)]).error_code == E.GRASP_NOT_HELD, 60, 1.0)
     goals = fake_goals(cell)
-    assert goals[-1]["kind"] == "gripper" and goals[-1]["position"] >= 0.079      # opened again
+    assert goals[-1]["kind"] == "gripper" and goals[-1]["position"] >= 0.0395      # opened again
     cell.kill("fake")
     cell.fake_log.unlink(missing_ok=True)
     cell.start_fake("--arm-fail")
@@ -162,4 +162,4 @@ def test_nothing_held_and_failing_arm_open_the_gripper(cell):
     assert r and "path tolerance" in r.message and not r.lifted
     goals = fake_goals(cell)
     assert [g["kind"] for g in goals][-3:] == ["gripper", "fjt", "gripper"]
-    assert goals[-1]["position"] >= 0.079
+    assert goals[-1]["position"] >= 0.0395

@@ -86,7 +86,7 @@ class ExecutorNode(rt.Node):
         P("max_candidates", 16)
         P("ik_restarts", 12)
         P("gripper_max_effort", 70.0)          # N; the Franka Hand holds 70 N continuous
-        P("gripper_position_per_width", 1.0)   # GripperCommand position = k * width (franka_gripper: 0.5)
+        P("gripper_position_per_width", 0.5)   # GripperCommand position = k * width (franka_gripper, sim: per finger = 0.5)
         P("empty_width", 0.004)                # m; closed narrower than this = nothing in the hand
         P("server_timeout", 5.0)
         P("motion_timeout_margin", 10.0)       # s beyond the trajectory duration

@@ -108,7 +108,7 @@ class OrchestratorNode(rt.Node):
         P("sample_service", "/grasp_sampler/sample_grasps")
         P("execute_service", "/executor/execute_grasp")
         P("capture_timeout", 15.0)
-        P("reason_timeout", 20.0)
+        P("reason_timeout", 60.0)
         P("sample_timeout", 30.0)
         P("execute_timeout", 120.0)
         P("default_mode", "disco")

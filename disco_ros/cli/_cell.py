@@ -1,0 +1,166 @@
+"""Client side of a running cell, shared by `disco demo`, `disco bench cell` and the e2e tests:
+reset the sim scene, ask for ground truth, send a language goal, and describe the result.
+
+    c = CellClient()                       # rt.init() + a spinning client node
+    c.reset_scene(seed=3, families=["bottle"])
+    res = c.language_grasp("pick up the bottle", execute=True, seed=0)
+    print(describe(res)); c.close()
+"""
+from __future__ import annotations
+
+import json
+import threading
+import time
+
+
+class CellClient:
+    def __init__(self, name: str = "disco_cell_client", init: bool = True):
+        from disco_ros import runtime as rt
+
+        self.rt = rt
+        if init:
+            rt.init(args=[])
+        self._owns = init
+        self.node = rt.Node(name)
+        self._spin = threading.Thread(target=rt.spin, args=(self.node,), daemon=True)
+        self._spin.start()
+        self.LG = rt.get_interface("disco_msgs/srv/LanguageGrasp")
+        self.Reset = rt.get_interface("disco_msgs/srv/ResetScene")
+        self.GT = rt.get_interface("disco_msgs/srv/GetGroundTruth")
+        self.E = rt.get_interface("disco_msgs/msg/ErrorCode")
+        self.lg = self.node.create_client(self.LG, "/disco/language_grasp")
+        self.reset = self.node.create_client(self.Reset, "/sim_bridge/reset_scene")
+        self.gt = self.node.create_client(self.GT, "/sim_bridge/ground_truth")
+        self.Capture = rt.get_interface("disco_msgs/srv/Capture")
+        self.capture = self.node.create_client(self.Capture, "/capture/capture")
+        self.Exec = rt.get_interface("disco_msgs/srv/ExecuteGrasp")
+        self.execute = self.node.create_client(self.Exec, "/executor/execute_grasp")
+        self.status = []
+        self.node.create_subscription(rt.get_interface("disco_msgs/msg/CellStatus"), "/disco/status",
+                                      lambda m: self.status.append((time.time(), m.state, m.error_code, m.message)), 50)
+
+    def wait_ready(self, timeout: float = 180.0) -> bool:
+        t0 = time.time()
+        for c in (self.lg, self.reset, self.gt):
+            if not c.wait_for_service(timeout_sec=max(0.1, timeout - (time.time() - t0))):
+                return False
+        return True
+
+    def reset_scene(self, seed: int = 0, families=None, num_objects: int = 1, spec: dict | None = None,
+                    settle: float = 1.0, timeout: float = 60.0, wait_fresh: float = 60.0):
+        d = dict(spec or {})
+        if families is not None:
+            d.setdefault("families", list(families))
+            d.setdefault("num_objects", num_objects)
+        r = self.rt.call_service(self.reset, self.Reset.Request(seed=int(seed), scene_spec=json.dumps(d) if d else ""),
+                                 timeout_sec=timeout)
+        if not r.success:
+            raise RuntimeError(f"reset_scene failed: {r.message}")
+        time.sleep(settle)
+        if wait_fresh:
+            self.wait_fresh_capture(timeout=wait_fresh)
+        return r
+
+    def wait_fresh_capture(self, timeout: float = 60.0, tol: float = 0.06) -> bool:
+        """Poll the capture node until its snapshot shows the ground-truth objects (every object
+        centroid within `tol` of a true object position in x, y). The sim restarts its clock at a
+        reset, so frames of the old scene (later stamps) can stay 'newest' in the capture node's
+        synchroniser until its queues roll over."""
+        import numpy as np
+
+        gt = self.ground_truth()
+        true_xy = np.array([[o.pose.position.x, o.pose.position.y] for o in gt.objects])
+        t0 = time.time()
+        while time.time() - t0 < timeout:
+            try:
+                snap = self.rt.call_service(self.capture, self.Capture.Request(include_images=False), timeout_sec=30)
+            except self.rt.RuntimeCallError:
+                time.sleep(1.0)
+                continue
+            objs = snap.snapshot.objects.objects
+            if snap.error_code == 0 and len(objs) == len(true_xy):
+                xy = np.array([[o.centroid.x, o.centroid.y] for o in objs])
+                d = np.linalg.norm(xy[:, None] - true_xy[None], axis=2).min(axis=1)
+                if np.all(d < tol):
+                    return True
+            time.sleep(1.0)
+        return False
+
+    def ground_truth(self, timeout: float = 10.0):
+        return self.rt.call_service(self.gt, self.GT.Request(), timeout_sec=timeout)
+
+    def language_grasp(self, instruction: str, execute: bool = True, seed: int = 0, mode: str = "",
+                       num_samples: int = 0, gamma: float = 0.0, timeout: float = 300.0):
+        req = self.LG.Request(instruction=instruction, mode=mode, gamma=gamma, num_samples=num_samples,
+                              execute=execute, seed=seed)
+        return self.rt.call_service(self.lg, req, timeout_sec=timeout)
+
+    def close(self):
+        try:
+            self.node.destroy_node()
+        finally:
+            if self._owns:
+                self.rt.shutdown()
+
+
+def error_name(code: int) -> str:
+    from disco_ros import runtime as rt
+
+    E = rt.get_interface("disco_msgs/msg/ErrorCode")
+    for k in dir(E):
+        if k.isupper() and getattr(E, k) == code:
+            return k
+    return str(code)
+
+
+def describe(res) -> str:
+    """Human summary of a LanguageGrasp response."""
+    lines = [f"{'OK' if res.success else 'FAILED'} [{error_name(res.error_code)}] {res.message}"]
+    if res.target.id or res.target.label:
+        c = res.target.centroid
+        lines.append(f"  target: {res.target.color} {res.target.label} (id {res.target.id}) at "
+                     f"({c.x:.3f}, {c.y:.3f}, {c.z:.3f})")
+    for i, k in enumerate(res.keyframes):
+        p = k.position
+        lines.append(f"  keyframe {i}: {k.part or '-'} at ({p.x:.3f}, {p.y:.3f}, {p.z:.3f})  {k.description}")
+    if res.reasoning:
+        lines.append("  reasoning: " + res.reasoning.replace("\n", "\n             "))
+    if res.candidates.grasps:
+        lines.append(f"  candidates: {len(res.candidates.grasps)}")
+    if res.chosen.width > 0:
+        p = res.chosen.pose.pose.position
+        lines.append(f"  chosen grasp: ({p.x:.3f}, {p.y:.3f}, {p.z:.3f}), width {res.chosen.width * 1000:.1f} mm, "
+                     f"D_key {res.chosen.keyframe_deviation * 100:.1f} cm, part '{res.chosen.part}'")
+    if res.stage_times:
+        lines.append("  stages: " + ", ".join(f"{s.stage} {s.seconds:.2f} s" for s in res.stage_times))
+    return "\n".join(lines)
+
+
+def derived_cell(out_path, base: str = "sim", parameters: dict | None = None, node_parameters: dict | None = None,
+                 drop_nodes=(), respawn: bool | None = None) -> str:
+    """Write a copy of config/cells/<base>.yaml with extra parameters (every node / per node).
+
+    The sim cell's nodes must follow the simulator's /clock (use_sim_time) for camera frame ages to
+    mean anything; this adds it when the committed description does not. Returns the file path.
+    """
+    from pathlib import Path
+
+    import yaml
+
+    from disco_ros.cell import SOURCE_ROOT
+
+    src = SOURCE_ROOT / "config" / "cells" / f"{base}.yaml"
+    d = yaml.safe_load(src.read_text())
+    d["base_dir"] = str(SOURCE_ROOT)
+    d.setdefault("defaults", {})
+    if parameters:
+        d["defaults"].setdefault("parameters", {}).update(parameters)
+    if respawn is not None:
+        d["defaults"]["respawn"] = respawn
+    d["nodes"] = [n for n in d["nodes"] if n["name"] not in set(drop_nodes)]
+    for n in d["nodes"]:
+        if node_parameters and n["name"] in node_parameters:
+            n.setdefault("parameters", {}).update(node_parameters[n["name"]])
+    out = Path(out_path)
+    out.write_text(yaml.safe_dump(d, sort_keys=False))
+    return str(out)
