@@ -156,7 +156,12 @@ def _lying(p, family, table_z) -> ObjectGeometry:
             width[i] = np.percentile(t[m], 95) - np.percentile(t[m], 5)
             zmax[i] = np.percentile(z[m], 90)
     q = nb // 4 if family == "hammer" else nb // 3
-    w_lo, w_hi = width[:q].max(), width[-q:].max()
+    # median over the end bins: one bin widened by a stray edge point must not decide the end
+    lo_b, hi_b = width[:q][width[:q] > 0], width[-q:][width[-q:] > 0]
+    if family == "hammer":  # the T head is wide in one or two bins only: take the widest
+        w_lo, w_hi = (lo_b.max() if len(lo_b) else 0.0), (hi_b.max() if len(hi_b) else 0.0)
+    else:
+        w_lo, w_hi = (np.median(lo_b) if len(lo_b) else 0.0), (np.median(hi_b) if len(hi_b) else 0.0)
     evidence = [f"width at the ends {w_lo:.3f} / {w_hi:.3f} m"]
     score = (w_hi - w_lo) / max(w_hi, w_lo, 1e-3)  # > 0: head at the +s end
     # point density of the end segments: the wide head carries more surface per unit length
@@ -170,7 +175,7 @@ def _lying(p, family, table_z) -> ObjectGeometry:
         apex = 0.5 * (edges[int(np.argmax(zmax))] + edges[int(np.argmax(zmax)) + 1])
         apex_score = np.clip((apex - 0.5 * (s0 + s1)) / (0.25 * L), -1, 1)
         evidence.append(f"apex at {(apex - s0) / L:.2f} of the length")
-        score = score + 0.6 * apex_score
+        score = score + 1.0 * apex_score
     head_sign = 1.0 if score >= 0 else -1.0
     axis = np.array([*(head_sign * a)])
     geo = ObjectGeometry(family, "lying", center_xy=c, radius=0.5 * L, height=float(np.percentile(z, 98)),

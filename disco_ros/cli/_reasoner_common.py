@@ -110,7 +110,8 @@ def score_trial(res, scene_input, gt_by_id: dict, target_gt, expect: list, side:
 
 
 def evaluate(eval_set: dict, scenes_per_family: int = 8, base_seed: int = 7000, max_objects: int = 3,
-             noise: bool = True, tol: float = 0.03, progress: bool = True, families=None) -> dict:
+             noise: bool = True, tol: float = 0.03, progress: bool = True, families=None,
+             negative_seeds: int = 2) -> dict:
     """Run the offline reasoner over sim scenes for every task of the set. Returns a report dict."""
     from tqdm import tqdm
 
@@ -137,8 +138,6 @@ def evaluate(eval_set: dict, scenes_per_family: int = 8, base_seed: int = 7000, 
                     continue
                 for text in t["instructions"]:
                     instr = text.replace("{color}", target_gt.color)
-                    for o in si.objects:  # fresh labels per instruction are not needed; keep them
-                        pass
                     res = reasoner.reason(instr, si)
                     sc = score_trial(res, si, gt_by_id, target_gt, t["expect"], t.get("side"), reasoner, tol)
                     trials.append(dict(family=fam, seed=seed, task=t["task"], split=t.get("split", ""),
@@ -150,12 +149,15 @@ def evaluate(eval_set: dict, scenes_per_family: int = 8, base_seed: int = 7000, 
 
     for k, ng in enumerate(eval_set.get("negatives", [])):
         spec = SceneSpec(num_objects=len(ng["scene"]["families"]), **ng["scene"])
-        for j in range(2):
-            seed = base_seed + 90000 + 10 * k + j
+        done, j = 0, 0
+        while done < negative_seeds and j < 10 * negative_seeds:
+            seed = base_seed + 90000 + 100 * k + j
+            j += 1
             try:
                 si, gt, _ = sim_scene_input(seed, spec, noise=noise)
-            except RuntimeError:
+            except RuntimeError:  # placement failure: next seed
                 continue
+            done += 1
             res = reasoner.reason(ng["instruction"], si)
             negs.append(dict(instruction=ng["instruction"], seed=seed, expected=ng["error"], got=res.error_code,
                              ok=(res.error_code == ng["error"] and not res.keyframes), message=res.message))

@@ -1,0 +1,89 @@
+"""Instruction parsing: objects, synonyms, colours, parts, intents, spatial words, negation."""
+import re
+
+import pytest
+
+from disco_core.reasoning import embedder, language
+from disco_core.reasoning.language import parse
+from disco_core.reasoning.offline import OfflineReasoner
+
+R = OfflineReasoner()
+
+
+@pytest.mark.parametrize("text,family,part,intent", [
+    ("grasp the mug rim", "mug", "rim", "grasp"),
+    ("Grab the coffee cup by its handle!", "mug", "handle", "grasp"),
+    ("lift the water bottle", "bottle", None, "lift"),
+    ("hand over the mallet", "hammer", None, "hand_over"),
+    ("please pass me the fork", "fork", None, "hand_over"),
+    ("pour from the bottle", "bottle", None, "pour"),
+    ("use the hammer", "hammer", None, "use"),
+    ("pick up the tin", "can", None, "pick_up"),
+    ("grip the hammer by its grip", "hammer", "handle", "grasp"),
+])
+def test_rules(text, family, part, intent):
+    p = parse(text, use_embedder=False)
+    assert p.family == family and p.intent == intent
+    assert (p.part_concepts[0] if p.part_concepts else None) == part
+
+
+def test_colours_sides_and_negation():
+    p = parse("take the crimson bottle on its left side", use_embedder=False)
+    assert p.color == "red" and p.side == "left" and p.side_is_part
+    p = parse("grab the leftmost mug", use_embedder=False)
+    assert p.side == "left" and not p.side_is_part
+    p = parse("pick up the hammer without touching the head", use_embedder=False)
+    assert p.negated_parts == ["head"] and not p.part_concepts
+    p = parse("hold the fork by the handle, not the tines", use_embedder=False)
+    assert p.part_concepts == ["handle"] and p.negated_parts == ["head"]
+    p = parse("give me the mug so that I can hold the handle", use_embedder=False)
+    assert p.receiver_parts == ["handle"] and not p.part_concepts and p.intent == "hand_over"
+    p = parse("can you grasp the can", use_embedder=False)  # modal 'can' vs the noun
+    assert p.family == "can"
+    p = parse("avoid the box and lift the cup", use_embedder=False)
+    assert p.family == "mug" and p.negated_families == ["box"] and p.intent == "lift"
+
+
+@pytest.mark.parametrize("text,family,part", [
+    ("give me the mug", "mug", {"body", "rim"}),
+    ("hand over the hammer", "hammer", {"head"}),
+    ("hand over the fork", "fork", {"head"}),
+    ("use the hammer", "hammer", {"handle"}),
+    ("pick up the fork", "fork", {"handle"}),
+    ("lift the bottle", "bottle", {"body"}),
+    ("pick up the mallet without touching the head", "hammer", {"handle"}),
+    ("give me the cup, don't grab the body", "mug", {"rim"}),
+])
+def test_conventions(text, family, part):
+    p = parse(text, use_embedder=False)
+    assert R.choose_part(p, family)[0] in part
+
+
+def test_embedder_resolves_unknown_synonyms_and_rejects_unrelated_nouns():
+    if not embedder.available():
+        pytest.skip(f"text embedder unavailable: {embedder.failure()}")
+    p = parse("grasp the tumbler")
+    assert p.family == "mug" and p.family_source == "embedding"
+    p = parse("grasp the banana")
+    assert p.family is None and p.unknown_object == "banana"
+    p = parse("could you fetch the mug")
+    assert p.intent == "hand_over"
+    p = parse("elevate the bottle a little")  # no rule verb -> intent from the embedder or lift rule
+    assert p.intent == "lift"
+
+
+def test_no_eval_instruction_appears_verbatim_in_vocabulary_or_rules():
+    from disco_ros.cli._reasoner_common import load_eval_set
+
+    es = load_eval_set()
+    vocab = [v.lower() for v in language.vocabulary()]
+    src = open(language.__file__).read().lower() + open(__import__("disco_core.reasoning.offline",
+                                                                   fromlist=["x"]).__file__).read().lower()
+    sentences = [s for t in es["tasks"] for s in t["instructions"]] + [n["instruction"] for n in es["negatives"]]
+    assert len(sentences) >= 60
+    for s in sentences:
+        norm = re.sub(r"\s+", " ", s.lower().replace("{color}", "").strip(" ?!.,"))
+        assert norm not in vocab, s
+        # a whole instruction (3+ words) never sits in the rule sources either
+        if len(norm.split()) >= 3:
+            assert norm not in src, s
