@@ -17,7 +17,8 @@ an error so that a typo such as ``respwan`` can't pass silently)::
                                     # this file: config/cells/x.yaml -> the package (or share) root
     router: auto                    # disco up: auto (start one if none answers) | always | never
     pythonpath: []                  # extra import paths for the node processes (relative: base_dir)
-    env: {NAME: value}              # extra environment of every node
+    env: {NAME: value}              # extra environment of every node; values may use ${VAR} and
+                                    # ${VAR:-default} (expanded from the launcher's environment)
     defaults:                       # per-node defaults for respawn/respawn_delay/required/parameters
       respawn: true
       respawn_delay: 2.0
@@ -199,7 +200,7 @@ def load_cell(name_or_path: str | os.PathLike, *, check_files: bool = True) -> C
             raise CellError(f"{ctx}: expected a mapping with at least 'name' and 'executable'")
         if isinstance(raw.get("name"), str):
             ctx = f"{where}: nodes[{i}] ({raw['name']})"
-        node = _load_node(raw, defaults, base_dir, ctx, check_files, warnings)
+        node = _load_node(raw, defaults, base_dir, ctx, check_files, warnings, env)
         if node.fqn in seen:
             raise CellError(f"{ctx}: name: node {node.fqn!r} appears twice")
         seen.add(node.fqn)
@@ -209,7 +210,7 @@ def load_cell(name_or_path: str | os.PathLike, *, check_files: bool = True) -> C
 
 
 def _load_node(raw: dict, defaults: dict, base_dir: Path, ctx: str, check_files: bool,
-               warnings: list[str]) -> NodeSpec:
+               warnings: list[str], cell_env: dict[str, str]) -> NodeSpec:
     _no_unknown(raw, _NODE_KEYS, ctx)
     for key in ("name", "executable"):
         if key not in raw:
@@ -280,7 +281,8 @@ def _load_node(raw: dict, defaults: dict, base_dir: Path, ctx: str, check_files:
         raise CellError(f"{ctx}: respawn_delay: must be >= 0, got {delay}")
     required = _get(raw, "required", bool, ctx, _get(defaults, "required", bool, ctx, False))
     args = tuple(str(a) for a in _get_list(raw, "args", (str, int, float), ctx))
-    env = dict(_get_env(defaults, "env", ctx))
+    env = dict(cell_env)  # cell-wide, then defaults, then the node's own
+    env.update(_get_env(defaults, "env", ctx))
     env.update(_get_env(raw, "env", ctx))
     return NodeSpec(name=name, executable=executable, package=package, entry=entry,
                     namespace=namespace, params=tuple(params), parameters=parameters,
@@ -467,8 +469,17 @@ def _get_env(d: dict, key: str, ctx: str) -> dict[str, str]:
     for k, v in val.items():
         if not isinstance(k, str) or isinstance(v, (dict, list)) or v is None:
             raise CellError(f"{ctx}: {key}.{k}: environment values must be scalars")
-        out[k] = str(v).lower() if isinstance(v, bool) else str(v)
+        out[k] = expand_env(str(v).lower() if isinstance(v, bool) else str(v))
     return out
+
+
+_ENV_REF = re.compile(r"\$\{(\w+)(?::-([^}]*))?\}")
+
+
+def expand_env(text: str, environ: dict[str, str] | None = None) -> str:
+    """``${NAME}`` and ``${NAME:-default}`` from the environment the cell is started from."""
+    env = os.environ if environ is None else environ
+    return _ENV_REF.sub(lambda m: env.get(m.group(1)) or (m.group(2) or ""), text)
 
 
 _SCALARS = (bool, int, float, str)

@@ -18,6 +18,7 @@ launcher, which then stops the nodes in order and reports how each one ended.
 from __future__ import annotations
 
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -50,10 +51,15 @@ def node_command(node: NodeSpec, python: str = sys.executable) -> list[str]:
 def router_endpoint() -> tuple[str, int]:
     """Host and port of the router the nodes connect to (rmw_zenoh's default tcp/localhost:7447).
 
-    ``DISCO_ROUTER_ENDPOINT=tcp/host:port`` overrides it for the check and for the router that
-    ``disco up`` starts.
+    ``DISCO_ROUTER_ENDPOINT=tcp/host:port``, else the first ``connect/endpoints`` entry of
+    ``ZENOH_CONFIG_OVERRIDE``, overrides it for the check and for the router ``disco up`` starts.
     """
     ep = os.environ.get("DISCO_ROUTER_ENDPOINT", "")
+    if not ep:  # the first endpoint the sessions are told to connect to (rmw_zenoh's override)
+        m = re.search(r'connect/endpoints\s*=\s*\[\s*"([^"]+)"',
+                      os.environ.get("ZENOH_CONFIG_OVERRIDE", ""))
+        if m and m.group(1).startswith("tcp/"):
+            ep = m.group(1)
     if ep:
         ep = ep.split("/", 1)[-1]
         host, _, port = ep.rpartition(":")
@@ -81,7 +87,7 @@ def router_command(python: str = sys.executable) -> list[str] | None:
     if importlib.util.find_spec("disco_ros.cli.router") is None:
         return None
     cmd = [python, "-u", "-m", "disco_ros", "router"]
-    if os.environ.get("DISCO_ROUTER_ENDPOINT"):
+    if router_endpoint() != DEFAULT_ROUTER:
         host, port = router_endpoint()
         cmd += ["--listen", f"tcp/{host}:{port}"]
     return cmd

@@ -116,3 +116,18 @@ def test_params_file_problems(tmp_path):
 def test_unknown_cell_name_lists_the_known_ones():
     with pytest.raises(CellError, match=r"no cell named 'simm'; known cells: .*real.*sim"):
         load_cell("simm")
+
+
+def test_env_merges_cell_defaults_and_node_and_expands_references(tmp_path, monkeypatch):
+    monkeypatch.setenv("DISCO_T_SET", "from-shell")
+    monkeypatch.delenv("DISCO_T_UNSET", raising=False)
+    cell = load_cell(_cell(tmp_path, {
+        "env": {"A": "cell", "B": "cell", "GL": "${DISCO_T_UNSET:-egl}", "S": "${DISCO_T_SET:-x}"},
+        "defaults": {"env": {"B": "defaults", "C": True}},
+        "nodes": [_node(env={"C": "node"}), _node(name="beta")]}), check_files=False)
+    alpha, beta = cell.nodes
+    assert alpha.env == {"A": "cell", "B": "defaults", "C": "node", "GL": "egl", "S": "from-shell"}
+    assert beta.env["C"] == "true"
+    from disco_ros.cell import launch_node_kwargs
+
+    assert launch_node_kwargs(alpha)["additional_env"]["GL"] == "egl"

@@ -5,6 +5,9 @@
 cell: sim
 description: MuJoCo Panda cell with three simulated RGB-D cameras, offline reasoner, committed checkpoint
 router: auto            # disco up: start a Zenoh router unless one already answers
+env:
+  MUJOCO_GL: ${MUJOCO_GL:-egl}              # headless rendering for the simulated cameras
+  PYOPENGL_PLATFORM: ${PYOPENGL_PLATFORM:-egl}
 
 defaults:
   respawn: true         # a node that dies comes back (the orchestrator's stage timeouts cover the gap)
