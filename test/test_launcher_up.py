@@ -30,12 +30,12 @@ WAIT = 20.0  # generous failure deadline on a loaded 2-core machine; not a timin
 class Up:
     """A running `disco up` process whose output lines are collected by a thread."""
 
-    def __init__(self, cell: Path, *extra: str):
+    def __init__(self, cell: Path, *extra: str, env: dict | None = None):
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "disco_ros", "up", str(cell), "--no-color",
              "--stop-timeout", "3", *extra],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT,
-            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+            env={**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})})
         self.lines: list[str] = []
         self._q: queue.Queue[str] = queue.Queue()
         self._t = threading.Thread(target=self._read, daemon=True)
@@ -231,3 +231,36 @@ def test_dry_run_of_the_sim_cell_names_every_node_entry_point():
     assert entries["sim_bridge"] == "sim_bridge.node:main"
     assert set(entries) == {"sim_bridge", "capture", "keyframe_reasoner", "grasp_sampler",
                             "executor", "orchestrator"}
+
+
+def test_router_auto_starts_one_when_none_answers_and_reuses_a_running_one(tmp_path):
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    env = {"ZENOH_CONFIG_OVERRIDE": f'connect/endpoints=["tcp/127.0.0.1:{port}"]',
+           "DISCO_ROUTER_ENDPOINT": ""}
+    cell = _write_cell(tmp_path, TWO_NODES)
+    cell.write_text(cell.read_text().replace("router: never", "router: auto"))
+    first = Up(cell, "--only", "beta", env=env)
+    second = None
+    try:
+        first.expect(r"^\[disco up\]\s+router started, pid \d+$")
+        first.expect(rf"^\[router\]\s+disco router \w+ listening on tcp/127.0.0.1:{port}$")
+        first.ready("beta")
+        second = Up(cell, "--only", "alpha", env=env)
+        second.expect(rf"^\[disco up\]\s+using the Zenoh router already listening on "
+                      rf"tcp/127.0.0.1:{port}$")
+        second.ready("alpha")
+        assert not any("READY" in ln and "[beta]" in ln for ln in second.lines)  # --only
+        second.proc.send_signal(signal.SIGINT)
+        assert second.wait() == 0
+        assert not any("router stopped" in ln for ln in second.lines)  # not ours to stop
+        first.proc.send_signal(signal.SIGINT)
+        assert first.wait() == 0
+        assert any(re.match(r"^\[disco up\]\s+router stopped$", ln) for ln in first.lines)
+    finally:
+        first.kill()
+        if second is not None:
+            second.kill()
