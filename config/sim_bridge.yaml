@@ -11,5 +11,5 @@ sim_bridge:
     rate: 1.0                   # real-time factor when realtime
     arm_action: /panda_arm_controller/follow_joint_trajectory
     gripper_action: /panda_gripper/gripper_action
-    goal_tolerance: 0.002       # rad per joint, unless the goal gives goal_tolerance
+    goal_tolerance: 0.0005      # rad per joint, unless the goal gives goal_tolerance
     goal_time_tolerance: 1.0    # s after the trajectory's end to reach the tolerance

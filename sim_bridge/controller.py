@@ -29,7 +29,9 @@ class Trajectory:
         return float(self.t[-1])
 
     def sample(self, t: float) -> tuple:
-        """(q (J,), qd (J,)) at time t (clamped to [0, duration])."""
+        """(q (J,), qd (J,)) at time t; after the end: the last point at rest."""
+        if t >= self.t[-1]:
+            return self.q[-1].copy(), np.zeros(self.q.shape[1])
         t = float(np.clip(t, 0.0, self.t[-1]))
         i = int(np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.t) - 2))
         t0, t1 = self.t[i], self.t[i + 1]

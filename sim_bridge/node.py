@@ -63,7 +63,7 @@ class SimBridge(rt.Node):
         P("rate", 1.0)
         P("arm_action", "/panda_arm_controller/follow_joint_trajectory")
         P("gripper_action", "/panda_gripper/gripper_action")
-        P("goal_tolerance", 0.002)     # rad, default per-joint goal tolerance
+        P("goal_tolerance", 0.0005)    # rad, default per-joint goal tolerance
         P("goal_time_tolerance", 1.0)  # s of sim time allowed after the end to settle
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self.realtime, self.rate = bool(g("realtime")), float(g("rate"))

@@ -14,7 +14,8 @@ def test_linear_and_cubic_interpolation_pass_through_the_points():
     np.testing.assert_allclose(tr.sample(0.0)[0], HOME)
     np.testing.assert_allclose(tr.sample(0.5)[0], 0.5 * (HOME + q1))
     np.testing.assert_allclose(tr.sample(2.0)[0], q2)
-    np.testing.assert_allclose(tr.sample(5.0)[0], q2)          # holds the last point
+    np.testing.assert_allclose(tr.sample(5.0)[0], q2)          # holds the last point, at rest
+    assert np.all(tr.sample(2.0)[1] == 0) and np.all(tr.sample(5.0)[1] == 0)
     v = np.zeros(7)
     tc, err = validate_trajectory(J, [1.0, 2.0], [q1, q2], [v + 0.1, v], HOME, J)
     assert err == "" and tc.qd is not None

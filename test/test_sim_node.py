@@ -1,0 +1,133 @@
+"""sim_bridge node over the runtime: another process drives the arm and gripper and reads state.
+
+The node runs as a separate process on a real Zenoh router (test/conftest.py fixtures).
+"""
+import sys
+import threading
+
+import numpy as np
+import pytest
+
+from conftest import NodeProcess
+
+
+@pytest.fixture(scope="module")
+def cell(zenoh_router):
+    node = NodeProcess([sys.executable, "-m", "sim_bridge.node"],
+                       ["-p", "seed:=4", "-p", "camera_rate:=1.0", "-p", "cameras:=[top]",
+                        "-p", "depth_noise:=false", "-p", "realtime:=false"],
+                       env={"MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1"}, name="sim_bridge")
+    from disco_ros import runtime as rt
+
+    rt.init(args=[])
+    client = rt.Node("sim_node_test")
+    threading.Thread(target=rt.spin, args=(client,), daemon=True).start()
+    try:
+        assert node.wait_for_output("ready", timeout=60), node.output()
+        yield rt, client, node
+    finally:
+        client.destroy_node()
+        rt.shutdown()
+        node.stop()
+
+
+class Latest:
+    def __init__(self):
+        self.msg, self.ev = None, threading.Event()
+
+    def __call__(self, msg):
+        self.msg = msg
+        self.ev.set()
+
+
+def _fk(q):
+    import pinocchio as pin
+
+    from disco_core.robot_description import panda_description
+
+    d = panda_description()
+    m = pin.buildModelFromUrdf(d.urdf)
+    data = m.createData()
+    pin.framesForwardKinematics(m, data, np.concatenate([q, [0.04, 0.04]]))
+    return data.oMf[m.getFrameId(d.tcp_frame)].translation.copy()
+
+
+def test_arm_tracks_a_trajectory_goal_from_another_process_to_1mm(cell):
+    rt, node, proc = cell
+    FJT = rt.get_interface("control_msgs/action/FollowJointTrajectory")
+    JS = rt.get_interface("sensor_msgs/msg/JointState")
+    P = rt.get_interface("trajectory_msgs/msg/JointTrajectoryPoint")
+    Dur = rt.get_interface("builtin_interfaces/msg/Duration")
+    js = Latest()
+    node.create_subscription(JS, "/joint_states", js, 10)
+    assert js.ev.wait(60), "no /joint_states"
+    q0 = np.asarray(js.msg.position, float)[:7]
+    target = q0 + np.array([0.4, 0.3, -0.3, 0.35, 0.3, -0.3, 0.5])
+    mid = 0.5 * (q0 + target)
+    names = [f"panda_joint{i}" for i in range(1, 8)]
+    goal = FJT.Goal()
+    goal.trajectory.joint_names = names
+    goal.trajectory.points = [P(positions=mid, time_from_start=Dur(sec=1, nanosec=0)),
+                              P(positions=target, time_from_start=Dur(sec=2, nanosec=0))]
+    JT = rt.get_interface("control_msgs/msg/JointTolerance")
+    goal.goal_tolerance = [JT(name=n, position=2e-4) for n in names]   # rad
+    client = rt.ActionClient(node, FJT, "/panda_arm_controller/follow_joint_trajectory")
+    status, result = rt.run_action(client, goal, timeout_sec=120)
+    assert status == rt.GoalStatus.STATUS_SUCCEEDED and result.error_code == 0, result.error_string
+    js.ev.clear()
+    assert js.ev.wait(10)
+    q = np.asarray(js.msg.position, float)[:7]
+    err = np.linalg.norm(_fk(q) - _fk(target))
+    assert err < 1e-3, f"TCP {1e3 * err:.2f} mm from the goal"
+
+    # a goal outside the joint limits, and one too fast, are rejected like a real controller would
+    bad = FJT.Goal()
+    bad.trajectory.joint_names = names
+    far = target.copy()
+    far[3] = 0.5   # joint 4 upper limit is -0.0698
+    bad.trajectory.points = [P(positions=far, time_from_start=Dur(sec=2, nanosec=0))]
+    with pytest.raises(rt.GoalRejectedError):
+        rt.run_action(client, bad, timeout_sec=30)
+    fast = FJT.Goal()
+    fast.trajectory.joint_names = names
+    fast.trajectory.points = [P(positions=q0, time_from_start=Dur(sec=0, nanosec=100_000_000))]
+    with pytest.raises(rt.GoalRejectedError):
+        rt.run_action(client, fast, timeout_sec=30)
+
+
+def test_gripper_services_and_camera_topics(cell):
+    rt, node, proc = cell
+    GC = rt.get_interface("control_msgs/action/GripperCommand")
+    g = GC.Goal()
+    g.command.position, g.command.max_effort = 0.01, 30.0
+    status, res = rt.run_action(rt.ActionClient(node, GC, "/panda_gripper/gripper_action"), g, timeout_sec=60)
+    assert status == rt.GoalStatus.STATUS_SUCCEEDED and res.reached_goal and abs(res.position - 0.01) < 2e-3
+
+    Reset = rt.get_interface("disco_msgs/srv/ResetScene")
+    GT = rt.get_interface("disco_msgs/srv/GetGroundTruth")
+    reset = node.create_client(Reset, "/sim_bridge/reset_scene")
+    r = rt.call_service(reset, Reset.Request(seed=3, scene_spec='{"families": ["mug", "bottle"], "num_objects": 2}'),
+                        timeout_sec=60)
+    assert r.success and list(np.asarray(r.object_ids)) == [1, 2], r.message
+    bad = rt.call_service(reset, Reset.Request(seed=3, scene_spec='{"num_objects": 9}'), timeout_sec=30)
+    assert not bad.success and "num_objects" in bad.message
+    gt = rt.call_service(node.create_client(GT, "/sim_bridge/ground_truth"), GT.Request(), timeout_sec=30)
+    assert [o.family for o in gt.objects] == ["mug", "bottle"] and gt.table_height == 0.0
+    assert list(gt.objects[0].part_names) == ["rim", "handle", "body", "bottom"]
+    assert len(gt.objects[0].part_centroids) == 4
+
+    Image = rt.get_interface("sensor_msgs/msg/Image")
+    Info = rt.get_interface("sensor_msgs/msg/CameraInfo")
+    TF = rt.get_interface("tf2_msgs/msg/TFMessage")
+    img, info, depth, tfs = Latest(), Latest(), Latest(), Latest()
+    node.create_subscription(Image, "/top/color/image_raw", img, rt.qos_profile_sensor_data)
+    node.create_subscription(Image, "/top/aligned_depth_to_color/image_raw", depth, rt.qos_profile_sensor_data)
+    node.create_subscription(Info, "/top/color/camera_info", info, rt.qos_profile_sensor_data)
+    node.create_subscription(TF, "/tf_static", tfs, rt.QoSProfile(depth=1, durability=rt.DurabilityPolicy.TRANSIENT_LOCAL))
+    for e in (img, info, depth, tfs):
+        assert e.ev.wait(60)
+    assert (img.msg.width, img.msg.height, img.msg.encoding) == (640, 480, "rgb8")
+    assert depth.msg.encoding == "16UC1" and img.msg.header.frame_id == "top_color_optical_frame"
+    assert abs(np.asarray(info.msg.k)[0] - 615.0) < 1e-6
+    assert "top_color_optical_frame" in [t.child_frame_id for t in tfs.msg.transforms]
+    assert tfs.msg.transforms[0].header.frame_id == "panda_link0"
