@@ -218,13 +218,8 @@ class BagWriter:
         if key not in self._conns:
             from disco_ros.runtime import _types  # noqa: PLC0415
 
-            kw = {}
-            if latched:
-                kw["offered_qos_profiles"] = _LATCHED
-            try:
-                self._conns[key] = self._w.add_connection(topic, typename, typestore=_types.typestore(), **kw)
-            except TypeError:
-                self._conns[key] = self._w.add_connection(topic, typename, typestore=_types.typestore())
+            kw = {"offered_qos_profiles": _latched_qos()} if latched else {}
+            self._conns[key] = self._w.add_connection(topic, typename, typestore=_types.typestore(), **kw)
         return self._conns[key]
 
     def write(self, topic: str, typename: str, t_ns: int, data: bytes, latched: bool = False) -> None:
@@ -237,10 +232,12 @@ class BagWriter:
         self.write(topic, typ, t_ns, _types.serialize(msg, typ), latched)
 
 
-_LATCHED = ("- history: 1\n  depth: 1\n  reliability: 1\n  durability: 1\n  deadline:\n    sec: 2147483647\n"
-            "    nsec: 4294967295\n  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n"
-            "  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n"
-            "  avoid_ros_namespace_conventions: false\n")
+def _latched_qos():
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    inf = QosTime(2147483647, 4294967295)
+    return [Qos(QosHistory.KEEP_LAST, 1, QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL, inf, inf,
+                QosLiveliness.AUTOMATIC, inf, False)]
 
 
 def deserialize(m: BagMessage):

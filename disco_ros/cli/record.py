@@ -62,6 +62,7 @@ def main(args) -> int:
     counts = {t: 0 for t in topics}
     stop = threading.Event()
     total = [0]
+    errors: list = []
     with writer:
         def make_cb(topic, typ, latched):
             def cb(data):
@@ -69,7 +70,11 @@ def main(args) -> int:
                 with lock:
                     if stop.is_set():
                         return
-                    writer.write(topic, typ, t, data, latched=latched)
+                    try:
+                        writer.write(topic, typ, t, data, latched=latched)
+                    except Exception as e:  # noqa: BLE001 - say so, never drop silently
+                        errors.append(f"{topic}: {e!r}")
+                        return
                     counts[topic] += 1
                     total[0] += 1
                     if args.max_messages and total[0] >= args.max_messages:
@@ -99,4 +104,6 @@ def main(args) -> int:
     for t, n in counts.items():
         print(f"  {t}: {n}")
     print(f"wrote {sum(counts.values())} messages to {args.out}")
-    return 0
+    for e in errors[:10]:
+        print(f"error: not written: {e}")
+    return 1 if errors else 0
