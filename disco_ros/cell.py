@@ -359,9 +359,11 @@ def ros_arguments(node: NodeSpec) -> list[str]:
     return out
 
 
-def launch_node_kwargs(node: NodeSpec) -> dict[str, Any]:
+def launch_node_kwargs(node: NodeSpec, cwd: str | os.PathLike | None = None) -> dict[str, Any]:
     """Keyword arguments of ``launch_ros.actions.Node`` for one node of the description.
 
+    ``cwd``: working directory of the process (the cell's ``base_dir``, as with ``disco up``, so
+    relative paths in parameters such as ``models/...`` resolve the same way under both).
     ``required`` isn't a Node argument: the launch file adds ``on_exit=Shutdown()`` for it.
     """
     params: list[Any] = [str(p) for p in node.params]
@@ -378,6 +380,8 @@ def launch_node_kwargs(node: NodeSpec) -> dict[str, Any]:
         "output": "screen",
         "emulate_tty": True,
     }
+    if cwd is not None:
+        kwargs["cwd"] = str(cwd)
     if node.namespace:
         kwargs["namespace"] = node.namespace
     if node.args:
@@ -536,7 +540,7 @@ def _launch_nodes(context, *args, **kwargs):
                            f"{', '.join(n.name for n in cell.nodes)}")]
     actions += [LogInfo(msg=f"[disco] warning: {w}") for w in cell.warnings]
     for node in cell.nodes:
-        kw = launch_node_kwargs(node)
+        kw = launch_node_kwargs(node, cwd=cell.base_dir)
         if node.required:
             kw["on_exit"] = Shutdown(reason=f"required node {node.name} exited")
         actions.append(Node(**kw))

@@ -86,6 +86,7 @@ def test_sim_launch_builds_one_node_per_described_node(fake_launch, tmp_path):
         assert kw["parameters"] == [str(tmp_path / p) for p in d["params"]]
         assert kw["respawn"] is True and kw["respawn_delay"] == 2.0
         assert kw["output"] == "screen" and "on_exit" not in kw
+        assert kw["cwd"] == str(tmp_path)  # like disco up: relative paths resolve from base_dir
     assert "sim_bridge" in [n.kwargs["name"] for n in nodes]
 
 
