@@ -259,6 +259,8 @@ def run_bench(count: int, calls: int, warmup: int, points: int, private_router: 
         svc = percentiles(calls_s)
         return {
             "backend": rt.BACKEND,
+            "cpus": os.cpu_count(),
+            "load_avg_1min": round(os.getloadavg()[0], 2),  # figures swing with other load
             "router": endpoint or "from environment",
             "pointcloud2": {"bytes": int(data.nbytes), "points": points, **one_way,
                             "round_trip_median_ms": rtt["median_ms"], "round_trip_p90_ms": rtt["p90_ms"],
@@ -282,7 +284,8 @@ def format_report(r: dict) -> str:
     c, s = r["pointcloud2"], r["service_call"]
     ok = lambda b: "OK" if b else "MISSED"  # noqa: E731
     return "\n".join([
-        f"disco bench transport - backend {r['backend']}, two processes, router {r['router']}",
+        f"disco bench transport - backend {r['backend']}, two processes, router {r['router']} "
+        f"({r['cpus']} CPUs, load average {r['load_avg_1min']:g})",
         f"  PointCloud2 {c['bytes'] / 1e6:.2f} MB one-way (round trip / 2), {c['samples']} samples: "
         f"median {c['median_ms']:.2f} ms, p90 {c['p90_ms']:.2f} ms "
         f"[target median < {c['target_median_ms']:g} ms: {ok(c['meets_target'])}]",
