@@ -32,7 +32,7 @@ class SceneSpec:
     families: list | None = None
     num_objects: int = 1
     colors: list | None = None
-    region: tuple = (0.40, 0.66, -0.22, 0.22)
+    region: tuple = (0.36, 0.70, -0.28, 0.28)
     settle_time: float = 0.3
 
     def validate(self) -> None:
@@ -106,20 +106,33 @@ def draw_objects(seed: int, spec: SceneSpec) -> list:
     colors = list(spec.colors) if spec.colors else [str(c) for c in rng.choice(list(PALETTE), n, replace=False)]
     objs = [make_object(f, rng, i + 1, c) for i, (f, c) in enumerate(zip(fams, colors))]
     x0, x1, y0, y1 = spec.region
-    placed = []
+    # Non-overlap on an occupancy grid of the footprints (elongated hammers and forks pack far
+    # better than with bounding circles); 2 cm clearance between objects.
+    cell, margin = 0.005, 0.02
+    gx0, gy0 = x0 - 0.35, y0 - 0.35
+    occ = np.zeros((int((x1 - x0 + 0.7) / cell) + 1, int((y1 - y0 + 0.7) / cell) + 1), bool)
+    r_cells = int(np.ceil(margin / cell))
+    disk = np.add.outer(np.arange(-r_cells, r_cells + 1) ** 2, np.arange(-r_cells, r_cells + 1) ** 2) <= r_cells ** 2
     for o in sorted(objs, key=lambda o: -o.radius):
-        for _ in range(500):
-            x, y = rng.uniform(x0, x1), rng.uniform(y0, y1)
-            if all(math.hypot(x - p.pose[0, 3], y - p.pose[1, 3]) > o.radius + p.radius + 0.015 for p in placed):
+        fp = np.concatenate(list(o.surface_points(128, seed=o.id).values()))[:, :2]
+        for _ in range(800):
+            x, y, yaw = rng.uniform(x0, x1), rng.uniform(y0, y1), rng.uniform(-math.pi, math.pi)
+            xy = fp @ build.rot_z(yaw)[:2, :2].T + (x, y)
+            if xy[:, 0].min() < 0.12 or xy[:, 0].max() > 0.82 or np.abs(xy[:, 1]).max() > 0.42:
+                continue   # stays on the table, clear of the robot base
+            ij = np.unique(np.floor((xy - (gx0, gy0)) / cell).astype(int), axis=0)
+            if not occ[ij[:, 0], ij[:, 1]].any():
                 break
         else:
             raise RuntimeError(f"could not place {o.name} without overlap (seed {seed}); use fewer objects")
-        yaw = rng.uniform(-math.pi, math.pi)
+        for i, j in ij:   # mark the footprint dilated by the clearance
+            occ[max(i - r_cells, 0):i + r_cells + 1, max(j - r_cells, 0):j + r_cells + 1] |= \
+                disk[max(r_cells - i, 0):, max(r_cells - j, 0):][:occ.shape[0] - max(i - r_cells, 0),
+                                                                 :occ.shape[1] - max(j - r_cells, 0)]
         T = np.eye(4)
         T[:3, :3] = build.rot_z(yaw)
         T[:3, 3] = (x, y, TABLE_HEIGHT + 0.0005)
         o.pose = T
-        placed.append(o)
     return objs
 
 

@@ -129,3 +129,16 @@ def test_depth_noise_drops_edges_and_thin_parts_more_than_bodies():
     handle, table = hole(part == "handle"), hole(gid == m.geom("table").id)
     assert (part == "handle").sum() > 50
     assert handle > 0.3 and table < 0.05 and handle > 5 * table, (handle, table)
+
+
+def test_clutter_of_four_always_places_without_overlap():
+    from sim_bridge.scene import draw_objects
+
+    for seed in range(40):
+        objs = draw_objects(seed, SceneSpec(num_objects=4))
+        pts = [np.concatenate(list(o.surface_points(64).values()))[:, :2] @ o.pose[:2, :2].T + o.pose[:2, 3]
+               for o in objs]
+        for i in range(4):
+            for j in range(i + 1, 4):
+                d = np.linalg.norm(pts[i][:, None] - pts[j][None], axis=2).min()
+                assert d > 0.01, (seed, objs[i].name, objs[j].name, d)
