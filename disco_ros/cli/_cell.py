@@ -36,6 +36,16 @@ class CellClient:
         self.Exec = rt.get_interface("disco_msgs/srv/ExecuteGrasp")
         self.execute = self.node.create_client(self.Exec, "/executor/execute_grasp")
         self.status = []
+        self.joints = None
+        self.markers = []
+
+        def on_js(m):
+            if len(m.name) >= 7:
+                self.joints = (time.time(), list(m.name), [float(x) for x in m.position])
+
+        self.node.create_subscription(rt.get_interface("sensor_msgs/msg/JointState"), "/joint_states", on_js, 10)
+        self.node.create_subscription(rt.get_interface("visualization_msgs/msg/MarkerArray"), "/disco/markers",
+                                      lambda m: self.markers.append(m), 10)
         self.node.create_subscription(rt.get_interface("disco_msgs/msg/CellStatus"), "/disco/status",
                                       lambda m: self.status.append((time.time(), m.state, m.error_code, m.message)), 50)
 
@@ -94,6 +104,16 @@ class CellClient:
         req = self.LG.Request(instruction=instruction, mode=mode, gamma=gamma, num_samples=num_samples,
                               execute=execute, seed=seed)
         return self.rt.call_service(self.lg, req, timeout_sec=timeout)
+
+    def arm_q(self, fresh: float = 2.0):
+        """Latest 7 arm joint positions from /joint_states (None if none within `fresh` s)."""
+        import numpy as np
+
+        j = self.joints
+        if j is None or time.time() - j[0] > fresh:
+            return None
+        names, pos = j[1], j[2]
+        return np.array([pos[names.index(f"panda_joint{i}")] for i in range(1, 8)])
 
     def close(self):
         try:
@@ -164,3 +184,114 @@ def derived_cell(out_path, base: str = "sim", parameters: dict | None = None, no
     out = Path(out_path)
     out.write_text(yaml.safe_dump(d, sort_keys=False))
     return str(out)
+
+
+class RunningCell:
+    """`disco up` of the sim cell on a private Zenoh router, as child processes (demo, bench).
+
+        with RunningCell(out_dir) as cell:      # sets ZENOH_CONFIG_OVERRIDE for this process
+            client = CellClient()
+    """
+
+    def __init__(self, out_dir, node_parameters: dict | None = None, quiet: bool = True):
+        import os
+        import socket
+        import subprocess
+        import sys
+        from pathlib import Path
+
+        self.out = Path(out_dir)
+        self.out.mkdir(parents=True, exist_ok=True)
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            self.port = s.getsockname()[1]
+        endpoint = f"tcp/127.0.0.1:{self.port}"
+        os.environ["ZENOH_CONFIG_OVERRIDE"] = f'connect/endpoints=["{endpoint}"]'
+        os.environ["DISCO_ROUTER_ENDPOINT"] = endpoint
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        os.environ.setdefault("OMP_NUM_THREADS", "1")
+        os.environ.setdefault("HF_HUB_OFFLINE", "1")
+        self.log_path = self.out / "cell.log"
+        self._log = open(self.log_path, "w")
+        desc = derived_cell(self.out / "sim_cell.yaml", parameters={"use_sim_time": True},
+                            node_parameters=node_parameters)
+        self.router = subprocess.Popen([sys.executable, "-m", "disco_ros", "router", "--listen", endpoint],
+                                       stdout=self._log, stderr=subprocess.STDOUT)
+        t0 = time.time()
+        while time.time() - t0 < 20:
+            try:
+                socket.create_connection(("127.0.0.1", self.port), 0.2).close()
+                break
+            except OSError:
+                time.sleep(0.1)
+        self.up = subprocess.Popen([sys.executable, "-m", "disco_ros", "up", desc, "--router", "never", "--no-color"],
+                                   stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
+
+    def log(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def stop(self) -> None:
+        import signal
+        import subprocess
+
+        for p in (self.up, self.router):
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+                try:
+                    p.wait(15)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+        self._log.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()
+        return False
+
+
+def draw_views(path, snapshot, keyframes, grasps, chosen=None, title: str = "", views=("front", "left")) -> None:
+    """PNG of the snapshot's camera views with keyframes (magenta), candidate grasps (blue) and the
+    chosen grasp (green). keyframes: [(xyz, label)], grasps: [(T, width)], chosen: (T, width) or None."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from disco_core.markers import gripper_outline
+    from disco_core.perception.camera import project
+    from disco_ros import convert
+
+    vs = [v for name in views for v in snapshot.views if v.name == name and v.image.width > 0]
+    fig, axes = plt.subplots(1, max(1, len(vs)), figsize=(5.5 * max(1, len(vs)), 4.4), squeeze=False)
+    for ax, v in zip(axes[0], vs):
+        img = convert.msg_to_image(v.image)
+        K = convert.msg_to_intrinsics(v.camera_info)
+        T = convert.pose_to_matrix(v.camera_pose.pose)
+        ax.imshow(img)
+        ax.set_axis_off()
+        ax.set_title(v.name, fontsize=9)
+
+        def outline(Tg, w, color, lw):
+            uv = project(gripper_outline(Tg, w).reshape(-1, 3), K, T)[0].reshape(-1, 2, 2)
+            for s in uv:
+                ax.plot(s[:, 0], s[:, 1], "-", color=color, lw=lw)
+
+        for Tg, w in list(grasps)[:16][::-1]:
+            outline(Tg, w, "deepskyblue", 0.8)
+        if chosen is not None:
+            outline(chosen[0], chosen[1], "lime", 2.5)
+        for p, label in keyframes:
+            uv = project(np.asarray(p, float)[None], K, T)[0]
+            ax.plot(uv[:, 0], uv[:, 1], "o", ms=10, mfc="none", mec="magenta", mew=2)
+            if label:
+                ax.annotate(label, uv[0], color="magenta", xytext=(7, -7), textcoords="offset points")
+        ax.set_xlim(0, img.shape[1])
+        ax.set_ylim(img.shape[0], 0)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)

@@ -1,0 +1,181 @@
+"""The whole simulated cell, every node its own process over a private Zenoh router, started by
+`disco up` from the sim cell description: language goals end to end.
+
+- "pick up the bottle" lifts the bottle >= 5 cm (simulator ground truth);
+- "grasp the mug by the handle" ends with the fingers on the handle (the executed grasp is nearest
+  the handle of all the mug's parts) and the mug held;
+- "grasp the banana" (no banana) -> NO_SUCH_OBJECT and no motion;
+- an object beyond the arm's reach -> an execution-stage error and no motion;
+- the sampler killed mid-goal -> TIMEOUT naming the stage, a second goal meanwhile -> BUSY, and the
+  cell answers again once `disco up` has respawned the sampler;
+- the action interface streams per-stage feedback; /disco/markers carries the chosen grasp.
+"""
+import os
+import re
+import signal
+import sys
+import time
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, os.path.dirname(__file__))
+from _cell_procs import PY, Cell, wait_for  # noqa: E402
+
+pytestmark = pytest.mark.slow
+
+HAS_MODEL = os.path.isdir(os.path.join(os.path.dirname(__file__), "..", "models", "grasp_diffusion"))
+
+
+@pytest.fixture(scope="module")
+def cell(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("cell")
+    c = Cell(tmp)
+    os.environ["ZENOH_CONFIG_OVERRIDE"] = c.env["ZENOH_CONFIG_OVERRIDE"]
+    from disco_ros.cli._cell import CellClient, derived_cell
+
+    desc = derived_cell(tmp / "sim.yaml", parameters={"use_sim_time": True},
+                        node_parameters={"orchestrator": {"sample_timeout": 25.0}}, respawn=True)
+    c.start("up", [PY, "-m", "disco_ros", "up", desc, "--router", "never", "--no-color"])
+    c.client = CellClient("test_cell_e2e")
+    assert c.client.wait_ready(240), c.log("up")[-3000:]
+    assert wait_for(lambda: "grasp_sampler" in c.log("up") and "ready" in c.log("up"), 120)
+    yield c
+    c.client.close()
+    c.stop()
+
+
+def E(cell):
+    return cell.client.E
+
+
+def scene(cell, family, seed, **spec):
+    cell.client.reset_scene(seed=seed, families=[family], spec=spec or None)
+    gt = cell.client.ground_truth()
+    obj = gt.objects[0]
+    return obj
+
+
+def still(cell, q0, tol=1e-3):
+    q1 = wait_for(lambda: cell.client.arm_q(), 10)
+    return q0 is not None and q1 is not None and float(np.max(np.abs(q1 - q0))) < tol
+
+
+def part_centroid(obj, name):
+    return np.array([[p.x, p.y, p.z] for n, p in zip(obj.part_names, obj.part_centroids) if n == name][0])
+
+
+@pytest.mark.skipif(not HAS_MODEL, reason="models/grasp_diffusion checkpoint not committed yet")
+def test_pick_up_the_bottle_lifts_it(cell):
+    obj = scene(cell, "bottle", 11)
+    z0 = obj.pose.position.z
+    res = cell.client.language_grasp("pick up the bottle", execute=True, seed=0)
+    from disco_ros.cli._cell import describe
+
+    print(describe(res))
+    assert res.success, res.message
+    assert res.target.label in ("bottle", "")
+    after = cell.client.ground_truth().objects[0]
+    assert after.pose.position.z - z0 >= 0.05, (z0, after.pose.position.z)
+    assert [s.stage for s in res.stage_times] == ["capture", "reason", "sample", "select", "execute"]
+
+
+@pytest.mark.skipif(not HAS_MODEL, reason="models/grasp_diffusion checkpoint not committed yet")
+def test_grasp_the_mug_by_the_handle(cell):
+    obj = scene(cell, "mug", 5)
+    parts = {n: np.array([p.x, p.y, p.z]) for n, p in zip(obj.part_names, obj.part_centroids)}
+    res = cell.client.language_grasp("grasp the mug by the handle", execute=True, seed=0)
+    from disco_ros.cli._cell import describe
+
+    print(describe(res))
+    assert res.success, res.message
+    assert res.keyframes and res.keyframes[0].part == "handle"
+    p = res.chosen.pose.pose.position
+    tcp = np.array([p.x, p.y, p.z])
+    d = {n: float(np.linalg.norm(tcp - c)) for n, c in parts.items()}
+    assert min(d, key=d.get) == "handle", d
+    assert d["handle"] < 0.04, d
+
+
+def test_no_banana_is_a_clear_error_and_no_motion(cell):
+    obj = scene(cell, "mug", 2)
+    q0 = wait_for(lambda: cell.client.arm_q(), 20)
+    res = cell.client.language_grasp("grasp the banana", execute=True, seed=0)
+    assert not res.success and res.error_code == E(cell).NO_SUCH_OBJECT, res.message
+    assert "banana" in res.message
+    assert not res.candidates.grasps and res.chosen.width == 0.0
+    time.sleep(1.0)
+    assert still(cell, q0)
+    after = cell.client.ground_truth().objects[0]
+    assert abs(after.pose.position.x - obj.pose.position.x) < 1e-3
+
+
+@pytest.mark.skipif(not HAS_MODEL, reason="models/grasp_diffusion checkpoint not committed yet")
+def test_unreachable_object_is_an_error_and_no_motion(cell):
+    # a bottle at the far corner of the table, ~0.95 m from the base axis
+    scene(cell, "bottle", 3, region=[0.84, 0.845, 0.42, 0.43])
+    q0 = wait_for(lambda: cell.client.arm_q(), 20)
+    res = cell.client.language_grasp("pick up the bottle", execute=True, seed=0)
+    assert not res.success, res.message
+    assert res.error_code in (E(cell).UNREACHABLE, E(cell).IN_COLLISION, E(cell).NO_VALID_GRASP,
+                              E(cell).NO_SUCH_OBJECT), res.message
+    time.sleep(1.0)
+    assert still(cell, q0)
+
+
+def _sampler_pid(cell):
+    pids = re.findall(r"grasp_sampler started, pid (\d+)", cell.log("up"))
+    return int(pids[-1]) if pids else None
+
+
+def test_sampler_killed_mid_goal_times_out_busy_meanwhile_and_recovers(cell):
+    import threading
+
+    scene(cell, "bottle", 7)
+    pid = _sampler_pid(cell)
+    assert pid
+    os.kill(pid, signal.SIGSTOP)          # frozen: the goal will wait in the sample stage
+    out = {}
+    th = threading.Thread(target=lambda: out.update(r=cell.client.language_grasp("lift the bottle", execute=False, seed=0)))
+    t0 = time.time()
+    th.start()
+    assert wait_for(lambda: any(s[1] == "sample" and s[0] > t0 for s in cell.client.status), 120)
+    busy = cell.client.language_grasp("lift the bottle", execute=False, seed=1, timeout=30)
+    assert busy.error_code == E(cell).BUSY and not busy.success
+    os.kill(pid, signal.SIGKILL)          # killed mid-goal
+    th.join(120)
+    r = out["r"]
+    assert r.error_code == E(cell).TIMEOUT and "sample" in r.message, r.message
+    # disco up respawns the sampler; the cell answers again
+    assert wait_for(lambda: (_sampler_pid(cell) or pid) != pid, 60)
+    ok = wait_for(lambda: (lambda x: x if x.error_code != E(cell).SERVICE_UNAVAILABLE and
+                           x.error_code != E(cell).TIMEOUT else None)(
+        cell.client.language_grasp("lift the bottle", execute=False, seed=0, timeout=200)), 240, 2.0)
+    assert ok, "no answer after respawn"
+    if HAS_MODEL:
+        assert ok.success, ok.message
+    else:
+        assert ok.error_code == E(cell).MODEL_FAILURE     # the sampler answered again
+
+
+def test_action_feedback_per_stage_and_markers(cell):
+    rt = cell.client.rt
+    Act = rt.get_interface("disco_msgs/action/LanguageGrasp")
+    client = rt.ActionClient(cell.client.node, Act, "/disco/language_grasp")
+    scene(cell, "mug", 9)
+    stages = []
+    goal = Act.Goal(instruction="grasp the mug rim", execute=False, seed=0)
+    n0 = len(cell.client.markers)
+    status, result = rt.run_action(client, goal, feedback_callback=lambda m: stages.append(m.feedback.stage),
+                                   timeout_sec=300)
+    seen = [s for i, s in enumerate(stages) if i == 0 or stages[i - 1] != s]
+    assert seen[:3] == ["capture", "reason", "sample"], stages
+    assert wait_for(lambda: len(cell.client.markers) > n0, 10)
+    if HAS_MODEL:
+        assert status == 4 and result.success, result.message
+        assert "select" in seen
+        ns = {m.ns for m in cell.client.markers[-1].markers}
+        assert {"keyframes", "candidates", "chosen"} <= ns, ns
+    else:
+        assert status == 6 and result.error_code == E(cell).MODEL_FAILURE
+        assert "keyframes" in {m.ns for m in cell.client.markers[-1].markers}
