@@ -8,6 +8,7 @@ capture:
     base_frame: panda_link0
     sync_slop: 0.05          # s: max spread of the stamps of one synchronised set
     max_age: 2.0             # s: frames older than this are stale (Capture.max_age overrides)
+    age_from: receipt        # receipt: wall time since arrival (no shared clock needed); stamp: header vs node clock
     depth_scale: 0.001       # m per depth unit (16UC1 mm)
     stride: 2                # back-project every 2nd pixel (the voxel grid is coarser anyway)
     voxel_size: 0.004

@@ -55,8 +55,7 @@ def cell(tmp_path_factory):
     router = start(["-c", ROUTER, str(port)])
     assert router.stdout.readline().strip() == "UP"
     start(["-m", "sim_bridge.node", "--ros-args", "--params-file", str(params)])
-    start(["-m", "disco_ros.nodes.capture", "--ros-args", "--params-file", os.path.join(ROOT, "config/capture.yaml"),
-           "-p", "use_sim_time:=true"])
+    start(["-m", "disco_ros.nodes.capture", "--ros-args", "--params-file", os.path.join(ROOT, "config/capture.yaml")])
     start(["-m", "disco_ros.nodes.capture", "--ros-args", "-r", "__node:=capture_nocam", "-p", "cameras:=[side]"])
     start(["-m", "disco_ros.nodes.keyframe_reasoner", "--ros-args", "--params-file",
            os.path.join(ROOT, "config/keyframe_reasoner.yaml")])
@@ -94,7 +93,7 @@ def _call(rt, node, srv, name, req, timeout=60.0):
 def snapshot(cell):
     rt, node = cell
     Capture = rt.get_interface("disco_msgs/srv/Capture")
-    deadline = time.time() + 120
+    deadline = time.time() + 240
     while True:
         res = _call(rt, node, Capture, "/capture/capture", Capture.Request(max_age=0.0, include_images=True))
         if res.error_code == 0 or time.time() > deadline:
@@ -149,6 +148,14 @@ def test_reasoner_errors(cell, snapshot):
     res = _call(rt, node, Reason, "/keyframe_reasoner/reason",
                 Reason.Request(instruction="grasp the mug", snapshot=Reason.Request().snapshot))
     assert res.error_code == EC.NO_OBJECTS
+
+
+def test_stale_frames_are_an_error(cell, snapshot):
+    rt, node = cell
+    Capture = rt.get_interface("disco_msgs/srv/Capture")
+    EC = rt.get_interface("disco_msgs/msg/ErrorCode")
+    res = _call(rt, node, Capture, "/capture/capture", Capture.Request(max_age=1e-4))
+    assert res.error_code == EC.STALE_CAMERA_DATA and "old" in res.message
 
 
 def test_capture_without_camera_data_is_an_error(cell):

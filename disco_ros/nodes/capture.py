@@ -13,6 +13,7 @@ Missing or stale cameras, missing transforms, NaNs and empty clouds get error co
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 
@@ -84,6 +85,7 @@ class CaptureNode(rt.Node):
         d("base_frame", "panda_link0")
         d("sync_slop", 0.05)
         d("max_age", 2.0)
+        d("age_from", "receipt")   # receipt | stamp
         d("depth_scale", 0.001)
         d("stride", 2)
         d("voxel_size", P.voxel_size)
@@ -104,6 +106,9 @@ class CaptureNode(rt.Node):
             raise ValueError("parameter cameras: empty list")
         self.base_frame = g("base_frame")
         self.max_age = float(g("max_age"))
+        self.age_from = str(g("age_from"))
+        if self.age_from not in ("receipt", "stamp"):
+            raise ValueError(f"parameter age_from: {self.age_from!r} is not 'receipt' or 'stamp'")
         self.depth_scale = float(g("depth_scale"))
         self.stride = int(g("stride"))
         self.label = bool(g("label_objects"))
@@ -139,7 +144,7 @@ class CaptureNode(rt.Node):
                 self.get_logger().warn(f"{stream}: bad header: {e}")
                 return
             with self._lock:
-                self.sync.push(stream, stamp, msg)
+                self.sync.push(stream, stamp, (msg, time.monotonic()))
         return cb
 
     # ------------------------------------------------------------------ snapshot
@@ -153,15 +158,22 @@ class CaptureNode(rt.Node):
         if synced is None:
             raise CaptureError("STALE_CAMERA_DATA", f"camera streams are not synchronised within "
                                f"{self.sync.slop:.3f} s")
-        now = self.get_clock().now().nanoseconds * 1e-9
-        age = now - min(synced.stamps.values())
+        # age: header stamps against the node clock (use_sim_time follows /clock), or, by default,
+        # the time since the frames arrived, which needs no shared clock between camera and node
+        if self.age_from == "stamp":
+            now = self.get_clock().now().nanoseconds * 1e-9
+            ages = {s: now - t for s, t in synced.stamps.items()}
+        else:
+            now = time.monotonic()
+            ages = {s: now - it[1] for s, it in synced.items.items()}
+        age = max(ages.values())
         if max_age > 0 and age > max_age:
-            old = [s for s, t in synced.stamps.items() if now - t > max_age]
+            old = [s for s, a in ages.items() if a > max_age]
             raise CaptureError("STALE_CAMERA_DATA", f"camera frames are {age:.2f} s old (max_age {max_age:.2f} s): "
                                f"{sorted(old)}")
         frames, msgs = [], {}
         for c in self.cameras:
-            cm, dm, im = (synced.items[f"{c}/{k}"] for k in ("color", "depth", "info"))
+            cm, dm, im = (synced.items[f"{c}/{k}"][0] for k in ("color", "depth", "info"))
             try:
                 rgb = convert.msg_to_image(cm)
                 depth = convert.msg_to_image(dm)
