@@ -18,6 +18,18 @@ ROS-free API (all arrays numpy; frames: panda_link0 base, table top z = 0):
 Object families (sim_bridge.objects): mug (rim, handle, body, bottom), bottle (cap, neck, body,
 bottom), hammer (handle, head), fork (handle, head), distractors box (body), can (body, top).
 Geoms are named "obj<id>:<family>:<part>:<k>". Colours: sim_bridge.objects.PALETTE.
+
+Grasp trials (sim_bridge.trial; free-floating Franka Hand, 70 N, ~40 ms CPU per trial):
+
+    runner = GraspTrialRunner(obj | [objs], target_id=None)   # compile once, reuse
+    r = runner.run(T_base_tcp (4,4), width (m), seed=0) -> TrialResult
+        .success .held .lift_height .final_height (m) .parts_touched {"left": [..], "right": [..]}
+        .approach_collision .collided_with ["table", "obj2:box"] .warnings [mjtWarning names]
+    runner.run_many(T (N,4,4), widths (N,) | float, seeds=None, progress=False) -> list
+    top_grasp(obj), handle_grasp(obj, from_side=True) -> (T_base_tcp, width) scripted grasps
+
+Pictures (sim_bridge.render): render_grasps(scene, cam, [(T, width), ...], colors) -> (H,W,3);
+`disco sim-render`. Node: sim_bridge.node (docs/sim_bridge.md). Benchmark: `disco bench trial`.
 """
 from .objects import ALL_FAMILIES, FAMILIES, PALETTE, PARTS, ObjectInstance, make_object  # noqa: F401
 from .scene import GroundTruth, RGBDFrame, SceneSpec, SimScene, draw_objects, make_scene  # noqa: F401

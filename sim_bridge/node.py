@@ -196,15 +196,7 @@ class SimBridge(rt.Node):
             tfs.append(TransformStamped(header=convert.make_header("panda_link0", 0),
                                         child_frame_id=self.scene.cameras[c].frame_id,
                                         transform=convert.matrix_to_transform(T)))
-        msg = TFMessage(transforms=tfs)
-        try:
-            self.pub_tf_static.publish(msg)
-        except TypeError:
-            # work-around: the zenoh backend's transient-local publisher rejected a memoryview
-            # payload at the time of writing; raw CDR bytes go through.
-            from disco_ros.runtime import _types  # noqa: PLC0415
-
-            self.pub_tf_static.publish(bytes(_types.serialize(msg, self.pub_tf_static.typename)))
+        self.pub_tf_static.publish(TFMessage(transforms=tfs))
 
     # ------------------------------------------------------------------ camera thread
     def _camera_loop(self) -> None:
