@@ -220,7 +220,22 @@ def run_bench(count: int, calls: int, warmup: int, points: int, private_router: 
         bar = (lambda it, desc: tqdm(it, desc=desc, leave=False, file=sys.stderr)) \
             if (progress and tqdm is not None) else (lambda it, desc: it)
 
-        rtts, lost = [], 0
+        # Prime the route: the graph can show the peer's subscription a moment before samples
+        # reach it (a message published right then is lost); wait for one echo first.
+        primed = False
+        for k in range(40):
+            key = f"prime-{k}"
+            cloud.header.frame_id = key
+            ping.publish(cloud)
+            with cv:
+                primed = cv.wait_for(lambda: key in got, timeout=0.5)
+                got.clear()
+            if primed:
+                break
+        if not primed:
+            raise RuntimeError("the bench peer never echoed a cloud (20 s)")
+
+        rtts, lost, lost_at = [], 0, []
         for i in bar(range(warmup + count), "PointCloud2 ping-pong"):
             key = f"bench-{i}"
             cloud.header.frame_id = key
@@ -231,6 +246,7 @@ def run_bench(count: int, calls: int, warmup: int, points: int, private_router: 
                 t1 = got.pop(key, None)
             if not ok or t1 is None:
                 lost += 1
+                lost_at.append(i)
                 continue
             if i >= warmup:
                 rtts.append(t1 - t0)
@@ -264,7 +280,8 @@ def run_bench(count: int, calls: int, warmup: int, points: int, private_router: 
             "router": endpoint or "from environment",
             "pointcloud2": {"bytes": int(data.nbytes), "points": points, **one_way,
                             "round_trip_median_ms": rtt["median_ms"], "round_trip_p90_ms": rtt["p90_ms"],
-                            "lost": lost, "target_median_ms": CLOUD_TARGET_MS,
+                            "lost": lost, "lost_rounds": lost_at[:20],
+                            "target_median_ms": CLOUD_TARGET_MS,
                             "meets_target": one_way["median_ms"] < CLOUD_TARGET_MS},
             "service_call": {"type": "std_srvs/srv/Trigger", **svc, "failed": failed,
                              "target_median_ms": SERVICE_TARGET_MS,
