@@ -48,8 +48,13 @@ except ImportError:  # pragma: no cover
 BACKEND = "rclpy"
 init = rclpy.init
 ok = rclpy.ok
-shutdown = rclpy.shutdown
 try_shutdown = rclpy.try_shutdown
+
+
+def shutdown(*, context=None) -> None:
+    """rclpy.try_shutdown: after Ctrl-C rclpy's signal handler may already have shut down."""
+    rclpy.try_shutdown(context=context)
+
 spin_once = rclpy.spin_once
 spin_until_future_complete = rclpy.spin_until_future_complete
 
