@@ -231,8 +231,10 @@ class GraspTrialRunner:
         self.data.ctrl[self.hand_act[:3]] = p
         self.data.ctrl[self.hand_act[3:]] = euler
 
-    def run(self, T_base_tcp, width: float, seed: int = 0) -> TrialResult:
-        """One trial. T_base_tcp (4,4) grasp pose of panda_hand_tcp; width (m) grasp opening."""
+    def run(self, T_base_tcp, width: float, seed: int = 0, early_exit: bool = True) -> TrialResult:
+        """One trial. T_base_tcp (4,4) grasp pose of panda_hand_tcp; width (m) grasp opening.
+        early_exit: skip the shake when the object did not rise 3 cm in the lift (it cannot end
+        up held; final_height is then the lift height)."""
         t0 = time.perf_counter()
         T = np.asarray(T_base_tcp, float)
         if T.shape != (4, 4) or not np.all(np.isfinite(T)):
@@ -310,6 +312,8 @@ class GraspTrialRunner:
         lift_h = float(d.xpos[self.target_body][2]) - z0
         p_top = p_grasp + LIFT * up
         rel0 = self._rel()
+        if early_exit and lift_h < 0.03:   # not coming up: the shake cannot make it held
+            return self._result(False, lift_h, lift_h, touched, collided, pre_contact, width_closed, t0)
         sz, ph = rng.choice([-1.0, 1.0]), rng.uniform(0, 0.5)
         run_phase(T_SHAKE_Z, lambda s: self._set_hand(p_top + sz * 0.015 * math.sin(2 * math.pi * (4 * T_SHAKE_Z * s + ph)) * up
                                                       * math.sin(math.pi * s), eul))
@@ -324,8 +328,11 @@ class GraspTrialRunner:
         run_phase(0.05, lambda s: self._set_hand(p_top, eul))
         final_h = float(d.xpos[self.target_body][2]) - z0
         drift = float(np.linalg.norm(self._rel() - rel0))
-        warns = warning_names(d)
         held = final_h >= 0.07 and drift < 0.03
+        return self._result(held, lift_h, final_h, touched, collided, pre_contact, width_closed, t0)
+
+    def _result(self, held, lift_h, final_h, touched, collided, pre_contact, width_closed, t0) -> TrialResult:
+        warns = warning_names(self.data)
         approach_collision = bool(collided)
         return TrialResult(
             success=bool(held and not approach_collision and not warns), held=bool(held),
@@ -333,7 +340,7 @@ class GraspTrialRunner:
             parts_touched={k: sorted(v) for k, v in touched.items()},
             approach_collision=approach_collision, collided_with=sorted(collided),
             pregrasp_in_contact=pre_contact, width_closed=width_closed, warnings=warns,
-            wall_time=time.perf_counter() - t0, sim_time=float(d.time))
+            wall_time=time.perf_counter() - t0, sim_time=float(self.data.time))
 
     def _rel(self):
         """Target position in the hand frame (m)."""

@@ -115,3 +115,19 @@ def test_warning_check_sees_bad_qvel():
 def _rz(a):
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def test_early_exit_does_not_change_outcomes():
+    obj = make_object("bottle", np.random.default_rng(5))
+    runner = GraspTrialRunner(obj)
+    T, w = top_grasp(obj)
+    rng = np.random.default_rng(0)
+    outcomes = set()
+    for k in range(8):
+        Tk = T.copy()
+        Tk[:3, 3] += rng.normal(0, 0.02, 3)
+        fast, full = runner.run(Tk, w, k), runner.run(Tk, w, k, early_exit=False)
+        assert fast.success == full.success and fast.held == full.held
+        assert fast.lift_height == full.lift_height
+        outcomes.add(full.success)
+    assert outcomes == {True, False}   # the perturbations produce both kinds
