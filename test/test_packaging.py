@@ -172,3 +172,17 @@ def test_the_import_check_catches_each_form(tmp_path):
                  "from . import sibling\n")
     mods = [m.split(".")[0] for _, m in _imports(f)]
     assert [m for m in mods if m in FORBIDDEN_IN_CORE] == ["zenoh", "disco_ros", "rclpy", "zenoh"]
+
+
+def test_model_files_install_under_their_own_relative_path():
+    """share/disco_ros/<path> for every file under models/ (parameters name them relative to
+    share/disco_ros, e.g. models/grasp_diffusion, and nodes run with cwd there under ros2 launch):
+    a data_files entry ('share/disco_ros/models', glob('models/*/*')) would flatten them."""
+    files = sorted(p.relative_to(ROOT) for p in (ROOT / "models").rglob("*") if p.is_file()) \
+        if (ROOT / "models").is_dir() else []
+    if not files:
+        pytest.skip("no committed model files yet")
+    installed = {f"{dst}/{Path(f).name}" for dst, fs in _setup_kwargs()["data_files"] for f in fs}
+    missing = [str(f) for f in files if f"share/disco_ros/{f}" not in installed]
+    assert not missing, ("setup.py data_files install these somewhere else than "
+                         "share/disco_ros/<same path>: " + ", ".join(missing))
