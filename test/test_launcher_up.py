@@ -264,3 +264,45 @@ def test_router_auto_starts_one_when_none_answers_and_reuses_a_running_one(tmp_p
         first.kill()
         if second is not None:
             second.kill()
+
+
+def test_runtime_node_gets_name_params_and_remaps_from_disco_up(tmp_path):
+    """The argument contract between disco up and the runtime: a real rt node started from a cell
+    description sees its name, params file values, -p overrides and remaps (router auto-started)."""
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    (tmp_path / "probe.yaml").write_text(
+        "probe:\n  ros__parameters:\n    rate: 2.5\n    label: from-file\n    ids: [1, 2, 3]\n")
+    cell = tmp_path / "cell.yaml"
+    cell.write_text(textwrap.dedent(f"""\
+        base_dir: .
+        router: auto
+        pythonpath: [{FIXTURES}]
+        nodes:
+          - name: probe
+            executable: cell_rt_node
+            entry: cell_rt_node:main
+            params: [probe.yaml]
+            parameters: {{label: from-cell, arm: {{action: /fr3_arm_controller/follow_joint_trajectory}}}}
+            remaps: {{chatter: /remapped/chatter, ~/ping: /probe_ping}}
+        """))
+    env = {"ZENOH_CONFIG_OVERRIDE": f'connect/endpoints=["tcp/127.0.0.1:{port}"];'
+                                    f'listen/endpoints=["tcp/127.0.0.1:0"]',
+           "DISCO_ROUTER_ENDPOINT": "", "DISCO_RUNTIME": "zenoh",
+           "ROS_DOMAIN_ID": str(os.getpid() % 100 + 100)}
+    up = Up(cell, env=env)
+    try:
+        m = up.expect(r"^\[probe\]\s+READY (\{.*\})$", timeout=40)
+        got = json.loads(m.group(1))
+        assert got["name"] == "/probe"
+        assert got["params"] == {"rate": 2.5, "label": "from-cell", "ids": [1, 2, 3],
+                                 "arm.action": "/fr3_arm_controller/follow_joint_trajectory"}
+        assert got["topic"] == "/remapped/chatter" and got["service"] == "/probe_ping"
+        up.proc.send_signal(signal.SIGINT)
+        assert up.wait(30) == 0, "\n".join(up.lines)
+        assert any(re.match(r"^\[probe\]\s+BYE$", ln) for ln in up.lines), "\n".join(up.lines)
+    finally:
+        up.kill()
