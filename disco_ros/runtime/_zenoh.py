@@ -85,6 +85,16 @@ def unpack_attachment(raw: bytes) -> tuple[int, int, bytes]:
     return seq, ts, gid
 
 
+def _matching(entity: Any) -> bool | None:
+    """Zenoh's own view: does a publisher/querier have a matching subscriber/queryable yet?
+    None when the entity cannot tell (AdvancedPublisher)."""
+    try:
+        ms = entity.matching_status
+    except Exception:  # noqa: BLE001
+        return None
+    return bool(getattr(ms, "matching", ms))
+
+
 def _mangle(name: str) -> str:
     return name.replace("/", "%")
 
@@ -644,8 +654,13 @@ class Publisher(_Entity):
         self._zpub.put(payload, attachment=pack_attachment(seq, self.gid))
 
     def get_subscription_count(self) -> int:
-        return sum(1 for e in self._ctx.graph.entities("MS")
-                   if e.name == self.resolved_name and e.type_hash == self.type_hash)
+        """Matching subscriptions in the graph; 0 until zenoh also routes data to them, so
+        "wait until > 0, then publish" does not lose the first message."""
+        n = sum(1 for e in self._ctx.graph.entities("MS")
+                if e.name == self.resolved_name and e.type_hash == self.type_hash)
+        if n and _matching(self._zpub) is False:
+            return 0
+        return n
 
 
 class Subscription(_Entity):
@@ -785,16 +800,29 @@ class Client(_Entity):
         self._lock = threading.Lock()
         self._req_type = f"{self.typename}_Request"
         self._res_type = f"{self.typename}_Response"
+        self._zq = self._ctx.session.declare_querier(
+            self.key, target=zenoh.QueryTarget.ALL_COMPLETE, consolidation=zenoh.ConsolidationMode.NONE,
+            timeout=_INFINITE_QUERY_S)
         self._declare_token()
 
+    def _announced(self, ents: list[GraphEntity]) -> bool:
+        return any(e.kind == "SS" and e.name == self.resolved_name and e.type_hash == self.type_hash
+                   for e in ents)
+
     def service_is_ready(self) -> bool:
-        return any(e.name == self.resolved_name and e.type_hash == self.type_hash
-                   for e in self._ctx.graph.entities("SS"))
+        # the graph token says a server exists; the querier's matching status says zenoh can
+        # already route the query to it (both are needed right after discovery)
+        return self._announced(self._ctx.graph.entities("SS")) and _matching(self._zq) is not False
 
     def wait_for_service(self, timeout_sec: float | None = None) -> bool:
-        return self._ctx.graph.wait_for(
-            lambda ents: any(e.kind == "SS" and e.name == self.resolved_name and e.type_hash == self.type_hash
-                             for e in ents), timeout_sec)
+        deadline = None if timeout_sec is None else time.monotonic() + timeout_sec
+        if not self._ctx.graph.wait_for(self._announced, timeout_sec):
+            return False
+        while not self.service_is_ready():  # matching can lag the token by a few ms
+            if deadline is not None and time.monotonic() > deadline:
+                return False
+            time.sleep(0.005)
+        return True
 
     def call_async(self, request: Any) -> Future:
         data = bytes(_types.serialize(request, self._req_type))
@@ -820,10 +848,8 @@ class Client(_Entity):
             if not fut.done():
                 fut.set_exception(ServiceUnavailableError(f"no server for service {name} ({self.typename}) answered"))
 
-        self._ctx.session.get(
-            self.key, zenoh.handlers.Callback(on_reply, on_done), payload=data,
-            attachment=pack_attachment(seq, self.gid), target=zenoh.QueryTarget.ALL_COMPLETE,
-            consolidation=zenoh.ConsolidationMode.NONE, timeout=_INFINITE_QUERY_S)
+        self._zq.get(zenoh.handlers.Callback(on_reply, on_done), payload=data,
+                     encoding=zenoh.Encoding.APPLICATION_CDR, attachment=pack_attachment(seq, self.gid))
         return fut
 
     def call(self, request: Any, timeout_sec: float | None = None) -> Any:
