@@ -55,6 +55,7 @@ class TrialResult:
     approach_collision: bool         # hand touched the table or another object before closing
     collided_with: list              # names: "table" / "obj<id>:<family>"
     pregrasp_in_contact: bool        # hand already touching something at the pre-grasp pose
+    approach_displacement: float     # m the target was pushed before the fingers closed
     width_closed: float              # m, finger opening when the lift starts
     warnings: list = field(default_factory=list)   # MuJoCo mjtWarning names raised
     wall_time: float = 0.0           # s
@@ -265,6 +266,7 @@ class GraspTrialRunner:
         g0 = d.contact.geom[:d.ncon]
         pre_contact = bool(d.ncon and self._is_hand[g0].any())
         z0 = float(d.xpos[self.target_body][2])
+        p_obj0 = d.xpos[self.target_body].copy()
 
         collided = set()
         touched = {"left": set(), "right": set()}
@@ -303,6 +305,7 @@ class GraspTrialRunner:
 
         run_phase(T_SETTLE, lambda s: None, coll=True)
         run_phase(T_APPROACH, lambda s: self._set_hand(p_pre + _smooth(s) * (p_grasp - p_pre), eul), coll=True)
+        pushed = float(np.linalg.norm(d.xpos[self.target_body] - p_obj0))
         run_phase(T_CLOSE, lambda s: d.ctrl.__setitem__(self.grip_act, open_w * (1 - s)), parts=True)
         run_phase(T_HOLD, lambda s: None, parts=True)
         width_closed = float(d.qpos[self.finger_q].sum())
@@ -313,7 +316,7 @@ class GraspTrialRunner:
         p_top = p_grasp + LIFT * up
         rel0 = self._rel()
         if early_exit and lift_h < 0.03:   # not coming up: the shake cannot make it held
-            return self._result(False, lift_h, lift_h, touched, collided, pre_contact, width_closed, t0)
+            return self._result(False, lift_h, lift_h, touched, collided, pre_contact, width_closed, t0, pushed)
         sz, ph = rng.choice([-1.0, 1.0]), rng.uniform(0, 0.5)
         run_phase(T_SHAKE_Z, lambda s: self._set_hand(p_top + sz * 0.015 * math.sin(2 * math.pi * (4 * T_SHAKE_Z * s + ph)) * up
                                                       * math.sin(math.pi * s), eul))
@@ -329,9 +332,9 @@ class GraspTrialRunner:
         final_h = float(d.xpos[self.target_body][2]) - z0
         drift = float(np.linalg.norm(self._rel() - rel0))
         held = final_h >= 0.07 and drift < 0.03
-        return self._result(held, lift_h, final_h, touched, collided, pre_contact, width_closed, t0)
+        return self._result(held, lift_h, final_h, touched, collided, pre_contact, width_closed, t0, pushed)
 
-    def _result(self, held, lift_h, final_h, touched, collided, pre_contact, width_closed, t0) -> TrialResult:
+    def _result(self, held, lift_h, final_h, touched, collided, pre_contact, width_closed, t0, pushed) -> TrialResult:
         warns = warning_names(self.data)
         approach_collision = bool(collided)
         return TrialResult(
@@ -339,7 +342,7 @@ class GraspTrialRunner:
             lift_height=lift_h, final_height=final_h,
             parts_touched={k: sorted(v) for k, v in touched.items()},
             approach_collision=approach_collision, collided_with=sorted(collided),
-            pregrasp_in_contact=pre_contact, width_closed=width_closed, warnings=warns,
+            pregrasp_in_contact=pre_contact, approach_displacement=pushed, width_closed=width_closed, warnings=warns,
             wall_time=time.perf_counter() - t0, sim_time=float(self.data.time))
 
     def _rel(self):

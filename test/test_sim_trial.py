@@ -23,6 +23,7 @@ def test_top_grasp_lifts_every_bottle_in_20_seeds():
         assert r.lift_height > 0.09 and r.final_height > 0.08
         assert set(r.parts_touched["left"]) <= {"cap", "neck"} and r.parts_touched["left"]
         assert r.parts_touched["right"] and not r.approach_collision
+        assert r.approach_displacement < 2e-3   # a clean approach does not push the bottle
 
 
 @pytest.mark.parametrize("from_side", [True, False])
