@@ -215,9 +215,23 @@ def _make_class(typename: str, base: type, store) -> type:
                 values[i] = _coerce_value(values[i], descs[i], names[i], typename)
         base_init(self, *values)
 
+    def __eq__(self, other):  # noqa: N807  (numpy fields: element-wise, not ambiguous truth)
+        if getattr(other, "__msgtype__", None) != typename:
+            return NotImplemented
+        for n in names:
+            a, b = getattr(self, n), getattr(other, n)
+            if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+                if not np.array_equal(np.asarray(a), np.asarray(b)):
+                    return False
+            elif a != b:
+                return False
+        return True
+
     short = typename.split("/")[-1]
     cls = type(short, (base,), {
         "__init__": __init__,
+        "__eq__": __eq__,
+        "__hash__": None,
         "__module__": f"disco_ros.runtime.types.{typename.split('/')[0]}",
         "__qualname__": short,
         "_fields_and_field_types": dict(zip(names, [_desc_str(d) for d in descs])),
