@@ -280,6 +280,9 @@ def _load_node(raw: dict, defaults: dict, base_dir: Path, ctx: str, check_files:
     if delay < 0:
         raise CellError(f"{ctx}: respawn_delay: must be >= 0, got {delay}")
     required = _get(raw, "required", bool, ctx, _get(defaults, "required", bool, ctx, False))
+    if required and respawn:
+        raise CellError(f"{ctx}: required: a required node stops the cell when it exits, so it "
+                        f"can't also respawn (set respawn: false)")
     args = tuple(str(a) for a in _get_list(raw, "args", (str, int, float), ctx))
     env = dict(cell_env)  # cell-wide, then defaults, then the node's own
     env.update(_get_env(defaults, "env", ctx))

@@ -6,8 +6,9 @@ What it does, in the spirit of ``ros2 launch``:
   [args] --ros-args -r __node:=NAME --params-file F ... -p k:=v ... -r from:=to`` (the
   console entry point ``ros2 run`` would use, looked up from the package's metadata);
 - streams stdout and stderr of every node line by line, prefixed ``[name]``;
-- restarts a node that exits when the description says ``respawn`` (after ``respawn_delay``),
-  stops the whole cell when a ``required`` node exits, and otherwise keeps the others running;
+- restarts a node that exits when the description says ``respawn`` (after ``respawn_delay``;
+  not again after 5 exits in a row each within 5 s of starting), stops the whole cell when a
+  ``required`` node exits, and otherwise keeps the others running;
 - on Ctrl-C / SIGTERM sends SIGINT to every node, then SIGTERM and SIGKILL to those still alive
   after ``stop_timeout`` seconds (a second Ctrl-C kills at once);
 - optionally starts a Zenoh router (``disco router``) first when none answers.
@@ -39,6 +40,10 @@ BOOT = (
     "sys.exit(getattr(importlib.import_module(mod), fn)())\n"
 )
 DEFAULT_ROUTER = ("localhost", 7447)
+# Crash-loop guard: a respawn node that dies this soon after starting, this many times in a row,
+# is not restarted again (a missing dependency would otherwise flood the log forever).
+QUICK_EXIT_S = 5.0
+QUICK_EXITS_MAX = 5
 _COLORS = ["36", "32", "33", "35", "34", "96", "92", "93", "95", "94"]
 
 
@@ -106,6 +111,8 @@ class _Proc:
     returncode: int | None = None
     color: str = ""
     history: list[int] = field(default_factory=list)
+    started_at: float = 0.0
+    quick_exits: int = 0  # consecutive exits within QUICK_EXIT_S of starting
 
 
 class Launcher:
@@ -174,6 +181,7 @@ class Launcher:
             env=self._env(proc.spec), start_new_session=True, cwd=str(self.cell.base_dir),
         )
         proc.starts += 1
+        proc.started_at = time.monotonic()
         proc.restart_at = None
         proc.reader = threading.Thread(target=self._pump, args=(proc, proc.popen.stdout),
                                        name=f"log-{proc.name}", daemon=True)
@@ -272,6 +280,14 @@ class Launcher:
             self.say(f"{proc.name} exited ({_describe(code)}) and is required: stopping the cell")
             proc.returncode, proc.done = code, True
             return code if code else 1
+        quick = time.monotonic() - proc.started_at < QUICK_EXIT_S
+        proc.quick_exits = proc.quick_exits + 1 if quick else 0
+        if spec.respawn and proc.quick_exits >= QUICK_EXITS_MAX:
+            self.say(f"{proc.name} exited ({_describe(code)}) {proc.quick_exits} times in a row "
+                     f"within {QUICK_EXIT_S:g} s of starting: not respawning it again "
+                     f"(see its log above)")
+            proc.returncode, proc.done = code, True
+            return None
         if spec.respawn:
             self.say(f"{proc.name} exited ({_describe(code)}); respawning in "
                      f"{spec.respawn_delay:g} s")

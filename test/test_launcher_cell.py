@@ -77,6 +77,8 @@ def test_ros_arguments_order_and_values(tmp_path):
     ({"nodes": [_node(remaps=[["/in"]])]}, r"remaps\[0\]: expected a \[from, to\] pair"),
     ({"nodes": [_node(respawn="yes")]}, r"respawn: expected bool, got str"),
     ({"nodes": [_node(respawn_delay=-1)]}, r"respawn_delay: must be >= 0"),
+    ({"defaults": {"respawn": True}, "nodes": [_node(required=True)]},
+     r"nodes\[0\] \(alpha\): required: a required node stops the cell .* can't also respawn"),
     ({"nodes": [_node(parameters={"p": [1, "a"]})]}, r"parameters: p: a parameter array holds one"),
     ({"nodes": [_node(parameters={"p": None})]}, r"p: None is not a ROS 2 parameter value"),
     ({"nodes": [_node(entry="not an entry")]}, r"entry: 'not an entry' is not of the form"),

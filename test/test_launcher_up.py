@@ -206,6 +206,32 @@ def test_required_node_exit_stops_the_cell_with_its_code(tmp_path):
         up.kill()
 
 
+def test_a_respawn_node_that_keeps_crashing_at_start_is_given_up(tmp_path):
+    cell = _write_cell(tmp_path, """\
+        - name: alpha
+          executable: ticker
+          entry: cell_nodes:ticker
+        - name: gamma
+          executable: crasher
+          entry: cell_nodes:crasher
+          respawn: true
+          respawn_delay: 0.05
+        """)
+    up = Up(cell)
+    try:
+        a = up.ready("alpha")
+        up.expect(r"^\[disco up\]\s+gamma exited \(exit code 3\) 5 times in a row within 5 s of "
+                  r"starting: not respawning it again", timeout=60)
+        starts = [ln for ln in up.lines if re.match(r"^\[disco up\]\s+gamma (started|respawned)", ln)]
+        assert len(starts) == 5, "\n".join(up.lines)
+        up.expect(r"^\[alpha\]\s+ticker tick \d+$")  # the rest of the cell is unaffected
+        assert _alive(a["pid"])
+        up.proc.send_signal(signal.SIGINT)
+        assert up.wait() == 0
+    finally:
+        up.kill()
+
+
 def test_missing_params_file_is_a_clear_error_before_anything_starts(tmp_path):
     cell = _write_cell(tmp_path, """\
         - name: alpha
