@@ -54,9 +54,11 @@ def save_manifest(root: str, manifest: dict) -> None:
     os.replace(p + ".tmp", p)
 
 
-def split_of(idx: int, heldout_every: int = 10) -> str:
-    """Deterministic instance split: every `heldout_every`-th instance is held out."""
-    return "heldout" if idx % heldout_every == heldout_every - 1 else "train"
+def split_of(idx: int, heldout_every: int = 10, n_families: int = 4) -> str:
+    """Deterministic instance split: families go round-robin over idx, so whole rounds of
+    n_families consecutive instances are held out (every `heldout_every`-th round): one held-out
+    instance per family per round (idx 36-39, 76-79, ... for 4 families)."""
+    return "heldout" if (idx // max(n_families, 1)) % heldout_every == heldout_every - 1 else "train"
 
 
 @dataclass

@@ -24,6 +24,7 @@ def add_arguments(p):
     p.add_argument("--gammas", default="1e-5,1e-4,1e-3,1e-2,1e-1,1,10")
     p.add_argument("--sweep-noise-cm", type=float, default=2.0)
     p.add_argument("--skip-sweep", action="store_true")
+    p.add_argument("--skip-cond", action="store_true", help="skip parts 1-2 (run the sweep alone)")
     p.add_argument("--top-k", type=int, default=0, help="trial only the k best-ranked of each batch (0 = all)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1)
@@ -43,6 +44,8 @@ def _plots(res, fig_dir):
     os.makedirs(fig_dir, exist_ok=True)
     paths = []
     cond = res["conditioned"]
+    if not cond:
+        return _sweep_plot(res, fig_dir, paths)
     modes = sorted({r["mode"] for r in cond}, key=["none", "vanilla", "disco"].index)
     noises = sorted({r["noise_cm"] for r in cond})
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.4))
@@ -64,6 +67,18 @@ def _plots(res, fig_dir):
     fig.savefig(p, dpi=110)
     plt.close(fig)
     paths.append(p)
+    return _sweep_plot(res, fig_dir, paths)
+
+
+def _sweep_plot(res, fig_dir, paths):
+    import os
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    os.makedirs(fig_dir, exist_ok=True)
     if res.get("gamma_sweep"):
         fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), sharey=True)
         for ax, bound in zip(axes, ("excess", "nll")):
@@ -138,17 +153,19 @@ def main(args) -> int:
         and not isinstance(v, bool)))
     # 1. unconditional
     unc = []
-    for r, z, runner in tqdm(cases, desc="unconditional", unit="inst"):
+    for r, z, runner in tqdm([] if args.skip_cond else cases, desc="unconditional", unit="inst"):
         out = s.sample(z["cloud"], [], mode="none", n=args.uncond_samples, seed=args.seed + r["idx"])
         unc.append(dict(idx=r["idx"], family=r["family"], success=trials(runner, out)[0]))
-    res["unconditional"] = dict(success=float(np.mean([u["success"] for u in unc])), per_instance=unc)
-    fams = sorted({u["family"] for u in unc})
-    res["unconditional"]["per_family"] = {f: float(np.mean([u["success"] for u in unc if u["family"] == f])) for f in fams}
+    res["unconditional"] = dict(success=float(np.mean([u["success"] for u in unc])) if unc else float("nan"),
+                                per_instance=unc)
+    fams = sorted({r["family"] for r, _, _ in cases})
+    res["unconditional"]["per_family"] = {f: float(np.mean([u["success"] for u in unc if u["family"] == f]))
+                                          for f in fams if unc}
 
     # 2. per-part keyframes, modes x noise
     cond = []
     jobs = [(c, j) for c in cases for j in range(len(c[1]["part_names"]))]
-    for (r, z, runner), j in tqdm(jobs, desc="keyframes", unit="part"):
+    for (r, z, runner), j in tqdm([] if args.skip_cond else jobs, desc="keyframes", unit="part"):
         part = str(z["part_names"][j])
         for nz in noises:
             kp = z["part_centroids"][j] + rng.normal(scale=nz / 100.0, size=3)
@@ -187,7 +204,7 @@ def main(args) -> int:
           + ", ".join(f"{f} {v:.0%}" for f, v in res["unconditional"]["per_family"].items()))
     print(f"\n{'mode':8s} {'noise':>6s} {'success':>8s} {'part match':>11s} {'D_key cm':>9s}")
     summary = []
-    for m in modes:
+    for m in modes if cond else []:
         for nz in noises:
             rows = [c for c in cond if c["mode"] == m and c["noise_cm"] == nz]
             line = dict(mode=m, noise_cm=nz, success=float(np.mean([c["success"] for c in rows])),

@@ -56,7 +56,9 @@ def main(args) -> int:
     sched = Schedule.make(**sched_cfg)
     model = GraspDiffusionModel(feat=args.feat, width=args.width, depth=args.depth)
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-5)
-    lr_at = lambda it: args.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(it / args.iters, 1.0))))  # noqa: E731
+    # cosine decay over whichever ends first: the iterations or the wall-clock budget
+    lr_at = lambda it: args.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(  # noqa: E731
+        max(it / args.iters, (time.time() - t0) / (60 * args.minutes)), 1.0))))
     g = torch.Generator().manual_seed(args.seed)
     by_inst = [np.flatnonzero(tr.owner == k) for k in range(len(tr.clouds))]
     clouds = torch.as_tensor(tr.clouds)
@@ -104,7 +106,8 @@ def main(args) -> int:
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
         opt.step()
-        ema = float(loss) if ema is None else 0.98 * ema + 0.02 * float(loss)
+        lv = float(loss.detach())
+        ema = lv if ema is None else 0.98 * ema + 0.02 * lv
         if it % args.log_every == 0 or it == args.iters - 1:
             vl = val_loss()
             log.append(dict(it=it, loss=ema, val_loss=vl, seconds=round(time.time() - t0, 1)))
