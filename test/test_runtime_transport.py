@@ -242,6 +242,18 @@ def test_use_sim_time_follows_clock(rt_node):
                           sim.get_clock().now().nanoseconds == t0.nanoseconds), 10)
     assert sim.get_clock().now().to_msg().sec == 1234
     assert abs(rt_node.get_clock().now().nanoseconds - time.time_ns()) < 5e9  # wall clock node
+    # timers follow the sim clock too: a 1 s timer fires once per simulated second
+    fired: list[int] = []
+    sim.create_timer(1.0, lambda: fired.append(sim.get_clock().now().nanoseconds))
+    time.sleep(0.5)
+    assert fired == []  # wall time passing does not fire it
+    for k in range(1, 7):
+        pub.publish(Clock(clock=(t0 + rt.Duration(seconds=0.5 * k)).to_msg()))
+        time.sleep(0.05)
+    assert _wait(lambda: len(fired) >= 2, 5)
+    time.sleep(0.2)
+    assert 2 <= len(fired) <= 3, fired
+    assert all(f >= t0.nanoseconds + 10**9 for f in fired)
     sim.destroy_node()
 
 

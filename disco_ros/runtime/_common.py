@@ -260,6 +260,7 @@ class Clock:
         self._sim_ns: int | None = None
         self._use_sim = False
         self._cond = threading.Condition()
+        self._sim_listeners: list = []  # timers created while use_sim_time is true
 
     @property
     def ros_time_is_active(self) -> bool:
@@ -272,6 +273,8 @@ class Clock:
         with self._cond:
             self._sim_ns = ns
             self._cond.notify_all()
+        for listener in list(self._sim_listeners):
+            listener._on_sim_time(ns)
 
     def now(self) -> Time:
         if self._use_sim:
@@ -456,7 +459,8 @@ _LEVELS = {"debug": logging.DEBUG, "info": logging.INFO, "warn": logging.WARNING
 class _Formatter(logging.Formatter):
     def format(self, record: logging.LogRecord) -> str:
         lvl = {"WARNING": "WARN", "CRITICAL": "FATAL"}.get(record.levelname, record.levelname)
-        return f"[{lvl}] [{record.created:.6f}] [{record.name}]: {record.getMessage()}" + (
+        name = record.name[4:] if record.name.startswith("ros.") else record.name
+        return f"[{lvl}] [{record.created:.6f}] [{name}]: {record.getMessage()}" + (
             "\n" + self.formatException(record.exc_info) if record.exc_info else "")
 
 
@@ -478,15 +482,31 @@ class RcutilsLogger:
         self._log = logging.getLogger("ros." + name if name else "ros")
         self._log.name  # noqa: B018
         self._once: set[str] = set()
+        self._throttle: dict[tuple, float] = {}
 
     def get_child(self, suffix: str) -> "RcutilsLogger":
         return RcutilsLogger(f"{self.name}.{suffix}")
 
-    def _emit(self, level: int, msg: str, once: bool = False, **_kw: Any) -> bool:
+    def _emit(self, level: int, msg: str, once: bool = False, throttle_duration_sec: float | None = None,
+              skip_first: bool = False, **_kw: Any) -> bool:
         if once:
             if msg in self._once:
                 return False
             self._once.add(msg)
+        if throttle_duration_sec or skip_first:
+            import inspect
+
+            frame = inspect.currentframe()
+            caller = frame.f_back.f_back if frame and frame.f_back else None
+            site = (caller.f_code.co_filename, caller.f_lineno) if caller else (msg, 0)
+            now = time.monotonic()
+            last = self._throttle.get(site)
+            self._throttle[site] = last if last is not None and throttle_duration_sec and \
+                now - last < throttle_duration_sec else now
+            if last is None and skip_first:
+                return False
+            if last is not None and throttle_duration_sec and now - last < throttle_duration_sec:
+                return False
         self._log.log(level, "%s", msg)
         return True
 

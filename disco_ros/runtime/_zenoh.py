@@ -532,7 +532,22 @@ class Timer:
         self._canceled = False
         self._busy = threading.Lock()
         self._next = time.monotonic() + self._period
-        node._ctx.timers.add(self)
+        # with use_sim_time the period is measured on /clock, as rclpy timers use the ROS clock
+        self._sim = node.get_clock().ros_time_is_active
+        self._sim_next: int | None = None
+        if self._sim:
+            node.get_clock()._sim_listeners.append(self)
+        else:
+            node._ctx.timers.add(self)
+
+    def _on_sim_time(self, ns: int) -> None:
+        if self._canceled:
+            return
+        if self._sim_next is None or ns < self._sim_next - self.timer_period_ns:  # start / clock reset
+            self._sim_next = ns + self.timer_period_ns
+        elif ns >= self._sim_next:
+            self._sim_next = max(self._sim_next + self.timer_period_ns, ns)
+            self._fire()
 
     def _fire(self) -> None:
         if not self._busy.acquire(blocking=False):
@@ -556,10 +571,14 @@ class Timer:
         return self._canceled
 
     def reset(self) -> None:
-        if self._canceled:
-            self._canceled = False
+        was_canceled = self._canceled
+        self._canceled = False
+        if self._sim:
+            self._sim_next = None
+            return
         self._next = time.monotonic() + self._period
-        self._node._ctx.timers.add(self)
+        if was_canceled:
+            self._node._ctx.timers.add(self)
 
     def destroy(self) -> None:
         self.cancel()
