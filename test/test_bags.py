@@ -77,8 +77,7 @@ def test_record_then_replay_gives_live_keyframes(tmp_path):
     env = cell.env
     os.environ["ZENOH_CONFIG_OVERRIDE"] = env["ZENOH_CONFIG_OVERRIDE"]
     try:
-        cell.node("sim_bridge", "sim_bridge.node", param_file="config/sim_bridge.yaml",
-                  params=["seed:=4", 'scene_spec:={"families": ["mug"]}', "camera_rate:=2.0"])
+        cell.node("sim_bridge", "sim_bridge.node", param_file="config/sim_bridge.yaml", params=["seed:=4"])
         cell.node("capture", "disco_ros.nodes.capture", param_file="config/capture.yaml")
         cell.node("keyframe_reasoner", "disco_ros.nodes.keyframe_reasoner", param_file="config/keyframe_reasoner.yaml")
         from disco_ros import runtime as rt
@@ -97,7 +96,13 @@ def test_record_then_replay_gives_live_keyframes(tmp_path):
             c = rt.call_service(cap, Capture.Request(include_images=False), timeout_sec=60)
             return c if c.error_code == 0 else None
 
-        assert wait_for(capture_ok, 180, 1.0), "the capture node never produced a snapshot"
+        Reset = rt.get_interface("disco_msgs/srv/ResetScene")
+        reset = node.create_client(Reset, "/sim_bridge/reset_scene")
+        assert reset.wait_for_service(timeout_sec=120), cell.log("sim_bridge")[-2000:]
+        r = rt.call_service(reset, Reset.Request(seed=4, scene_spec='{"families": ["mug"]}'), timeout_sec=60)
+        assert r.success, r.message
+        assert wait_for(capture_ok, 180, 1.0), ("the capture node never produced a snapshot",
+                                                cell.log("capture")[-2000:], cell.log("sim_bridge")[-2000:])
         bag = tmp_path / "run"
         rec = subprocess.Popen([PY, "-m", "disco_ros", "record", str(bag), "--duration", "14"], cwd=ROOT, env=env,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
