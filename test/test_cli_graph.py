@@ -114,6 +114,23 @@ def test_node_topic_and_service_lists_show_the_talker(graph_env, talker, disco):
     assert "/cli_talker/set [std_srvs/srv/SetBool]" in r.stdout.splitlines(), r.stdout
 
 
+def test_node_info_and_topic_info(graph_env, talker, disco):
+    r = disco(graph_env, "node", "info", "/cli_talker")
+    assert r.returncode == 0, r.stderr
+    lines = [ln.strip() for ln in r.stdout.splitlines()]
+    pubs, servers = lines.index("Publishers:"), lines.index("Service Servers:")
+    assert "/cli_test/chatter: std_msgs/msg/String" in lines[pubs:servers]
+    assert "/cli_talker/set: std_srvs/srv/SetBool" in lines[servers:]
+    r = disco(graph_env, "node", "info", "/no_such_node")
+    assert r.returncode == 1 and "no node /no_such_node in the graph" in r.stderr
+
+    r = disco(graph_env, "topic", "info", "/cli_test/chatter", "-v")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines()[:3] == ["Type: std_msgs/msg/String", "Publisher count: 1",
+                                         "  /cli_talker [std_msgs/msg/String]"], r.stdout
+    assert "Subscription count: 0" in r.stdout  # the CLI's own node isn't counted
+
+
 def test_topic_echo_prints_yaml_messages(graph_env, talker, disco):
     r = disco(graph_env, "topic", "echo", "/cli_test/chatter", "-n", "2", "--timeout", "20")
     assert r.returncode == 0, r.stderr

@@ -218,3 +218,37 @@ def _element_class(msg: Any, key: str) -> type | None:
             if m:
                 return rt.get_interface(f"{m.group(1)}/{m.group(2)}/{m.group(3)}")
     return None
+
+
+def node_endpoints(node: Any, fqn: str) -> dict[str, list[tuple[str, list[str]]]]:
+    """Publishers, subscribers, service servers and clients of the node ``fqn`` (``/ns/name``)."""
+    ns, _, name = fqn.rpartition("/")
+    ns = ns or "/"
+    if hasattr(node, "get_publisher_names_and_types_by_node"):  # rclpy
+        return {
+            "Publishers": node.get_publisher_names_and_types_by_node(name, ns),
+            "Subscribers": node.get_subscriber_names_and_types_by_node(name, ns),
+            "Service Servers": node.get_service_names_and_types_by_node(name, ns),
+            "Service Clients": node.get_client_names_and_types_by_node(name, ns),
+        }
+    kinds = {"MP": "Publishers", "MS": "Subscribers", "SS": "Service Servers", "SC": "Service Clients"}
+    out: dict[str, dict[str, set[str]]] = {v: {} for v in kinds.values()}
+    for e in node.get_graph_entities():
+        if e.kind in kinds and e.node == name and (e.namespace or "/") == ns:
+            out[kinds[e.kind]].setdefault(e.name, set()).add(e.type)
+    return {k: sorted((n, sorted(t)) for n, t in v.items()) for k, v in out.items()}
+
+
+def topic_endpoints(node: Any, topic: str) -> tuple[list[Any], list[Any]]:
+    """(publishers, subscriptions) of a topic as (node fqn, type) pairs."""
+    def fqn(e) -> str:
+        n = getattr(e, "node_name", None) or getattr(e, "node", "")
+        ns = getattr(e, "node_namespace", None) or getattr(e, "namespace", "/") or "/"
+        return f"{ns.rstrip('/')}/{n}"
+
+    def typ(e) -> str:
+        return getattr(e, "topic_type", None) or getattr(e, "type", "")
+
+    pubs = [(fqn(e), typ(e)) for e in node.get_publishers_info_by_topic(topic)]
+    subs = [(fqn(e), typ(e)) for e in node.get_subscriptions_info_by_topic(topic)]
+    return pubs, subs
