@@ -119,6 +119,9 @@ def _peer() -> int:
 
         await asyncio.gather(listen(), talk(), call())
 
+    import signal
+
+    signal.signal(signal.SIGINT, lambda *_: os._exit(0))  # test peer: stop at once
     session = zenoh.open(make_config("session"))
     with pyzeros.auto_context(node="pz_peer", zenoh_session=session):
         try:

@@ -159,6 +159,29 @@ def test_malformed_payload_logged_dropped_node_survives(rt_node, start_node):
     assert echo.alive()
 
 
+def test_bad_requests_and_wrong_message_class_are_clear_errors(rt_node):
+    from disco_ros import runtime as rt
+
+    SetBool = rt.get_interface("std_srvs/srv/SetBool")
+    String = rt.get_interface("std_msgs/msg/String")
+
+    def boom(req, res):
+        raise ValueError("no such gripper")
+
+    srv = rt_node.create_service(SetBool, "/rt_test/boom", boom)
+    cli = rt_node.create_client(SetBool, "/rt_test/boom")
+    with pytest.raises(rt.ServiceCallFailedError, match="no such gripper"):
+        rt.call_service(cli, SetBool.Request(data=True), timeout_sec=10.0)
+    replies = list(rt_node.context.session.get(srv.key, payload=b"\x00\x01", timeout=5.0))
+    assert replies and replies[0].err is not None
+    assert b"malformed request" in replies[0].err.payload.to_bytes()
+    pub = rt_node.create_publisher(String, "/rt_test/typed", 10)
+    with pytest.raises(TypeError, match="/rt_test/typed"):
+        pub.publish(SetBool.Request(data=True))
+    with pytest.raises(TypeError, match="data"):
+        pub.publish(String(data=5))
+
+
 def test_domains_do_not_see_each_other(rt_node, start_node):
     from disco_ros import runtime as rt
 
