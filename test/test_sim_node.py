@@ -4,6 +4,7 @@ The node runs as a separate process on a real Zenoh router (test/conftest.py fix
 """
 import sys
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -28,7 +29,8 @@ def cell(zenoh_router):
     finally:
         client.destroy_node()
         rt.shutdown()
-        node.stop()
+        rc = node.stop()
+    assert rc == 0, f"sim_bridge exited {rc} on SIGINT:\n{node.output()[-3000:]}"
 
 
 class Latest:
@@ -116,18 +118,71 @@ def test_gripper_services_and_camera_topics(cell):
     assert list(gt.objects[0].part_names) == ["rim", "handle", "body", "bottom"]
     assert len(gt.objects[0].part_centroids) == 4
 
+    Rate = rt.get_interface("disco_msgs/srv/SetSimRate")
+    rate = node.create_client(Rate, "/sim_bridge/set_rate")
+    r = rt.call_service(rate, Rate.Request(realtime=True, rate=0.0), timeout_sec=30)
+    assert not r.success and "rate" in r.message
+    assert rt.call_service(rate, Rate.Request(realtime=False), timeout_sec=30).success
+
     Image = rt.get_interface("sensor_msgs/msg/Image")
     Info = rt.get_interface("sensor_msgs/msg/CameraInfo")
     TF = rt.get_interface("tf2_msgs/msg/TFMessage")
-    img, info, depth, tfs = Latest(), Latest(), Latest(), Latest()
+    img, info, depth, tfs, tf = Latest(), Latest(), Latest(), Latest(), Latest()
+    node.create_subscription(TF, "/tf", tf, 10)
     node.create_subscription(Image, "/top/color/image_raw", img, rt.qos_profile_sensor_data)
     node.create_subscription(Image, "/top/aligned_depth_to_color/image_raw", depth, rt.qos_profile_sensor_data)
     node.create_subscription(Info, "/top/color/camera_info", info, rt.qos_profile_sensor_data)
     node.create_subscription(TF, "/tf_static", tfs, rt.QoSProfile(depth=1, durability=rt.DurabilityPolicy.TRANSIENT_LOCAL))
-    for e in (img, info, depth, tfs):
+    for e in (img, info, depth, tfs, tf):
         assert e.ev.wait(60)
     assert (img.msg.width, img.msg.height, img.msg.encoding) == (640, 480, "rgb8")
     assert depth.msg.encoding == "16UC1" and img.msg.header.frame_id == "top_color_optical_frame"
     assert abs(np.asarray(info.msg.k)[0] - 615.0) < 1e-6
     assert "top_color_optical_frame" in [t.child_frame_id for t in tfs.msg.transforms]
     assert tfs.msg.transforms[0].header.frame_id == "panda_link0"
+    tcp = [t for t in tf.msg.transforms if t.child_frame_id == "panda_hand_tcp"][0]
+    assert tcp.header.frame_id == "panda_hand" and abs(tcp.transform.translation.z - 0.1034) < 1e-9
+
+
+def test_a_canceled_trajectory_stops_the_arm_short_of_its_goal(cell):
+    rt, node, proc = cell
+    FJT = rt.get_interface("control_msgs/action/FollowJointTrajectory")
+    JS = rt.get_interface("sensor_msgs/msg/JointState")
+    P = rt.get_interface("trajectory_msgs/msg/JointTrajectoryPoint")
+    Dur = rt.get_interface("builtin_interfaces/msg/Duration")
+    Rate = rt.get_interface("disco_msgs/srv/SetSimRate")
+    assert rt.call_service(node.create_client(Rate, "/sim_bridge/set_rate"), Rate.Request(realtime=True, rate=1.0),
+                           timeout_sec=30).success
+    js = Latest()
+    node.create_subscription(JS, "/joint_states", js, 10)
+    assert js.ev.wait(30)
+    q0 = np.asarray(js.msg.position, float)[:7]
+    target = q0.copy()
+    target[0] += 1.0
+    goal = FJT.Goal()
+    goal.trajectory.joint_names = [f"panda_joint{i}" for i in range(1, 8)]
+    goal.trajectory.points = [P(positions=target, time_from_start=Dur(sec=60, nanosec=0))]
+    client = rt.ActionClient(node, FJT, "/panda_arm_controller/follow_joint_trajectory")
+    assert client.wait_for_server(timeout_sec=30)
+    fut = client.send_goal_async(goal)
+    deadline = time.monotonic() + 30
+    while not fut.done() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    handle = fut.result()
+    assert handle.accepted
+    time.sleep(0.5)
+    handle.cancel_goal_async()
+    res = handle.get_result_async()
+    deadline = time.monotonic() + 30
+    while not res.done() and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert res.done() and int(res.result().status) == rt.GoalStatus.STATUS_CANCELED
+    time.sleep(0.3)
+    js.ev.clear()
+    assert js.ev.wait(10)
+    q1 = np.asarray(js.msg.position, float)[0]
+    time.sleep(0.5)
+    js.ev.clear()
+    assert js.ev.wait(10)
+    q2 = np.asarray(js.msg.position, float)[0]
+    assert abs(q2 - target[0]) > 0.5 and abs(q2 - q1) < 1e-3   # stopped, far from the goal
