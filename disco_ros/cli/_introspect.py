@@ -202,13 +202,15 @@ def _element_class(msg: Any, key: str) -> type | None:
     """Class of the elements of a sequence-of-messages field, or None for primitive sequences."""
     from disco_ros import runtime as rt
 
-    if hasattr(msg, "get_fields_and_field_types"):  # rclpy: 'sequence<pkg/Name>' or 'pkg/Name[3]'
+    if hasattr(msg, "get_fields_and_field_types"):  # 'sequence<pkg/Name>' or 'pkg/Name[3]'
         t = msg.get_fields_and_field_types()[key]
         inner = t[len("sequence<"):-1].split(",")[0] if t.startswith("sequence<") else t.split("[")[0]
-        if "/" not in inner:
-            return None
-        pkg, name = inner.split("/")
-        return rt.get_interface(f"{pkg}/msg/{name}")
+        parts = inner.strip().split("/")
+        if len(parts) == 2:  # rclpy: pkg/Name
+            return rt.get_interface(f"{parts[0]}/msg/{parts[1]}")
+        if len(parts) == 3:  # the zenoh backend: pkg/msg/Name
+            return rt.get_interface(inner.strip())
+        return None
     import dataclasses
     import re
 
