@@ -8,8 +8,9 @@ returned as uint16 millimetres, 0 = no data, like `aligned_depth_to_color/image_
 Noise (`realsense_noise`, on by default in `SimScene.render_rgbd`): stereo disparity noise
 (sigma 0.08 px subpixel at baseline 50 mm, f_depth 385 px -> ~2 mm at 0.5 m, ~8 mm at 1 m),
 1 mm quantisation, dropouts at depth discontinuities (occlusion edges), dropouts on thin
-structures (< ~5 px wide: mug handles, fork tines), sparse random holes and the D435 minimum
-range (0.17 m at this resolution).
+structures (< ~5 px wide: mug handles, fork tines), the stereo occlusion shadow left of nearer
+surfaces (f b (1/z_fg - 1/z_bg) px wide), sparse random holes and the D435 minimum range (0.17 m
+at this resolution).
 """
 from __future__ import annotations
 
@@ -84,6 +85,15 @@ def realsense_noise(depth_m: np.ndarray, seg: np.ndarray | None, rng: np.random.
     disp = disp + n
     z = F_DEPTH * BASELINE / np.maximum(disp, 1e-3)
     drop = ~valid
+    # stereo occlusion shadow: background pixels just LEFT of a nearer surface are not seen by
+    # both imagers (the D435's invalid band beside objects); width = f b (1/z_fg - 1/z_bg) px
+    dcol = FX * BASELINE / zc
+    shadow = np.zeros_like(drop)
+    for k in range(1, 17):
+        right = np.empty_like(dcol)
+        right[:, :-k], right[:, -k:] = dcol[:, k:], 0.0
+        shadow |= (right - dcol) > k
+    drop |= shadow & valid
     # occlusion edges: large jumps between neighbours, dilated, dropped with high probability
     gx = np.abs(np.diff(zc, axis=1, append=zc[:, -1:]))
     gy = np.abs(np.diff(zc, axis=0, append=zc[-1:, :]))
@@ -93,12 +103,15 @@ def realsense_noise(depth_m: np.ndarray, seg: np.ndarray | None, rng: np.random.
     # thin parts (narrower than thin_px): surfaces removed by a morphological opening
     if seg is not None:
         st = np.ones((thin_px, thin_px), bool)
-        for v in np.unique(seg):
-            if v < 0:
+        objs = ndimage.find_objects(np.where(seg >= 0, seg + 1, 0).astype(np.int32))
+        u = rng.uniform(size=z.shape)
+        for v, sl in enumerate(objs):
+            if sl is None:
                 continue
-            m = seg == v
+            sl = tuple(slice(max(a.start - thin_px, 0), a.stop + thin_px) for a in sl)
+            m = seg[sl] == v
             thin = m & ~ndimage.binary_opening(m, structure=st)
-            drop |= thin & (rng.uniform(size=z.shape) < 0.7)
+            drop[sl] |= thin & (u[sl] < 0.7)
     drop |= rng.uniform(size=z.shape) < 0.002
     mm = np.round(z * 1000.0)
     mm[drop] = 0

@@ -297,7 +297,8 @@ class SimScene:
             seg = self.render_segmentation(camera, geoms=True, data=data)
             # thin-part test per object (and robot / table as one surface each)
             surf = np.where(seg >= 0, self.geom_obj[np.maximum(seg, 0)], -1)
-            surf = np.where((seg >= 0) & (surf < 0), 1000 + self.model.geom_bodyid[np.maximum(seg, 0)], surf)
+            body = self.model.geom_bodyid[np.maximum(seg, 0)]
+            surf = np.where((seg >= 0) & (surf < 0) & (body > 0), 1000 + body, surf)  # robot links; table never thin
             depth = realsense_noise(z, surf, self.rng)
         else:
             depth = depth_to_mm(z)
