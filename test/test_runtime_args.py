@@ -96,6 +96,8 @@ def test_node_parameters_from_file_and_overrides(tmp_path, monkeypatch):
 
     f = tmp_path / "capture.yaml"
     f.write_text("capture:\n  ros__parameters:\n    voxel_size: 1\n    mode: fast\n    gains: [1, 2]\n")
+    if rt.ok():  # a context another test left open (bound to its router): start clean
+        rt.shutdown()
     rt.init(args=["prog", "--ros-args", "--params-file", str(f), "-p", "mode:=slow", "-r", "__ns:=/cell"])
     try:
         node = rt.Node("capture")

@@ -44,6 +44,8 @@ def test_pyzeros_pub_sub_and_service(zenoh_router, start_node):
 
     String = rt.get_interface("std_msgs/msg/String")
     Trigger = rt.get_interface("std_srvs/srv/Trigger")
+    if rt.ok():  # a context another test left open (bound to its router): start clean
+        rt.shutdown()
     rt.init(args=["test"])
     node = rt.Node("pz_test")
     try:

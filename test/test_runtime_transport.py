@@ -43,6 +43,8 @@ def _cloud(seed: int):
 def rt_node(zenoh_router):
     from disco_ros import runtime as rt
 
+    if rt.ok():  # a context another test left open (bound to its router): start clean
+        rt.shutdown()
     rt.init(args=["test"])
     node = rt.Node("rt_test")
     spinner = threading.Thread(target=rt.spin, args=(node,), daemon=True)
