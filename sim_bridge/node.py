@@ -130,6 +130,7 @@ class SimBridge(rt.Node):
     # ------------------------------------------------------------------ physics thread
     def _physics_loop(self) -> None:
         next_js, wall0, sim0, gen, pace = 0.0, time.monotonic(), None, -1, -1
+        gen_warn, seen, new = -1, [], []
         while self.running and rt.ok():
             with self.lock:
                 if gen != self.generation or pace != self.pace_gen:
@@ -149,7 +150,15 @@ class SimBridge(rt.Node):
                 if publish_js:
                     next_js = t + self.js_period
                     js, tf = self._joint_state_msgs()
+                    counts = [int(w.number) for w in self.data.warning]
+                    if gen_warn != gen:
+                        gen_warn, seen = gen, [0] * len(counts)
+                    new = [mujoco.mjtWarning(i).name for i, (c, s0) in enumerate(zip(counts, seen)) if c > s0]
+                    seen = counts
                 realtime, rate = self.realtime, self.rate
+            if publish_js and new:
+                self.get_logger().warning(f"MuJoCo warnings at t={t:.3f} s: {new}")
+                new = []
             if publish_js:
                 self.pub_js.publish(js)
                 self.pub_tf.publish(tf)
