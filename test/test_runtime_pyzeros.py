@@ -66,6 +66,10 @@ def test_pyzeros_pub_sub_and_service(zenoh_router, start_node):
         cache = os.path.join(os.path.dirname(os.path.dirname(HERE)), "out", "cydr_cache")
         peer = start_node(HERE, name="pyzeros_peer", env={"CYDR_CACHE_DIR": cache})
         assert peer.wait_for_output("READY", 240), peer.output()
+        # same attachment bytes (sequence number, timestamp, GID) from both implementations
+        from disco_ros.runtime._zenoh import pack_attachment
+
+        assert f"PZ_ATT {pack_attachment(5, bytes(range(16)), 7).hex()}" in peer.output()
 
         # pyzeros subscriber receives our String
         assert _wait(lambda: pub.publish(String(data="hello from disco")) or "PZ_GOT hello from disco" in peer.output(),
@@ -96,8 +100,9 @@ def _peer() -> int:
     from pyzeros.builtin_msgs import Attachment
     from ros2_pyterfaces.cydr.idl import types
 
-    Attachment(sequence_number=types.int64(0), source_timestamp=types.int64(0),
-               source_gid=np.zeros(16, dtype=np.uint8)).serialize()  # compile (or load) the codec
+    att = Attachment(sequence_number=types.int64(5), source_timestamp=types.int64(7),
+                     source_gid=np.arange(16, dtype=np.uint8)).serialize()  # compiles/loads the codec
+    print("PZ_ATT", bytes(att)[4:].hex(), flush=True)  # pyzeros publishes it without the CDR header
 
     async def main() -> None:
         sub = pyzeros.Sub(String, "/pz/from_us")

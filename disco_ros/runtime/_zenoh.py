@@ -77,6 +77,10 @@ def pack_attachment(seq: int, gid: bytes, ts: int | None = None) -> bytes:
 
 
 def unpack_attachment(raw: bytes) -> tuple[int, int, bytes]:
+    """Jazzy/Kilted layout (33 bytes, GID with its length byte) or the newer one without it (32)."""
+    if len(raw) == 32:
+        seq, ts, gid = struct.unpack("<qq16s", raw)
+        return seq, ts, gid
     if len(raw) < _ATT.size:
         raise ValueError(f"attachment has {len(raw)} bytes, expected {_ATT.size}")
     seq, ts, n, gid = _ATT.unpack_from(raw)
