@@ -22,6 +22,7 @@ Geoms are named "obj<id>:<family>:<part>:<k>". Colours: sim_bridge.objects.PALET
 Grasp trials (sim_bridge.trial; free-floating Franka Hand, 70 N, ~40 ms CPU per trial):
 
     runner = GraspTrialRunner(obj | [objs], target_id=None)   # compile once, reuse
+    runner = GraspTrialRunner.from_scene(scene, target_id)    # current poses, others = obstacles
     r = runner.run(T_base_tcp (4,4), width (m), seed=0) -> TrialResult
         .success .held .lift_height .final_height (m) .parts_touched {"left": [..], "right": [..]}
         .approach_collision .collided_with ["table", "obj2:box"] .warnings [mjtWarning names]

@@ -227,6 +227,19 @@ class GraspTrialRunner:
         self.dt = m.opt.timestep
         self.chunk = max(1, int(round(CONTROL_PERIOD / self.dt)))
 
+    @classmethod
+    def from_scene(cls, scene, target_id: int, obstacles: bool = True, **kw) -> "GraspTrialRunner":
+        """Runner for one object of a SimScene at its current pose (the others as obstacles)."""
+        import copy  # noqa: PLC0415
+
+        objs = []
+        for o in scene.objects:
+            if o.id == target_id or obstacles:
+                c = copy.deepcopy(o)
+                c.pose = scene.object_pose(o.id)
+                objs.append(c)
+        return cls(objs, target_id=target_id, table_height=scene.table_height, **kw)
+
     # --------------------------------------------------------------------------------------
     def _set_hand(self, p, euler):
         self.data.ctrl[self.hand_act[:3]] = p

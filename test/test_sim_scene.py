@@ -142,3 +142,22 @@ def test_clutter_of_four_always_places_without_overlap():
             for j in range(i + 1, 4):
                 d = np.linalg.norm(pts[i][:, None] - pts[j][None], axis=2).min()
                 assert d > 0.01, (seed, objs[i].name, objs[j].name, d)
+
+
+def test_grasp_outlines_are_drawn_where_the_grasp_projects():
+    from sim_bridge.render import render_grasps
+    from sim_bridge.trial import GraspTrialRunner, top_grasp
+
+    s = make_scene(8, SceneSpec(families=["bottle", "box"], num_objects=2))
+    T, w = top_grasp(s.objects[0])
+    plain = render_grasps(s, "top", [])
+    drawn = render_grasps(s, "top", [(T, w)], colors=[(1.0, 0.0, 1.0, 1.0)])
+    changed = np.any(plain != drawn, axis=2)
+    assert changed.sum() > 50
+    cam = s.cameras["top"]
+    q = np.linalg.inv(s.camera_pose("top")) @ T[:, 3]
+    u, v = cam.K[0, 0] * q[0] / q[2] + cam.K[0, 2], cam.K[1, 1] * q[1] / q[2] + cam.K[1, 2]
+    vv, uu = np.nonzero(changed)
+    assert np.hypot(uu.mean() - u, vv.mean() - v) < 40   # the outline sits on the grasp
+    r = GraspTrialRunner.from_scene(s, target_id=1).run(T, w)
+    assert r.success and not r.warnings
