@@ -15,7 +15,6 @@ Parameters: see config/sim_bridge.yaml.
 """
 from __future__ import annotations
 
-import copy
 import threading
 import time
 
@@ -176,7 +175,6 @@ class SimBridge(rt.Node):
         m = self.model
         qadr = list(s.arm_qadr) + list(s.finger_qadr)
         dadr = [m.jnt_dofadr[m.joint(n).id] for n in names]
-        stamp = convert.stamp_from_ns(self.sim_ns())
         eff = np.concatenate([d.actuator_force[s.arm_act], [0.5 * d.actuator_force[s.grip_act]] * 2])
         js = JointState(header=convert.make_header("", self.sim_ns()), name=names,
                         position=np.asarray(d.qpos[qadr], float), velocity=np.asarray(d.qvel[dadr], float),
@@ -189,7 +187,6 @@ class SimBridge(rt.Node):
             T = np.linalg.solve(T_p, T_b)
             tfs.append(TransformStamped(header=convert.make_header(m.body(p).name, self.sim_ns()),
                                         child_frame_id=link, transform=convert.matrix_to_transform(T)))
-        del stamp
         return js, TFMessage(transforms=tfs)
 
     def _xform(self, b) -> np.ndarray:
@@ -263,7 +260,6 @@ class SimBridge(rt.Node):
             res.error_code, res.error_string = FJT.Result.INVALID_GOAL, err
             gh.abort()
             return res
-        tr = gh.request.trajectory
         tol = np.full(7, self.goal_tol)
         for gt in gh.request.goal_tolerance:
             if gt.name in self.scene.desc.arm_joints and gt.position > 0:
@@ -311,7 +307,6 @@ class SimBridge(rt.Node):
                     res.error_string = f"{names[j]} off by {err[j]:.4f} rad after goal_time_tolerance {gtt} s"
                     gh.abort()
                     return res
-        del tr
 
     # ------------------------------------------------------------------ gripper action
     def on_gripper_goal(self, goal):

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -12,7 +12,7 @@ from disco_core.robot_description import panda_description
 
 from . import build
 from .cameras import CAM_TO_OPTICAL, DEFAULT_CAMERAS, CameraConfig, depth_to_mm, realsense_noise
-from .objects import ALL_FAMILIES, DISTRACTORS, FAMILIES, PALETTE, ObjectInstance, make_object
+from .objects import ALL_FAMILIES, FAMILIES, PALETTE, make_object
 
 TABLE_HEIGHT = 0.0
 
@@ -333,5 +333,4 @@ def make_scene(seed: int = 0, spec: SceneSpec | None = None, **kw) -> SimScene:
     return SimScene(draw_objects(seed, spec), seed, spec, **kw)
 
 
-__all__ = ["SceneSpec", "SimScene", "RGBDFrame", "GroundTruth", "make_scene", "draw_objects", "asdict",
-           "DISTRACTORS"]
+__all__ = ["SceneSpec", "SimScene", "RGBDFrame", "GroundTruth", "make_scene", "draw_objects"]

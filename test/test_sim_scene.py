@@ -1,7 +1,6 @@
 """The simulated cell: reproducible scenes, named parts, stable poses, D435-like RGB-D cameras."""
 import re
 
-import mujoco
 import numpy as np
 import pytest
 
