@@ -24,6 +24,7 @@ import numpy as np
 from disco_ros import convert
 from disco_ros import runtime as rt
 
+from .build import FINGER_SPEED
 from .controller import validate_trajectory
 from .scene import SceneSpec, make_scene
 
@@ -141,7 +142,10 @@ class SimBridge(rt.Node):
                     q, qd = self.traj.sample(self.data.time - self.traj_t0)
                     kv_kp = 0.1  # ARM_KV / ARM_KP: velocity feed-forward through the position servo
                     self.data.ctrl[self.scene.arm_act] = q + kv_kp * qd
-                self.data.ctrl[self.scene.grip_act] = self.grip_target
+                # the Franka Hand's fingers move at most 0.05 m/s each (0.1 m/s in width)
+                c = self.data.ctrl[self.scene.grip_act]
+                step = 2 * FINGER_SPEED * 5 * self.model.opt.timestep
+                self.data.ctrl[self.scene.grip_act] = c + np.clip(self.grip_target - c, -step, step)
                 for _ in range(5):
                     mujoco.mj_step(self.model, self.data)
                 t = self.data.time
