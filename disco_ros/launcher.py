@@ -307,7 +307,10 @@ class Launcher:
         try:
             self._start_router()
             names = ", ".join(p.name for p in self.procs)
-            self.say(f"cell {self.cell.name!r}: starting {len(self.procs)} node(s): {names}")
+            host, port = router_endpoint()
+            self.say(f"cell {self.cell.name!r}: starting {len(self.procs)} node(s): {names} "
+                     f"(ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0') or '0'}, "
+                     f"router tcp/{host}:{port})")
             for p in self.procs:
                 if self._stop.is_set():
                     break

@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 TALKER = ROOT / "test" / "fixtures" / "cli_talker.py"
@@ -146,6 +147,24 @@ def test_topic_echo_of_a_silent_topic_times_out_clearly(graph_env, talker, disco
     assert "no message on /cli_test/nobody within 1 s" in r.stderr
     r = disco(graph_env, "topic", "echo", "/cli_test/chatter", "std_msgs/msg/Nope", "--timeout", "1")
     assert r.returncode == 2 and "std_msgs/msg/Nope" in r.stderr
+
+
+def test_topic_pub_reaches_an_echo_in_another_process(graph_env, talker, disco):
+    echo = subprocess.Popen([sys.executable, "-m", "disco_ros", "topic", "echo", "/cli_test/pub",
+                             "geometry_msgs/msg/Point", "--once", "--timeout", "60"],
+                            env=graph_env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        r = disco(graph_env, "topic", "pub", "/cli_test/pub", "geometry_msgs/msg/Point",
+                  "{x: 1.5, y: -2, z: 0.25}", "--once", "--timeout", "60")
+        assert r.returncode == 0, r.stderr
+        out, err = echo.communicate(timeout=60)
+    finally:
+        echo.kill()
+    assert echo.returncode == 0, err
+    assert yaml.safe_load(out.split("---")[0]) == {"x": 1.5, "y": -2.0, "z": 0.25}
+    r = disco(graph_env, "topic", "pub", "/cli_test/pub", "geometry_msgs/msg/Point", "{w: 1}", "-1")
+    assert r.returncode == 2 and "no field 'w'; fields: x, y, z" in r.stderr
 
 
 def test_topic_hz_measures_the_rate(graph_env, talker, disco):

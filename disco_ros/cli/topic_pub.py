@@ -1,0 +1,79 @@
+"""`disco topic pub TOPIC TYPE [VALUES]`: publish a message given as YAML (like `ros2 topic pub`)."""
+from __future__ import annotations
+
+HELP = "publish a message (YAML) on a topic, once or at a rate"
+
+
+def add_arguments(p) -> None:
+    p.add_argument("topic", help="topic name")
+    p.add_argument("type", help="message type, e.g. std_msgs/msg/String")
+    p.add_argument("values", nargs="?", default="{}", help="message fields as YAML")
+    p.add_argument("-1", "--once", action="store_true", help="publish one message and exit")
+    p.add_argument("-t", "--times", type=int, default=0, help="publish N messages and exit")
+    p.add_argument("-r", "--rate", type=float, default=1.0, help="messages per second (default 1)")
+    p.add_argument("-w", "--wait-matching-subscriptions", type=int, default=None,
+                   help="wait for this many subscriptions before publishing "
+                        "(default 1 with --once/--times, else 0)")
+    p.add_argument("--timeout", type=float, default=30.0,
+                   help="give up waiting for subscriptions after this many seconds (default 30)")
+    p.add_argument("--qos-durability", choices=("volatile", "transient_local"), default="volatile")
+
+
+def main(args) -> int:
+    import sys
+    import time
+
+    import yaml
+
+    from disco_ros import runtime as rt
+    from disco_ros.cli._introspect import FieldError, cli_node, fill, resolve, to_yaml
+
+    topic = resolve(args.topic)
+    count = 1 if args.once else max(args.times, 0)
+    try:
+        msg_type = rt.get_interface(args.type)
+        data = yaml.safe_load(args.values)
+        msg = fill(msg_type(), data if data is not None else {})
+    except yaml.YAMLError as e:
+        print(f"disco topic pub: the values are not valid YAML: {e}", file=sys.stderr)
+        return 2
+    except FieldError as e:
+        print(f"disco topic pub: bad message field: {e}", file=sys.stderr)
+        return 2
+    except Exception as e:  # noqa: BLE001 - unknown type
+        print(f"disco topic pub: {e}", file=sys.stderr)
+        return 2
+    wait_for = args.wait_matching_subscriptions
+    if wait_for is None:
+        wait_for = 1 if count else 0
+    qos = rt.QoSProfile(depth=10, durability=(
+        rt.DurabilityPolicy.TRANSIENT_LOCAL if args.qos_durability == "transient_local"
+        else rt.DurabilityPolicy.VOLATILE))
+    with cli_node("topic_pub", 0.0) as node:
+        pub = node.create_publisher(msg_type, topic, qos)
+        deadline = time.monotonic() + args.timeout
+        while pub.get_subscription_count() < wait_for:
+            if time.monotonic() > deadline:
+                print(f"disco topic pub: {pub.get_subscription_count()} of {wait_for} "
+                      f"subscription(s) on {topic} after {args.timeout:g} s", file=sys.stderr)
+                return 1
+            rt.spin_once(node, timeout_sec=0.05)
+        if wait_for:
+            time.sleep(0.3)  # the graph can show a subscription a moment before samples reach it
+        sent = 0
+        period = 1.0 / args.rate if args.rate > 0 else 0.0
+        next_t = time.monotonic()
+        try:
+            while not count or sent < count:
+                pub.publish(msg)
+                sent += 1
+                print(f"publishing #{sent}: {to_yaml(msg, truncate=16).strip()}", flush=True)
+                if count and sent >= count:
+                    break
+                next_t += period
+                while time.monotonic() < next_t:
+                    rt.spin_once(node, timeout_sec=min(0.05, max(next_t - time.monotonic(), 0.0)))
+            time.sleep(0.2)  # let the last sample leave before the session closes
+        except KeyboardInterrupt:
+            pass
+    return 0
