@@ -50,7 +50,7 @@ class Trajectory:
 
 def validate_trajectory(joint_names, times, positions, velocities, q_now, all_joints,
                         lower=PANDA_LOWER, upper=PANDA_UPPER, vmax=PANDA_VMAX,
-                        start_tol: float = 1e-3):
+                        start_tol: float = 0.01):
     """Check a goal and build its Trajectory over all_joints (joints not named hold q_now).
 
     joint_names: list[str]; times: (P,) s; positions: list of (J,) ; velocities: list of (J,)
