@@ -114,6 +114,11 @@ def test_node_parameters_from_file_and_overrides(tmp_path, monkeypatch):
             node.set_parameters([rt.Parameter("mode", value=5)])
         node.set_parameters([rt.Parameter("untouched", value=4)])
         assert node.get_parameter("untouched").value == 4
+        node.add_on_set_parameters_callback(
+            lambda ps: rt.SetParametersResult(all(p.value < 10 for p in ps), "must be < 10"))
+        res = node.set_parameters([rt.Parameter("untouched", value=11), rt.Parameter("untouched", value=5)])
+        assert [r.successful for r in res] == [False, True] and res[0].reason == "must be < 10"
+        assert node.get_parameter("untouched").value == 5
         pub = node.create_publisher(rt.get_interface("std_msgs/msg/String"), "~/scene_cloud", 1)
         assert pub.topic_name == "/cell/capture/scene_cloud"
         node.destroy_node()

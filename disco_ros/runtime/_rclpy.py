@@ -44,6 +44,10 @@ try:
     from action_msgs.msg import GoalStatus  # noqa: F401
 except ImportError:  # pragma: no cover
     GoalStatus = None
+try:
+    from rcl_interfaces.msg import SetParametersResult  # noqa: F401
+except ImportError:  # pragma: no cover
+    SetParametersResult = None
 
 BACKEND = "rclpy"
 init = rclpy.init

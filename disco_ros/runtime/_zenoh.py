@@ -912,6 +912,7 @@ class Node:
         self._node_id = self._ctx.next_id()
         self._allow_undeclared = allow_undeclared_parameters
         self._parameters: dict[str, Parameter] = {}
+        self._param_cbs: list[Callable] = []
         self._overrides: dict[str, Any] = {}
         fqn = self.get_fully_qualified_name()
         for f in args.params_files:
@@ -1011,20 +1012,35 @@ class Node:
         return {k[len(pre):]: v for k, v in self._parameters.items() if k.startswith(pre)}
 
     def set_parameters(self, parameters: list[Parameter]) -> list[Any]:
+        """rclpy semantics: each parameter is checked by the on-set callbacks, then stored;
+        returns one SetParametersResult (successful, reason) per parameter."""
         results = []
         for p in parameters:
             if p.name not in self._parameters and not self._allow_undeclared:
                 raise ParameterNotDeclaredException(f"parameter {p.name!r} is not declared")
             old = self._parameters.get(p.name)
             value = coerce_param(p.name, old.value if old else None, p.value)
-            self._parameters[p.name] = Parameter(p.name, value=value)
-            if p.name == "use_sim_time":
-                self._apply_use_sim_time(value)
-            results.append(type("SetParametersResult", (), {"successful": True, "reason": ""})())
+            new = Parameter(p.name, value=value)
+            result = SetParametersResult(True, "")
+            for cb in self._param_cbs:
+                r = cb([new])
+                if r is not None and not getattr(r, "successful", True):
+                    result = SetParametersResult(False, getattr(r, "reason", ""))
+                    break
+            if result.successful:
+                self._parameters[p.name] = new
+                if p.name == "use_sim_time":
+                    self._apply_use_sim_time(value)
+            results.append(result)
         return results
 
-    def add_on_set_parameters_callback(self, callback: Callable) -> None:  # pragma: no cover
-        self._param_cb = callback
+    def add_on_set_parameters_callback(self, callback: Callable) -> Any:
+        self._param_cbs.append(callback)
+        return callback
+
+    def remove_on_set_parameters_callback(self, handle: Any) -> None:
+        if handle in self._param_cbs:
+            self._param_cbs.remove(handle)
 
     def _apply_use_sim_time(self, use: Any) -> None:
         use = bool(use)
@@ -1158,6 +1174,16 @@ class Node:
     def get_subscriptions_info_by_topic(self, topic_name: str) -> list[GraphEntity]:
         t = self.resolve_topic_name(topic_name)
         return [e for e in self._ctx.graph.entities("MS") if e.name == t]
+
+
+class SetParametersResult:
+    """rcl_interfaces/msg/SetParametersResult look-alike."""
+
+    def __init__(self, successful: bool = True, reason: str = ""):
+        self.successful, self.reason = successful, reason
+
+    def __repr__(self) -> str:
+        return f"SetParametersResult(successful={self.successful}, reason={self.reason!r})"
 
 
 class _Rate:

@@ -30,6 +30,7 @@ from ._zenoh import (  # noqa: F401
     Node,
     Publisher,
     Service,
+    SetParametersResult,
     Subscription,
     Timer,
     get_context,
