@@ -13,7 +13,8 @@ orchestrator:
     default_num_samples: 64
     max_num_samples: 1024
     include_images: true        # the openai reasoner needs the views; the offline one ignores them
-    capture_max_age: 0.0        # 0: the capture node's default
+    capture_max_age: 5.0        # s; frames older are stale (0: the capture node's default); stale/missing
+                                # frames are retried until capture_timeout
     lift_height: 0.0            # 0: the executor's default
     max_candidates: 16          # candidates handed to the executor after selection
     selection_w_dkey: 0.5       # rank = score - w_dkey * D_key / 5 cm - w_approach * (1 + a_z) / 2

@@ -100,7 +100,7 @@ def wait_for(pred, timeout: float, step: float = 0.1):
     t0 = time.time()
     while time.time() - t0 < timeout:
         v = pred()
-        if v:
+        if v is not None and v is not False and not (hasattr(v, "__len__") and not hasattr(v, "shape") and len(v) == 0):
             return v
         time.sleep(step)
     return None

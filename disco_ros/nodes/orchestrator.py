@@ -115,7 +115,7 @@ class OrchestratorNode(rt.Node):
         P("default_num_samples", 64)
         P("max_num_samples", 1024)
         P("include_images", True)
-        P("capture_max_age", 0.0)
+        P("capture_max_age", 5.0)
         P("lift_height", 0.0)
         P("max_candidates", 16)
         P("selection_w_dkey", 0.5)
@@ -149,16 +149,24 @@ class OrchestratorNode(rt.Node):
         self.status_pub.publish(msg)
 
     def call(self, stage: str, request):
+        """One stage's service call within its timeout. No server at all -> SERVICE_UNAVAILABLE; a
+        server that does not answer in time, or goes away mid-call (killed, crashed) -> TIMEOUT."""
         timeout = float(self.p[f"{stage}_timeout"])
+        client, name = self.clients[stage], self.names[stage]
+        t0 = time.monotonic()
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise GoalError(ErrorCode.SERVICE_UNAVAILABLE, f"stage '{stage}': {name} not available "
+                            f"(waited {timeout:.1f} s): is its node running?")
+        left = max(0.1, timeout - (time.monotonic() - t0))
         try:
-            return rt.call_service(self.clients[stage], request, timeout_sec=timeout)
+            return rt.call_service(client, request, timeout_sec=left)
         except rt.ServiceTimeoutError as e:
-            raise GoalError(ErrorCode.TIMEOUT, f"stage '{stage}' timed out after {timeout:.1f} s "
-                            f"({self.names[stage]}): {e}") from e
+            raise GoalError(ErrorCode.TIMEOUT, f"stage '{stage}' timed out after {timeout:.1f} s ({name}): {e}") from e
         except rt.ServiceUnavailableError as e:
-            raise GoalError(ErrorCode.SERVICE_UNAVAILABLE, f"stage '{stage}': {self.names[stage]} not available: {e}") from e
+            raise GoalError(ErrorCode.TIMEOUT, f"stage '{stage}' got no answer: {name} went away during the call "
+                            f"after {time.monotonic() - t0:.1f} s ({e})") from e
         except rt.RuntimeCallError as e:
-            raise GoalError(ErrorCode.TIMEOUT, f"stage '{stage}' failed ({self.names[stage]}): {e}") from e
+            raise GoalError(ErrorCode.INTERNAL_ERROR, f"stage '{stage}' failed ({name}): {e}") from e
 
     # ------------------------------------------------------------------------------ entry points
     def on_service(self, req, res):
@@ -238,8 +246,15 @@ class OrchestratorNode(rt.Node):
 
         # capture
         t0 = stage("capture")
-        cap = self.call("capture", Capture.Request(max_age=float(self.p["capture_max_age"]),
-                                                   include_images=bool(self.p["include_images"])))
+        # stale or missing frames are retried until the stage's timeout: cameras may lag a moment
+        deadline = t0 + float(self.p["capture_timeout"])
+        while True:
+            cap = self.call("capture", Capture.Request(max_age=float(self.p["capture_max_age"]),
+                                                       include_images=bool(self.p["include_images"])))
+            if cap.error_code not in (ErrorCode.STALE_CAMERA_DATA, ErrorCode.NO_CAMERA_DATA) or \
+                    time.monotonic() + 0.5 > deadline or cancelled():
+                break
+            time.sleep(0.5)
         done("capture", t0)
         if cap.error_code != ErrorCode.SUCCESS:
             raise GoalError(cap.error_code, f"capture: {cap.message}")
