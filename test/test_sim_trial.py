@@ -102,7 +102,8 @@ def test_bad_inputs_raise_clear_errors():
         make_object("spoon", np.random.default_rng(0))
 
 
-def test_warning_check_sees_bad_qvel():
+def test_warning_check_sees_bad_qvel(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)   # MuJoCo appends the warning to ./MUJOCO_LOG.TXT
     obj = make_object("can", np.random.default_rng(0))
     runner = GraspTrialRunner(obj)
     d = runner.data
