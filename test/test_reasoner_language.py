@@ -53,6 +53,8 @@ def test_colours_sides_and_negation():
     ("lift the bottle", "bottle", {"body"}),
     ("pick up the mallet without touching the head", "hammer", {"handle"}),
     ("give me the cup, don't grab the body", "mug", {"rim"}),
+    ("clamp the heavy end of the hammer", "hammer", {"head"}),
+    ("hold the fork by its slim end", "fork", {"handle"}),
 ])
 def test_conventions(text, family, part):
     p = parse(text, use_embedder=False)

@@ -65,6 +65,16 @@ PART_WORDS = {
     "neck": ["neck", "throat", "narrow part"],
 }
 
+# "<adjective> end|part|bit|side": descriptive adjectives of a tool's ends (added after the held-out
+# run showed "the heavy end" unresolved; the text embedder ranks such phrases poorly, see stack notes)
+END_NOUNS = {"end", "part", "bit", "portion", "section", "piece", "half"}
+END_ADJECTIVES = {
+    "head": ["heavy", "heavier", "weighted", "metal", "metallic", "steel", "iron", "striking", "hitting", "pointy",
+             "pointed", "sharp", "spiky", "toothed", "forked", "wide", "wider", "broad", "business", "working"],
+    "handle": ["wooden", "rubber", "plastic", "light", "lighter", "long", "longer", "slim", "thin", "narrow",
+               "holding", "gripping", "grippy", "blunt", "round", "rounded"],
+}
+
 # concept -> part of each family (None: not applicable to that family)
 FAMILY_PARTS = {
     "mug": {"handle": "handle", "rim": "rim", "top": "rim", "bottom": "bottom", "body": "body", "side": "body",
@@ -288,6 +298,9 @@ def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
             i += m
             continue
         key, m = _match_at(toks, i, _PART_IDX)
+        if key is None and i + 1 < n and toks[i + 1] in END_NOUNS:
+            key = next((k for k, adj in END_ADJECTIVES.items() if t in adj), None)
+            m = 2 if key else 0
         if key:
             # "grip"/"hold" as a verb is not a part: a part noun follows a determiner, a possessive,
             # an object noun or a preposition
@@ -353,7 +366,7 @@ def family_part(family: str, concept: str) -> str | None:
 def vocabulary() -> list[str]:
     """Every word and phrase the rules and prototypes hold (for the no-verbatim-eval test)."""
     out = []
-    for d in (OBJECT_WORDS, OBJECT_PROTOTYPES, COLOR_WORDS, PART_WORDS, SIDE_WORDS, INTENT_PROTOTYPES):
+    for d in (OBJECT_WORDS, OBJECT_PROTOTYPES, COLOR_WORDS, PART_WORDS, SIDE_WORDS, INTENT_PROTOTYPES, END_ADJECTIVES):
         for v in d.values():
             out.extend(v)
     out.extend(INTENT_RULES.values())

@@ -33,6 +33,7 @@ CONVENTIONS = {
               "fork": ["handle", "head"]},
 }
 GENERIC_PARTS = ["body", "top", "bottom"]
+SIDE_END = "<side end>"  # lying tools: the end on the named side, decided from the geometry
 WHY = {
     "hand_over": "to hand it over, hold the end the receiver does not want so the grip part is offered",
     "use": "to use it, hold its grip part",
@@ -144,6 +145,9 @@ class OfflineReasoner:
             c, part = named[0]
             word = f"'{c}'" if c == part else f"'{c}' (the {part})"
             return part, f"the instruction names the {word}"
+        lying = family in ("hammer", "fork")
+        if lying and P.side and P.side_is_part and not named:
+            return SIDE_END, f"the instruction asks for the {P.side} end as seen in the front view"
         if P.part_concepts and not named and not P.negated_parts:
             raise ReasonError(UNSUPPORTED_INSTRUCTION, f"a {family} has no part called "
                               f"{', '.join(repr(c) for c in P.part_concepts)}")
@@ -168,6 +172,11 @@ class OfflineReasoner:
         family = target.label
         part, why = self.choose_part(P, family)
         geo = parts.analyse(target.points, family, scene.table_height, self.robot_xy)
+        side = P.side if not P.side_selected_object else None
+        if part == SIDE_END:
+            d = self.side_dir(side, scene)
+            part = max(("head", "handle"), key=lambda q: float(geo.parts[q].point[:2] @ d))
+            why += f": the {part}"
         est = geo.parts.get(part)
         if est is None:
             est = geo.parts.get("body") or next(iter(geo.parts.values()))
@@ -175,18 +184,12 @@ class OfflineReasoner:
             part = est.part
         point = est.point
         side_txt = ""
-        side = P.side if not P.side_selected_object else None
         if side and geo.kind == "upright" and part in ("body", "rim", "bottom"):
             d = self.side_dir(side, scene)
             z = point[2]
             point = parts.side_point(geo, d, z) if part != "bottom" else \
                 np.array([*(geo.center_xy + 0.7 * geo.radius * d), z])
             side_txt = f", on its {side} side as seen in the front view"
-        elif side and geo.kind == "lying" and P.side_is_part:
-            d = self.side_dir(side, scene)
-            ends = [geo.parts["head"].point, geo.parts["handle"].point]
-            point = max(ends, key=lambda q: float(q[:2] @ d))
-            side_txt = f", the {side} end as seen in the front view"
         steps = [
             f"Parse: {P.summary()}.",
             f"Target: {target.describe()} (recognised from its cloud: {', '.join(f'{k} {v:.2f}' for k, v in sorted(target.label_scores.items(), key=lambda kv: -kv[1])[:2])}).",
