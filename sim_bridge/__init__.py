@@ -28,6 +28,7 @@ Grasp trials (sim_bridge.trial; free-floating Franka Hand, 70 N, ~40 ms CPU per 
         .approach_collision .collided_with ["table", "obj2:box"] .warnings [mjtWarning names]
     runner.run_many(T (N,4,4), widths (N,) | float, seeds=None, progress=False) -> list
     top_grasp(obj), handle_grasp(obj, from_side=True) -> (T_base_tcp, width) scripted grasps
+    run_grasp_trial(obj, T, width, seed) / run_grasp_trials(obj, Ts, widths): one-off helpers
 
 Pictures (sim_bridge.render): render_grasps(scene, cam, [(T, width), ...], colors) -> (H,W,3);
 `disco sim-render`. Node: sim_bridge.node (docs/sim_bridge.md). Benchmark: `disco bench trial`.
