@@ -83,7 +83,9 @@ def test_sim_launch_builds_one_node_per_described_node(fake_launch, tmp_path):
     for n, d in zip(nodes, described):
         kw = n.kwargs
         assert kw["package"] == "disco_ros" and kw["executable"] == d["executable"]
-        assert kw["parameters"] == [str(tmp_path / p) for p in d["params"]]
+        # params files first, then the inline overrides: the sim clock everywhere but its source
+        sim_time = {"use_sim_time": d["name"] != "sim_bridge"}
+        assert kw["parameters"] == [str(tmp_path / p) for p in d["params"]] + [sim_time]
         assert kw["respawn"] is True and kw["respawn_delay"] == 2.0
         assert kw["output"] == "screen" and "on_exit" not in kw
         assert kw["cwd"] == str(tmp_path)  # like disco up: relative paths resolve from base_dir

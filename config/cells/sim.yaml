@@ -12,11 +12,15 @@ env:
 defaults:
   respawn: true         # a node that dies comes back (the orchestrator's stage timeouts cover the gap)
   respawn_delay: 2.0
+  parameters:
+    use_sim_time: true  # header stamps and timeouts follow the simulator's /clock
 
 nodes:
   - name: sim_bridge
     executable: sim_bridge
     params: [config/sim_bridge.yaml]
+    parameters:
+      use_sim_time: false   # it is the clock: it publishes /clock from the simulation
 
   - name: capture
     executable: capture
