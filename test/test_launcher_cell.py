@@ -133,3 +133,25 @@ def test_env_merges_cell_defaults_and_node_and_expands_references(tmp_path, monk
     from disco_ros.cell import launch_node_kwargs
 
     assert launch_node_kwargs(alpha)["additional_env"]["GL"] == "egl"
+
+
+@pytest.mark.parametrize("cell_name", ["sim", "real"])
+def test_both_launchers_get_the_same_arguments_from_one_description(cell_name):
+    """disco up's command line and launch_ros' Node(...) carry the same files, overrides, remaps."""
+    from disco_ros.cell import launch_node_kwargs
+
+    cell = load_cell(cell_name, check_files=False)
+    for node in cell.nodes:
+        args = ros_arguments(node)
+        kw = launch_node_kwargs(node, cwd=cell.base_dir)
+        pairs = list(zip(args[1::2], args[2::2]))  # after --ros-args: (flag, value) pairs
+        files = [v for f, v in pairs if f == "--params-file"]
+        overrides = dict(v.split(":=", 1) for f, v in pairs if f == "-p")
+        remaps = [tuple(v.split(":=", 1)) for f, v in pairs if f == "-r" and not v.startswith("__")]
+        assert ("-r", f"__node:={node.name}") in pairs and kw["name"] == node.name
+        file_params = [p for p in kw["parameters"] if isinstance(p, str)]
+        dict_params = [p for p in kw["parameters"] if isinstance(p, dict)]
+        assert files == file_params
+        assert {k: yaml.safe_load(v) for k, v in overrides.items()} == (dict_params[0] if dict_params else {})
+        assert remaps == kw["remappings"]
+        assert kw["respawn"] == node.respawn and kw["cwd"] == str(cell.base_dir)
