@@ -184,6 +184,25 @@ def test_bad_requests_and_wrong_message_class_are_clear_errors(rt_node):
         pub.publish(String(data=5))
 
 
+def test_type_mismatch_on_a_topic_is_reported(rt_node):
+    import logging
+
+    from disco_ros import runtime as rt
+
+    records: list[str] = []
+    handler = logging.Handler()
+    handler.emit = lambda r: records.append(r.getMessage())
+    logging.getLogger("ros").addHandler(handler)
+    try:
+        rt_node.create_publisher(rt.get_interface("std_msgs/msg/String"), "/rt_test/mixed", 10)
+        other = rt.Node("mixed_types")
+        other.create_subscription(rt.get_interface("std_msgs/msg/Header"), "/rt_test/mixed", print, 10)
+        assert _wait(lambda: any("/rt_test/mixed" in m and "will not communicate" in m for m in records), 5)
+        other.destroy_node()
+    finally:
+        logging.getLogger("ros").removeHandler(handler)
+
+
 def test_domains_do_not_see_each_other(rt_node, start_node):
     from disco_ros import runtime as rt
 

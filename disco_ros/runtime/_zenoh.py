@@ -252,6 +252,7 @@ class _Graph:
     def __init__(self, ctx: "Context"):
         self.ctx = ctx
         self._tokens: dict[str, GraphEntity] = {}
+        self._warned: set[tuple] = set()
         self._cv = threading.Condition()
         key = f"@ros2_lv/{ctx.domain_id}/**"
         self._sub = ctx.session.liveliness().declare_subscriber(key, self._on_sample, history=True)
@@ -283,6 +284,31 @@ class _Graph:
         with self._cv:
             self._tokens[key] = ent
             self._cv.notify_all()
+        if ent.kind in ("MP", "MS", "SS", "SC"):
+            self._check_types(ent)
+
+    def _check_types(self, ent: GraphEntity) -> None:
+        """Warn (once per pair) when another process uses one of our names with another type:
+        rmw_zenoh puts type and hash in the key, so such peers silently never match."""
+        for node in list(self.ctx.nodes):
+            for mine in list(node._entities):
+                self.check_pair(mine, ent)
+
+    _PEERS = {"MP": ("MS",), "MS": ("MP",), "SS": ("SC",), "SC": ("SS",)}
+
+    def check_pair(self, mine: "_Entity", ent: GraphEntity) -> None:
+        if ent.kind not in self._PEERS or mine.kind not in self._PEERS[ent.kind]:
+            return
+        if mine.resolved_name != ent.name or mine.type_hash == ent.type_hash:
+            return
+        pair = tuple(sorted((mine.type_hash, ent.type_hash))) + (ent.name,)
+        if pair in self._warned:
+            return
+        self._warned.add(pair)
+        mine.node.get_logger().warn(
+            f"{ent.name}: node {ent.node!r} uses type {ent.type} ({ent.type_hash[:15]}...) "
+            f"but this node uses {mine.typename} ({mine.type_hash[:15]}...); they will not "
+            "communicate (different definitions of the type?)")
 
     def _on_sample(self, sample: "zenoh.Sample") -> None:
         key = str(sample.key_expr)
@@ -614,6 +640,8 @@ class _Entity:
 
     def _declare_token(self) -> None:
         self._token = self._ctx.session.liveliness().declare_token(self.token_key)
+        for ent in self._ctx.graph.entities():  # peers that were there before us
+            self._ctx.graph.check_pair(self, ent)
 
     @property
     def topic_name(self) -> str:
