@@ -51,6 +51,16 @@ def test_shipped_params_files_that_exist_have_a_section_for_their_node():
                 assert "ros__parameters" in (doc.get(n.name) or doc.get("/**"))
 
 
+def test_shipped_cells_load_without_warnings_once_every_params_file_exists():
+    """Each params file has its node's section and every inline override names a parameter the
+    node's params file sets (a misspelt parameter would otherwise be ignored silently)."""
+    missing = [n for n in NODE_FILES if not (ROOT / "config" / f"{n}.yaml").is_file()]
+    if missing:
+        pytest.skip(f"params files not written yet: {missing}")
+    for cell in ("sim", "real"):
+        assert load_cell(cell).warnings == (), cell
+
+
 def test_ros_arguments_order_and_values(tmp_path):
     path = _cell(tmp_path, {"base_dir": ".", "nodes": [_node(
         params=["a.yaml"], namespace="/ns",

@@ -105,6 +105,10 @@ def test_cell_launch_defaults_to_the_real_cell_with_realsense_remaps(fake_launch
             f"/camera/{cam}/aligned_depth_to_color/image_raw"
         assert remaps[f"/{cam}/color/camera_info"] == f"/camera/{cam}/color/camera_info"
     assert by_name["executor"]["respawn"] is False  # never restart motion on the real robot
+    # action names can't be remapped on Jazzy: they are executor parameters (franka_ros2 names)
+    assert by_name["executor"]["parameters"][-1] == {
+        "arm_action": "/panda_arm_controller/follow_joint_trajectory",
+        "gripper_action": "/panda_gripper/gripper_action"}
 
 
 def test_inline_parameters_required_and_namespace_map_to_node_arguments(fake_launch, tmp_path):

@@ -14,9 +14,9 @@
 #
 # franka_ros2 with arm_id panda serves /panda_arm_controller/follow_joint_trajectory
 # (joint_trajectory_controller) and /panda_gripper/gripper_action (franka_gripper's GripperCommand
-# action) - the executor's defaults. For an FR3 use fr3_arm_controller / fr3_gripper. ROS 2 Jazzy
-# does not remap action names (rcl applies -r to topics and services only), so the action names
-# are executor parameters, set in config/executor.yaml.
+# action). ROS 2 Jazzy does not remap action names (rcl applies -r to topics and services only),
+# so they are executor parameters, set below (for an FR3: /fr3_arm_controller/... and
+# /fr3_gripper/gripper_action).
 #
 # Read by `disco up real` and `ros2 launch disco_ros cell.launch.py`; format in disco_ros/cell.py.
 cell: real
@@ -54,6 +54,9 @@ nodes:
     executable: executor
     params: [config/executor.yaml]
     respawn: false        # never restart motion on a real robot behind the operator's back
+    parameters:           # franka_ros2 names (arm_id panda)
+      arm_action: /panda_arm_controller/follow_joint_trajectory
+      gripper_action: /panda_gripper/gripper_action
     # /joint_states needs no remap: franka_bringup merges arm and finger joints there
     # (joint_state_publisher over franka/joint_states and panda_gripper/joint_states)
 
