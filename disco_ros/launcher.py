@@ -76,6 +76,17 @@ def router_endpoint() -> tuple[str, int]:
     return DEFAULT_ROUTER
 
 
+def nodes_use_zenoh() -> bool:
+    """Whether the node processes will talk Zenoh: our zenoh backend (no rclpy, or
+    DISCO_RUNTIME=zenoh) or rclpy on rmw_zenoh_cpp."""
+    import importlib.util
+
+    choice = os.environ.get("DISCO_RUNTIME", "").strip().lower()
+    if choice == "zenoh" or (choice != "rclpy" and importlib.util.find_spec("rclpy") is None):
+        return True
+    return os.environ.get("RMW_IMPLEMENTATION", "") == "rmw_zenoh_cpp"
+
+
 def router_reachable(endpoint: tuple[str, int] | None = None, timeout: float = 0.3) -> bool:
     host, port = endpoint or router_endpoint()
     try:
@@ -200,6 +211,9 @@ class Launcher:
     def _start_router(self) -> None:
         mode = self.router_mode
         if mode == "never":
+            return
+        if mode == "auto" and not nodes_use_zenoh():
+            self.say("nodes run on rclpy with a non-Zenoh RMW: no router needed")
             return
         if mode == "auto" and router_reachable():
             host, port = router_endpoint()
