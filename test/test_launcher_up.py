@@ -332,3 +332,20 @@ def test_runtime_node_gets_name_params_and_remaps_from_disco_up(tmp_path):
         assert any(re.match(r"^\[probe\]\s+BYE$", ln) for ln in up.lines), "\n".join(up.lines)
     finally:
         up.kill()
+
+
+def test_router_is_only_needed_when_nodes_talk_zenoh(monkeypatch):
+    from disco_ros import launcher
+
+    monkeypatch.delenv("RMW_IMPLEMENTATION", raising=False)
+    monkeypatch.setenv("DISCO_RUNTIME", "zenoh")
+    assert launcher.nodes_use_zenoh()
+    monkeypatch.setenv("DISCO_RUNTIME", "rclpy")
+    assert not launcher.nodes_use_zenoh()  # rclpy on the default RMW (DDS)
+    monkeypatch.setenv("RMW_IMPLEMENTATION", "rmw_zenoh_cpp")
+    assert launcher.nodes_use_zenoh()
+    monkeypatch.setenv("DISCO_ROUTER_ENDPOINT", "tcp/10.0.0.5:7448")
+    assert launcher.router_endpoint() == ("10.0.0.5", 7448)
+    monkeypatch.setenv("DISCO_ROUTER_ENDPOINT", "")
+    monkeypatch.setenv("ZENOH_CONFIG_OVERRIDE", 'mode="peer";connect/endpoints=["tcp/127.0.0.1:1234"]')
+    assert launcher.router_endpoint() == ("127.0.0.1", 1234)
