@@ -124,7 +124,7 @@ def test_unreachable_object_is_an_error_and_no_motion(cell):
 
 
 def _sampler_pid(cell):
-    pids = re.findall(r"grasp_sampler started, pid (\d+)", cell.log("up"))
+    pids = re.findall(r"grasp_sampler (?:started|respawned \(start #\d+\)), pid (\d+)", cell.log("up"))
     return int(pids[-1]) if pids else None
 
 
