@@ -81,6 +81,21 @@ def test_string_type_hash_matches_ros2():
     assert _types.dds_type_name("std_msgs/msg/String") == "std_msgs::msg::dds_::String_"
 
 
+def test_node_that_dies_without_shutdown_exits():
+    """A node whose start-up raises must exit (zenoh's callback threads must not keep it alive),
+    so `disco up` can see it die and respawn it."""
+    import subprocess
+
+    code = ("from disco_ros import runtime as rt\nrt.init(args=[])\nn = rt.Node('boom')\n"
+            "n.create_subscription(rt.get_interface('std_msgs/msg/String'), '/x', print, 10)\n"
+            "n.create_service(rt.get_interface('std_srvs/srv/Trigger'), '~/t', lambda q, r: r)\n"
+            "raise RuntimeError('start-up failed')\n")
+    env = dict(os.environ, DISCO_ROUTER_WAIT_S="0", DISCO_WARN_NO_ROUTER="0", DISCO_RUNTIME="zenoh",
+               ZENOH_CONFIG_OVERRIDE='connect/endpoints=[];listen/endpoints=["tcp/127.0.0.1:0"]')
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 1 and "start-up failed" in out.stderr
+
+
 def test_pointcloud_1mb_between_processes(rt_node, start_node):
     from disco_ros import runtime as rt
 

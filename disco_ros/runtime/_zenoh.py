@@ -410,7 +410,13 @@ def _atexit() -> None:
         _CTX.shutdown()
 
 
-atexit.register(_atexit)
+# zenoh-python runs Python callbacks on non-daemon threads that live as long as the entities, and
+# the interpreter joins non-daemon threads *before* atexit handlers run: a script that ends (or
+# dies of an exception) without rt.shutdown() would hang. threading's own pre-join hook runs first.
+try:
+    threading._register_atexit(_atexit)  # type: ignore[attr-defined]
+except (AttributeError, RuntimeError):  # pragma: no cover
+    atexit.register(_atexit)
 
 
 def init(*, args: list[str] | None = None, context: Any = None, domain_id: int | None = None,
