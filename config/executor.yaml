@@ -14,8 +14,8 @@ executor:
     velocity_scale: 0.3            # fraction of the URDF joint velocity limits
     acceleration_scale: 0.3        # fraction of the Franka datasheet acceleration limits
     trajectory_dt: 0.05            # s between trajectory points
-    collision_margin: 0.005        # m
-    cloud_resolution: 0.01         # m, octree cell of the scene cloud
+    collision_margin: 0.003        # m
+    cloud_resolution: 0.005        # m, octree cell of the scene cloud
     workspace_min: [0.0, -0.7, 0.0]   # TCP safety box in panda_link0 (m)
     workspace_max: [0.9, 0.7, 0.9]
     max_candidates: 16
