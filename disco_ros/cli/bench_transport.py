@@ -170,10 +170,23 @@ def run_bench(count: int, calls: int, warmup: int, points: int, private_router: 
                                    "sys.exit(peer_main())"],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=dict(os.environ),
             start_new_session=True)
-        first = peer.stdout.readline().decode(errors="replace")
-        if "READY" not in first:
-            rest = peer.stdout.read().decode(errors="replace") if peer.poll() is not None else ""
-            raise RuntimeError(f"bench peer did not start: {first}{rest}")
+        peer_lines: list[str] = []
+        ready = threading.Event()
+
+        def pump():  # keep the peer's pipe drained; note READY and anything else it says
+            for raw in iter(peer.stdout.readline, b""):
+                line = raw.decode(errors="replace").rstrip()
+                if line == "READY":
+                    ready.set()
+                else:
+                    peer_lines.append(line)
+
+        threading.Thread(target=pump, daemon=True).start()
+        deadline = time.monotonic() + 60.0
+        while not ready.wait(0.1):
+            if peer.poll() is not None or time.monotonic() > deadline:
+                time.sleep(0.2)
+                raise RuntimeError("bench peer did not start:\n" + "\n".join(peer_lines[-30:]))
 
         from disco_ros import runtime as rt
 
@@ -268,6 +281,8 @@ def run_bench(count: int, calls: int, warmup: int, points: int, private_router: 
 
         node.destroy_node()
         rt.try_shutdown()
+        if peer_lines and progress:
+            print("bench peer said:\n  " + "\n  ".join(peer_lines[-10:]), file=sys.stderr)
         if not rtts or not calls_s:
             raise RuntimeError(f"no samples: {lost} clouds lost, {failed} calls failed")
         one_way = percentiles([r / 2 for r in rtts])
