@@ -38,6 +38,9 @@ def cell(tmp_path_factory):
                         node_parameters={"orchestrator": {"sample_timeout": 25.0}}, respawn=True)
     c.start("up", [PY, "-m", "disco_ros", "up", desc, "--router", "never", "--no-color"])
     c.client = CellClient("test_cell_e2e")
+    from disco_ros.cli._cell import restart_node
+
+    c.client.on_stale = lambda: restart_node(lambda: c.log("up"), "capture")
     assert c.client.wait_ready(240), c.log("up")[-3000:]
     assert wait_for(lambda: "grasp_sampler" in c.log("up") and "ready" in c.log("up"), 120)
     yield c
@@ -124,8 +127,9 @@ def test_unreachable_object_is_an_error_and_no_motion(cell):
 
 
 def _sampler_pid(cell):
-    pids = re.findall(r"grasp_sampler (?:started|respawned \(start #\d+\)), pid (\d+)", cell.log("up"))
-    return int(pids[-1]) if pids else None
+    from disco_ros.cli._cell import node_pid
+
+    return node_pid(cell.log("up"), "grasp_sampler")
 
 
 def test_sampler_killed_mid_goal_times_out_busy_meanwhile_and_recovers(cell):

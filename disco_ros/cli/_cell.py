@@ -21,6 +21,7 @@ class CellClient:
         if init:
             rt.init(args=[])
         self._owns = init
+        self.on_stale = None       # callable run when a reset's frames stay stale (see reset_scene)
         self.node = rt.Node(name)
         self._spin = threading.Thread(target=rt.spin, args=(self.node,), daemon=True)
         self._spin.start()
@@ -67,7 +68,11 @@ class CellClient:
         if not r.success:
             raise RuntimeError(f"reset_scene failed: {r.message}")
         time.sleep(settle)
-        if wait_fresh:
+        if wait_fresh and not self.wait_fresh_capture(timeout=min(wait_fresh, 20.0)) and self.on_stale is not None:
+            # Known issue (sim_bridge + capture): a reset restarts the sim clock at 0, so frames of
+            # the old scene keep the latest stamps and stay 'newest' in the capture node's
+            # synchroniser until sim time passes them. Restarting the capture node clears it.
+            self.on_stale()
             self.wait_fresh_capture(timeout=wait_fresh)
         return r
 
@@ -231,6 +236,13 @@ class RunningCell:
         self._log.flush()
         return self.log_path.read_text(errors="replace")
 
+    def pid(self, node: str):
+        return node_pid(self.log(), node)
+
+    def restart(self, node: str, timeout: float = 120.0) -> bool:
+        """Kill a node; `disco up` respawns it (respawn: true in the cell description)."""
+        return restart_node(self.log, node, timeout)
+
     def stop(self) -> None:
         import signal
         import subprocess
@@ -295,3 +307,33 @@ def draw_views(path, snapshot, keyframes, grasps, chosen=None, title: str = "", 
     fig.tight_layout()
     fig.savefig(path, dpi=80)
     plt.close(fig)
+
+
+def node_pid(log_text: str, node: str):
+    """Latest pid `disco up` reported for a node (started or respawned), or None."""
+    import re
+
+    pids = re.findall(rf"{node} (?:started|respawned \(start #\d+\)), pid (\d+)", log_text)
+    return int(pids[-1]) if pids else None
+
+
+def restart_node(log_fn, node: str, timeout: float = 120.0) -> bool:
+    """SIGTERM the node's current process and wait until `disco up` reports a new one."""
+    import os
+    import signal
+
+    old = node_pid(log_fn(), node)
+    if old is None:
+        return False
+    try:
+        os.kill(old, signal.SIGTERM)
+    except ProcessLookupError:
+        pass
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        new = node_pid(log_fn(), node)
+        if new is not None and new != old:
+            time.sleep(3.0)
+            return True
+        time.sleep(0.5)
+    return False
