@@ -188,11 +188,14 @@ def test_service_call_with_a_yaml_request(graph_env, talker, disco):
     assert r.returncode == 1 and "service /nobody/here not available within 1 s" in r.stderr
 
 
-def test_bench_transport_json(graph_env, disco):
+def test_bench_transport_json(graph_env, disco, tmp_path):
+    png = tmp_path / "bench.png"
     r = disco(graph_env, "bench", "transport", "--json", "--count", "5", "--calls", "10",
-              "--warmup", "2", "--points", "4096", timeout=120)
+              "--warmup", "2", "--points", "4096", "--png", str(png), timeout=120)
     assert r.returncode == 0, r.stderr
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     out = json.loads(r.stdout)
+    assert "_samples_ms" not in out
     c, s = out["pointcloud2"], out["service_call"]
     assert c["bytes"] == 4096 * 16 and c["samples"] == 5 and c["lost"] == 0
     assert s["samples"] == 10 and s["failed"] == 0

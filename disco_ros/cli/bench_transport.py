@@ -32,6 +32,8 @@ def add_arguments(p) -> None:
                    help="points per cloud, 16 bytes each (default 65536 = 1 MiB)")
     p.add_argument("--use-running-router", action="store_true",
                    help="don't start a private router; use the one the environment points at")
+    p.add_argument("--png", default=None, metavar="PATH",
+                   help="also write a latency histogram (both measurements) to this PNG")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -289,6 +291,8 @@ def run_bench(count: int, calls: int, warmup: int, points: int, private_router: 
         rtt = percentiles(rtts)
         svc = percentiles(calls_s)
         return {
+            "_samples_ms": {"pointcloud2_one_way": [r / 2 * 1e3 for r in rtts],
+                            "service_call": [c * 1e3 for c in calls_s]},
             "backend": rt.BACKEND,
             "cpus": os.cpu_count(),
             "load_avg_1min": round(os.getloadavg()[0], 2),  # figures swing with other load
@@ -329,6 +333,36 @@ def format_report(r: dict) -> str:
     ])
 
 
+def write_png(r: dict, path: str) -> None:
+    """Histograms of the two latency distributions with median, p90 and target lines."""
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    for ax, key, name, title in (
+            (axes[0], "pointcloud2_one_way", "pointcloud2",
+             f"PointCloud2 {r['pointcloud2']['bytes'] / 1e6:.2f} MB one-way"),
+            (axes[1], "service_call", "service_call", "service call round trip")):
+        d = r[name]
+        ax.hist(r["_samples_ms"][key], bins=40, color="#4c72b0")
+        for x, style, label in ((d["median_ms"], "-", "median"), (d["p90_ms"], "--", "p90"),
+                                (d["target_median_ms"], ":", "target (median)")):
+            ax.axvline(x, color="k" if label != "target (median)" else "r", ls=style,
+                       label=f"{label} {x:.2f} ms")
+        ax.set_title(title)
+        ax.set_xlabel("ms")
+        ax.legend(fontsize=8)
+    fig.suptitle(f"disco bench transport ({r['backend']}, {r['cpus']} CPUs, load {r['load_avg_1min']:g})")
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def main(args) -> int:
     import json
     import sys
@@ -339,5 +373,11 @@ def main(args) -> int:
     except RuntimeError as e:
         print(f"disco bench transport: {e}", file=sys.stderr)
         return 1
+    if getattr(args, "png", None):
+        write_png(r, args.png)
+    samples = r.pop("_samples_ms")
     print(json.dumps(r, indent=2) if args.json else format_report(r))
+    if getattr(args, "png", None):
+        print(f"histogram: {args.png} ({len(samples['pointcloud2_one_way'])} + "
+              f"{len(samples['service_call'])} samples)", file=sys.stderr if args.json else sys.stdout)
     return 0
