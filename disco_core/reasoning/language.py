@@ -178,7 +178,9 @@ class ParsedInstruction:
 _CONTRACTIONS = {"don't": "do not", "dont": "do not", "doesn't": "does not", "can't": "can not",
                  "cannot": "can not", "won't": "will not", "shouldn't": "should not", "mustn't": "must not",
                  "isn't": "is not", "aren't": "are not", "didn't": "did not", "wouldn't": "would not",
-                 "i'd": "i would", "let's": "let us", "it's": "it is", "that's": "that is"}
+                 "i'd": "i would", "let's": "let us", "it's": "it is", "that's": "that is",
+                 "i'll": "i will", "you'll": "you will", "we'll": "we will", "i'm": "i am", "ill": "i will",
+                 "i've": "i have", "you're": "you are", "we're": "we are", "they'll": "they will"}
 
 
 def normalise(text: str) -> list[str]:

@@ -141,7 +141,7 @@ def evaluate(eval_set: dict, scenes_per_family: int = 8, base_seed: int = 7000, 
                     res = reasoner.reason(instr, si)
                     sc = score_trial(res, si, gt_by_id, target_gt, t["expect"], t.get("side"), reasoner, tol)
                     trials.append(dict(family=fam, seed=seed, task=t["task"], split=t.get("split", ""),
-                                       instruction=instr, **sc))
+                                       instruction=instr, expect=list(t["expect"]), **sc))
             bar.update(1)
     bar.close()
     negs = []
@@ -177,7 +177,7 @@ def summarise(report: dict) -> tuple[str, dict]:
         rows[("split", "", "", t["split"])].append(t)
         rows[("all", "", "", "")].append(t)
     lines = [f"{'category':52} {'n':>5} {'within ' + format(report['tol'] * 100, '.0f') + ' cm':>12} "
-             f"{'median cm':>10}"]
+             f"{'median cm':>10} {'nearest=part':>13}"]
     figures = {}
 
     def fmt(key, label):
@@ -185,8 +185,12 @@ def summarise(report: dict) -> tuple[str, dict]:
         n = len(ts)
         ok = sum(t["ok"] for t in ts)
         med = np.nanmedian([t["dist"] for t in ts]) * 100 if any(np.isfinite(t["dist"]) for t in ts) else float("nan")
-        figures[label] = dict(n=n, ok=ok, rate=ok / n if n else 0.0, median_cm=float(med))
-        lines.append(f"{label:52} {n:5d} {100.0 * ok / max(n, 1):11.1f}% {med:10.2f}")
+        # secondary, stricter figure: the part nearest the keyframe is an intended one (a hammer's
+        # handle runs under its head, so head keyframes can be nearest the handle and still be right)
+        near = sum(t["nearest_part"] in t.get("expect", ()) for t in ts)
+        figures[label] = dict(n=n, ok=ok, rate=ok / n if n else 0.0, median_cm=float(med),
+                              nearest_rate=near / n if n else 0.0)
+        lines.append(f"{label:52} {n:5d} {100.0 * ok / max(n, 1):11.1f}% {med:10.2f} {100.0 * near / max(n, 1):12.1f}%")
 
     for key in sorted(k for k in rows if k[0] == "task"):
         fmt(key, f"{key[1]}: {key[2]} [{key[3]}]")
