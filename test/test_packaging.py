@@ -3,7 +3,6 @@ the import rule of disco_core (no rclpy, zenoh or disco_ros anywhere in it)."""
 from __future__ import annotations
 
 import ast
-import glob
 import os
 from pathlib import Path
 
@@ -16,54 +15,25 @@ ROOT = Path(__file__).resolve().parents[1]
 FORBIDDEN_IN_CORE = ("rclpy", "zenoh", "disco_ros")
 
 
-def _setup_ast() -> ast.Module:
-    return ast.parse((ROOT / "setup.py").read_text())
-
-
-def _setup_call(tree: ast.Module) -> ast.Call:
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "setup":
-            return node
-    raise AssertionError("setup.py has no setup(...) call")
-
-
-def _eval(node: ast.AST, env: dict):
-    """Evaluate a setup.py expression over literals, names bound at module level and calls to the
-    module's `share(...)` helper (glob) - enough for data_files and entry_points."""
-    code = compile(ast.Expression(node), "setup.py", "eval")
-    return eval(code, {"__builtins__": {}}, env)  # noqa: S307 - our own setup.py
-
-
-def _module_env(tree: ast.Module) -> dict:
-    """Module-level constants of setup.py (PACKAGE, NODES, ...) and its share() helper."""
-    env: dict = {"glob": glob.glob, "sorted": sorted}
-    cwd = os.getcwd()
-    os.chdir(ROOT)
-    try:
-        for stmt in tree.body:
-            if isinstance(stmt, ast.Assign) and len(stmt.targets) == 1 and \
-                    isinstance(stmt.targets[0], ast.Name):
-                try:
-                    env[stmt.targets[0].id] = _eval(stmt.value, env)
-                except Exception:  # noqa: BLE001 - not a constant we need
-                    pass
-        env["share"] = lambda pattern: sorted(
-            p for p in glob.glob(pattern, recursive=True) if not p.endswith("/"))
-    finally:
-        os.chdir(cwd)
-    return env
-
-
 def _setup_kwargs() -> dict:
-    tree = _setup_ast()
-    env = _module_env(tree)
+    """The keyword arguments setup.py passes to setuptools.setup(), by running setup.py with
+    setup() replaced (so any expression the file uses for data_files/entry_points counts)."""
+    import runpy
+
+    import setuptools
+
+    captured: dict = {}
+    real_setup = setuptools.setup
     cwd = os.getcwd()
+    setuptools.setup = lambda **kw: captured.update(kw)
     os.chdir(ROOT)
     try:
-        return {kw.arg: _eval(kw.value, env) for kw in _setup_call(tree).keywords
-                if kw.arg in ("name", "entry_points", "data_files")}
+        runpy.run_path(str(ROOT / "setup.py"), run_name="__main__")
     finally:
+        setuptools.setup = real_setup
         os.chdir(cwd)
+    assert captured, "setup.py did not call setuptools.setup()"
+    return captured
 
 
 @pytest.mark.parametrize("path, build_type", [("package.xml", "ament_python"),
