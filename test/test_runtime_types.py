@@ -88,3 +88,18 @@ def test_malformed_cdr_raises():
         T.deserialize(b"\x00\x01\x00\x00\xff\xff\xff\x7f", "std_msgs/msg/String")
     with pytest.raises(Exception):
         T.deserialize(b"junk", "sensor_msgs/msg/PointCloud2")
+
+
+
+def test_sequence_fields_refuse_a_str():
+    """A str for a sequence field would go out as one string per character: refuse it as rclpy does."""
+    JT = T.get_interface("trajectory_msgs/msg/JointTrajectory")
+    with pytest.raises(TypeError, match="joint_names: expected a sequence, got str"):
+        JT(joint_names="panda_joint1")
+    with pytest.raises(TypeError, match="joint_names: expected str items, got int"):
+        JT(joint_names=["a", 1])
+    assert JT(joint_names=("a", "b")).joint_names == ["a", "b"]
+    m = JT()
+    m.joint_names = "panda_joint1"  # assigned after construction: caught when serialized
+    with pytest.raises(TypeError, match="joint_names"):
+        T.serialize(m, "trajectory_msgs/msg/JointTrajectory")

@@ -275,8 +275,14 @@ def _coerce_value(value: Any, desc: tuple, field: str, typename: str) -> Any:
             if node == Nodetype.ARRAY and len(value) != rest[1]:
                 raise ValueError(f"{typename}.{field}: expected {rest[1]} values, got {len(value)}")
             return value
-        if isinstance(value, tuple):
+        # rclpy's rule: any sequence but a str (a str would go out as one string per character)
+        if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+            raise TypeError(f"{typename}.{field}: expected a sequence, got {type(value).__name__}")
+        if not isinstance(value, list):
             value = list(value)
+        if sub[0] == Nodetype.BASE and not all(isinstance(v, str) for v in value):  # string items
+            bad = next(v for v in value if not isinstance(v, str))
+            raise TypeError(f"{typename}.{field}: expected str items, got {type(bad).__name__}")
         if node == Nodetype.ARRAY and len(value) != rest[1]:
             raise ValueError(f"{typename}.{field}: expected {rest[1]} values, got {len(value)}")
         return value
@@ -479,3 +485,4 @@ def serialize(msg: Any, typename: str) -> bytes | memoryview:
 
 def deserialize(data: bytes | bytearray | memoryview, typename: str) -> Any:
     return typestore().deserialize_cdr(data, typename)
+
