@@ -36,11 +36,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>example-robot-data</exec_depend>
-  <exec_depend>python3-osqp-pip</exec_depend>
-  <exec_depend>python3-open3d-pip</exec_depend>
-  <exec_depend>python3-mujoco-pip</exec_depend>
-  <exec_depend>python3-torch-pip</exec_depend>
-  <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- torch, mujoco, osqp, open3d-cpu and rosbags have no (or no suitable) rosdep keys: they come
+       from requirements.txt (see docs/colcon.md). -->
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>python3-pytest</test_depend>

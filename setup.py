@@ -1,4 +1,5 @@
 """ament_python package `disco_ros`: the DISCO grasping cell (nodes, runtime, sim bridge)."""
+import os
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -21,6 +22,13 @@ def share(pattern: str) -> list[str]:
     return sorted(p for p in glob(pattern, recursive=True) if not p.endswith("/"))
 
 
+def share_tree(root: str) -> list[tuple[str, list[str]]]:
+    """data_files entries installing every file under root into share/disco_ros/<its own dir>."""
+    files = [p for p in glob(f"{root}/**/*", recursive=True) if os.path.isfile(p)]
+    dirs = sorted({os.path.dirname(f) for f in files})
+    return [(f"share/{PACKAGE}/{d}", sorted(f for f in files if os.path.dirname(f) == d)) for d in dirs]
+
+
 setup(
     name=PACKAGE,
     version="0.1.0",
@@ -36,7 +44,7 @@ setup(
         (f"share/{PACKAGE}/launch", share("disco_ros/launch/*.launch.py")),
         (f"share/{PACKAGE}/config", share("config/*.yaml")),
         (f"share/{PACKAGE}/config/cells", share("config/cells/*.yaml")),
-        (f"share/{PACKAGE}/models", share("models/*/*")),
+        *share_tree("models"),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
