@@ -59,7 +59,8 @@ _module("rclpy.action.client"); _module("rclpy.action.server")
 _module("rclpy.callback_groups", ReentrantCallbackGroup=ReentrantCallbackGroup)
 _module("rclpy.executors", MultiThreadedExecutor=MultiThreadedExecutor,
         ExternalShutdownException=ExternalShutdownException)
-for sub in ("clock", "duration", "exceptions", "parameter", "qos", "task", "time", "utilities"):
+for sub in ("clock", "duration", "exceptions", "parameter", "qos", "serialization", "task", "time",
+            "utilities"):
     _module("rclpy." + sub)
 rclpy.node = sys.modules["rclpy.node"]
 _module("rosidl_runtime_py"); _module("rosidl_runtime_py.utilities", get_interface=lambda n: ("rosidl", n))
@@ -92,7 +93,7 @@ ReliabilityPolicy DurabilityPolicy HistoryPolicy qos_profile_sensor_data qos_pro
 Parameter Time Duration Future Clock get_interface ActionServer ActionClient GoalResponse
 CancelResponse GoalStatus call_service run_action RuntimeCallError ServiceUnavailableError
 ServiceTimeoutError ServiceCallFailedError GoalRejectedError ParameterNotDeclaredException
-remove_ros_args BACKEND""".split()
+remove_ros_args serialize_message deserialize_message BACKEND""".split()
 
 
 def test_rclpy_passthrough_wiring(tmp_path):

@@ -103,3 +103,37 @@ def test_sequence_fields_refuse_a_str():
     m.joint_names = "panda_joint1"  # assigned after construction: caught when serialized
     with pytest.raises(TypeError, match="joint_names"):
         T.serialize(m, "trajectory_msgs/msg/JointTrajectory")
+
+
+def test_serialize_message_like_rclpy():
+    """rt.serialize_message / rt.deserialize_message: rclpy.serialization's names and semantics."""
+    from disco_ros import runtime as rt
+
+    String = rt.get_interface("std_msgs/msg/String")
+    raw = rt.serialize_message(String(data="hi"))
+    # CDR little-endian encapsulation header, uint32 length incl. NUL, the characters
+    assert type(raw) is bytes and raw == b"\x00\x01\x00\x00\x03\x00\x00\x00hi\x00"
+    back = rt.deserialize_message(raw, String)
+    assert type(back) is String and back.data == "hi"
+    Req = rt.get_interface("disco_msgs/srv/SampleGrasps").Request  # service parts are messages too
+    req = Req(num_samples=7)
+    assert rt.deserialize_message(bytearray(rt.serialize_message(req)), Req).num_samples == 7
+    JT = rt.get_interface("trajectory_msgs/msg/JointTrajectory")
+    m = JT(joint_names=["a"], points=[rt.get_interface("trajectory_msgs/msg/JointTrajectoryPoint")(
+        positions=[0.5])])
+    assert rt.serialize_message(m) == bytes(T.serialize(m, "trajectory_msgs/msg/JointTrajectory"))
+    assert np.array_equal(rt.deserialize_message(memoryview(rt.serialize_message(m)), JT).points[0].positions,
+                          [0.5])
+    with pytest.raises(TypeError, match="message instance"):
+        rt.serialize_message(String)
+    with pytest.raises(TypeError, match="message instance"):
+        rt.serialize_message("hi")
+    m.joint_names = "not a list of names"
+    with pytest.raises(TypeError, match="joint_names"):
+        rt.serialize_message(m)
+    with pytest.raises(TypeError, match="message class"):
+        rt.deserialize_message(raw, String(data="x"))
+    with pytest.raises(TypeError, match="message class"):
+        rt.deserialize_message(raw, rt.get_interface("std_srvs/srv/Trigger"))
+    with pytest.raises(ValueError, match="not a valid std_msgs/msg/String"):
+        rt.deserialize_message(raw[:6], String)

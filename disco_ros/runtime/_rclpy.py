@@ -35,6 +35,7 @@ from rclpy.qos import (  # noqa: F401
     qos_profile_services_default,
     qos_profile_system_default,
 )
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: F401
 from rclpy.task import Future  # noqa: F401
 from rclpy.time import Time  # noqa: F401
 from rclpy.utilities import remove_ros_args  # noqa: F401

@@ -486,3 +486,31 @@ def serialize(msg: Any, typename: str) -> bytes | memoryview:
 def deserialize(data: bytes | bytearray | memoryview, typename: str) -> Any:
     return typestore().deserialize_cdr(data, typename)
 
+
+def serialize_message(message: Any) -> bytes:
+    """CDR bytes (with the 4-byte encapsulation header) of a message instance, as
+    ``rclpy.serialization.serialize_message``: the bytes rmw_zenoh sends and rosbag2 stores.
+
+    Raises TypeError when `message` is not a message instance or a field has the wrong type
+    (the text names the field).
+    """
+    if isinstance(message, type) or getattr(message, "__msgtype__", None) is None:
+        raise TypeError(f"serialize_message: expected a message instance, got {message!r}")
+    return bytes(serialize(message, message.__msgtype__))
+
+
+def deserialize_message(serialized_message: bytes | bytearray | memoryview, message_type: type) -> Any:
+    """Instance of the message class `message_type` decoded from CDR bytes, as
+    ``rclpy.serialization.deserialize_message``.
+
+    Raises TypeError when `message_type` is not a message class, ValueError when the bytes do
+    not decode as that type.
+    """
+    typename = getattr(message_type, "__msgtype__", None) if isinstance(message_type, type) else None
+    if typename is None:
+        raise TypeError(f"deserialize_message: message_type must be a message class, got {message_type!r}")
+    try:
+        return deserialize(serialized_message, typename)
+    except Exception as exc:  # noqa: BLE001  (rosbags raises SerdeError, struct.error, IndexError...)
+        raise ValueError(f"deserialize_message: {len(serialized_message)} bytes are not a valid "
+                         f"{typename}: {exc}") from exc

@@ -23,7 +23,13 @@ from ._common import (  # noqa: F401
     qos_profile_system_default,
 )
 from ._args import RosArgsError, remove_ros_args  # noqa: F401
-from ._types import InterfaceError, get_interface, list_interfaces  # noqa: F401
+from ._types import (  # noqa: F401
+    InterfaceError,
+    deserialize_message,
+    get_interface,
+    list_interfaces,
+    serialize_message,
+)
 from ._zenoh import (  # noqa: F401
     BACKEND,
     Client,
