@@ -360,12 +360,12 @@ class Context:
         while not self.session.info.routers_zid() and time.monotonic() < deadline:
             time.sleep(0.02)
         self._ids = itertools.count()
+        self.nodes: list["Node"] = []  # before the graph: its liveliness callbacks read it at once
         self.executor = _Executor()
         self.graph = _Graph(self)
         self.timers = _TimerThread(self)
         self._shutdown = threading.Event()  # requested (rt.shutdown, SIGINT/SIGTERM while spinning)
         self._closed = False  # resources released
-        self.nodes: list["Node"] = []
         self._lock = threading.Lock()
         self.enclave = args.enclave or "/"
         if not self.session.info.routers_zid() and os.environ.get("DISCO_WARN_NO_ROUTER", "1") == "1":
