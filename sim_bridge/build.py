@@ -15,6 +15,7 @@ import xml.etree.ElementTree as ET
 import mujoco
 import numpy as np
 
+from disco_core.geometry import matrix_to_quat
 from disco_core.robot_description import panda_description
 
 from .objects import ObjectInstance, object_rgba
@@ -153,9 +154,7 @@ def add_object(spec, obj: ObjectInstance, free: bool = True):
     b.name = obj.name
     T = np.asarray(obj.pose, float)
     b.pos = T[:3, 3]
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, T[:3, :3].reshape(-1).copy())
-    b.quat = q
+    b.quat = mat2quat(T[:3, :3])
     if free:
         j = b.add_freejoint()
         j.name = obj.name + ":free"
@@ -185,10 +184,7 @@ def look_at_quat(pos, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
         r = np.cross(f, (1.0, 0.0, 0.0))
     r /= np.linalg.norm(r)
     u = np.cross(r, f)
-    R = np.stack([r, u, -f], 1)
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, R.reshape(-1).copy())
-    return q
+    return mat2quat(np.stack([r, u, -f], 1))
 
 
 def add_camera(spec, name, pos, target, fovy_deg, up=(0.0, 0.0, 1.0)):
@@ -220,9 +216,9 @@ def add_lights(spec):
 
 
 def mat2quat(R) -> np.ndarray:
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.asarray(R, float).reshape(-1).copy())
-    return q
+    """(4,) MuJoCo-order quaternion (w, x, y, z) of a (3, 3) rotation."""
+    x, y, z, w = matrix_to_quat(R)
+    return np.array([w, x, y, z])
 
 
 def rot_z(a) -> np.ndarray:

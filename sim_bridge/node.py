@@ -21,6 +21,7 @@ import time
 import mujoco
 import numpy as np
 
+from disco_core.geometry import invert_transform
 from disco_ros import convert
 from disco_ros import runtime as rt
 
@@ -187,17 +188,10 @@ class SimBridge(rt.Node):
         for link in TF_LINKS:
             b = m.body(link).id
             p = m.body_parentid[b]
-            T_p, T_b = self._xform(p), self._xform(b)
-            T = np.linalg.solve(T_p, T_b)
+            T = invert_transform(s.body_id_pose(p)) @ s.body_id_pose(b)
             tfs.append(TransformStamped(header=convert.make_header(m.body(p).name, self.sim_ns()),
                                         child_frame_id=link, transform=convert.matrix_to_transform(T)))
         return js, TFMessage(transforms=tfs)
-
-    def _xform(self, b) -> np.ndarray:
-        T = np.eye(4)
-        T[:3, :3] = self.data.xmat[b].reshape(3, 3)
-        T[:3, 3] = self.data.xpos[b]
-        return T
 
     def _publish_static(self) -> None:
         tfs = []
@@ -365,14 +359,13 @@ class SimBridge(rt.Node):
         return res
 
     def on_ground_truth(self, req, res):
-        Point = rt.get_interface("geometry_msgs/msg/Point")
         with self.lock:
             gts = self.scene.ground_truth()
             res.table_height = float(self.scene.table_height)
         res.objects = [GroundTruthObject(id=g.id, family=g.family, color=g.color, pose=convert.matrix_to_pose(g.T_base_obj),
                                          mass=float(g.mass), part_names=list(g.part_names),
-                                         part_centroids=[Point(x=float(c[0]), y=float(c[1]), z=float(c[2]))
-                                                         for c in (g.part_centroids[p] for p in g.part_names)])
+                                         part_centroids=[convert.array_to_point(g.part_centroids[p])
+                                                         for p in g.part_names])
                        for g in gts]
         return res
 

@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from disco_core.geometry import quat_to_matrix
+
 FAMILIES = ("mug", "bottle", "hammer", "fork")
 DISTRACTORS = ("box", "can")
 ALL_FAMILIES = FAMILIES + DISTRACTORS
@@ -290,13 +292,6 @@ def _area(p: Prim) -> float:
     return 2 * math.pi * s[0] * 2 * s[1] + 4 * math.pi * s[0] ** 2
 
 
-def quat_to_mat(q) -> np.ndarray:
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
 def _sample_prim(p: Prim, n: int, rng) -> np.ndarray:
     s = p.size
     if p.kind == "box":
@@ -325,4 +320,5 @@ def _sample_prim(p: Prim, n: int, rng) -> np.ndarray:
             v /= np.linalg.norm(v, axis=1, keepdims=True)
             v[:, 2] = np.abs(v[:, 2]) * sign
             pts[m] = r * v + np.stack([np.zeros_like(sign), np.zeros_like(sign), sign * hl], 1)
-    return pts @ quat_to_mat(p.quat).T + np.asarray(p.pos)
+    w, x, y, z = p.quat  # MuJoCo order
+    return pts @ quat_to_matrix((x, y, z, w)).T + np.asarray(p.pos)

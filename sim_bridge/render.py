@@ -11,6 +11,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from disco_core.geometry import invert_transform, transform_points
+
 # Gripper outline in the TCP frame (z = approach, y = closing): two fingers, palm bar, stem.
 FINGER_LEN = 0.045
 STEM_LEN = 0.06
@@ -24,7 +26,7 @@ def gripper_segments(T_base_tcp, width: float) -> list:
         "lt": (0, h, 0.0), "lb": (0, h, -FINGER_LEN), "rt": (0, -h, 0.0), "rb": (0, -h, -FINGER_LEN),
         "c": (0, 0, -FINGER_LEN), "s": (0, 0, -FINGER_LEN - STEM_LEN),
     }
-    P = {k: T[:3, :3] @ np.array(v) + T[:3, 3] for k, v in pts.items()}
+    P = {k: transform_points(T, v) for k, v in pts.items()}
     return [(P["lt"], P["lb"]), (P["rt"], P["rb"]), (P["lb"], P["rb"]), (P["c"], P["s"])]
 
 
@@ -67,8 +69,7 @@ def part_label_image(scene, camera: str) -> np.ndarray:
 
 def crop_around(img: np.ndarray, K: np.ndarray, T_base_optical: np.ndarray, p_base, size=(240, 320)) -> np.ndarray:
     """Crop (h,w) of img centred on the projection of base-frame point p_base (no resampling)."""
-    T = np.linalg.inv(T_base_optical)
-    q = T[:3, :3] @ np.asarray(p_base, float) + T[:3, 3]
+    q = transform_points(invert_transform(T_base_optical), p_base)
     u, v = K[0, 0] * q[0] / q[2] + K[0, 2], K[1, 1] * q[1] / q[2] + K[1, 2]
     h, w = size
     H, W = img.shape[:2]

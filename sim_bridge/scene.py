@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from disco_core.geometry import make_transform, transform_points
 from disco_core.robot_description import panda_description
 
 from . import build
@@ -129,10 +130,7 @@ def draw_objects(seed: int, spec: SceneSpec) -> list:
             occ[max(i - r_cells, 0):i + r_cells + 1, max(j - r_cells, 0):j + r_cells + 1] |= \
                 disk[max(r_cells - i, 0):, max(r_cells - j, 0):][:occ.shape[0] - max(i - r_cells, 0),
                                                                  :occ.shape[1] - max(j - r_cells, 0)]
-        T = np.eye(4)
-        T[:3, :3] = build.rot_z(yaw)
-        T[:3, 3] = (x, y, TABLE_HEIGHT + 0.0005)
-        o.pose = T
+        o.pose = make_transform(build.rot_z(yaw), (x, y, TABLE_HEIGHT + 0.0005))
     return objs
 
 
@@ -213,21 +211,17 @@ class SimScene:
         return float(self.data.qpos[self.finger_qadr].sum())
 
     def body_pose(self, name: str) -> np.ndarray:
-        b = self.model.body(name).id
-        T = np.eye(4)
-        T[:3, :3] = self.data.xmat[b].reshape(3, 3)
-        T[:3, 3] = self.data.xpos[b]
-        return T
+        return self.body_id_pose(self.model.body(name).id)
+
+    def body_id_pose(self, b: int) -> np.ndarray:
+        """(4,4) T_world_body of body id `b` (world = panda_link0) in the current state."""
+        return make_transform(self.data.xmat[b].reshape(3, 3), self.data.xpos[b])
 
     def tcp_pose(self) -> np.ndarray:
         return self.body_pose(self.desc.tcp_frame)
 
     def object_pose(self, obj_id: int) -> np.ndarray:
-        b = self.obj_body[obj_id]
-        T = np.eye(4)
-        T[:3, :3] = self.data.xmat[b].reshape(3, 3)
-        T[:3, 3] = self.data.xpos[b]
-        return T
+        return self.body_id_pose(self.obj_body[obj_id])
 
     def warnings(self) -> list:
         """Names of MuJoCo warnings raised since the last reset (e.g. mjWARN_BADQVEL)."""
@@ -237,10 +231,7 @@ class SimScene:
     def camera_pose(self, camera: str) -> np.ndarray:
         """(4,4) T_base_optical of <camera>_color_optical_frame (z forward, x right, y down)."""
         c = self.model.camera(camera).id
-        T = np.eye(4)
-        T[:3, :3] = self.data.cam_xmat[c].reshape(3, 3) @ CAM_TO_OPTICAL
-        T[:3, 3] = self.data.cam_xpos[c]
-        return T
+        return make_transform(self.data.cam_xmat[c].reshape(3, 3) @ CAM_TO_OPTICAL, self.data.cam_xpos[c])
 
     def _renderer(self, camera: str):
         cfg = self._cam(camera)
@@ -309,7 +300,7 @@ class SimScene:
         out = []
         for o in self.objects:
             T = self.object_pose(o.id)
-            pts = {p: v @ T[:3, :3].T + T[:3, 3] for p, v in self._points_obj[o.id].items()}
+            pts = {p: transform_points(T, v) for p, v in self._points_obj[o.id].items()}
             out.append(GroundTruth(o.id, o.family, o.color, o.mass, T, pts,
                                    {p: v.mean(0) for p, v in pts.items()}, o.part_names))
         return out

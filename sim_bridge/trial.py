@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from disco_core.geometry import make_transform
 from disco_core.robot_description import panda_description
 
 from . import build
@@ -421,10 +422,7 @@ def top_grasp(obj: ObjectInstance, part: str | None = None) -> tuple:
         w = P["width"] + 0.02
     else:
         raise ValueError(f"family: no scripted grasp for {obj.family!r}")
-    T = np.eye(4)
-    T[:3, :3] = T_obj[:3, :3] @ R
-    T[:3, 3] = T_obj[:3, :3] @ p + T_obj[:3, 3]
-    return T, float(w)
+    return T_obj @ make_transform(R, p), float(w)
 
 
 def handle_grasp(obj: ObjectInstance, from_side: bool = True) -> tuple:
@@ -441,7 +439,4 @@ def handle_grasp(obj: ObjectInstance, from_side: bool = True) -> tuple:
     else:
         R = np.array([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]])
         p = np.array([P["handle_x"] - P["handle_depth"] * 0.5, 0.0, P["handle_z"] + P["handle_half_height"] - 0.004])
-    T = np.eye(4)
-    T[:3, :3] = T_obj[:3, :3] @ R
-    T[:3, 3] = T_obj[:3, :3] @ p + T_obj[:3, 3]
-    return T, 2 * P["handle_radius"] + 0.025
+    return T_obj @ make_transform(R, p), 2 * P["handle_radius"] + 0.025
