@@ -20,7 +20,8 @@ from disco_core.robot_description import panda_description
 
 from .objects import ObjectInstance, object_rgba
 
-GRIP_FORCE = 70.0          # N, Franka Hand continuous grasp force (140 N peak)
+GRIP_FORCE = 70.0          # N, Franka Hand continuous grasp force
+GRIP_FORCE_PEAK = 140.0    # N, its short-term maximum (the most a GripperCommand may ask for)
 FINGER_SPEED = 0.05        # m/s per finger (Franka Hand max)
 # Arm position-servo gains (like the menagerie Panda) and torque limits from the URDF efforts.
 ARM_KP = (4500.0, 4500.0, 3500.0, 3500.0, 2000.0, 2000.0, 2000.0)
@@ -81,7 +82,7 @@ def _finger_setup(spec, j1: str, j2: str, prefix: str = "") -> None:
     a.trntype = mujoco.mjtTrn.mjTRN_TENDON
     kp = 5000.0
     a.set_to_position(kp=kp, dampratio=1.0)
-    a.ctrlrange = [0.0, 0.08]
+    a.ctrlrange = [0.0, panda_description().max_width]
     a.ctrllimited = True
     a.forcerange = [-GRIP_FORCE, GRIP_FORCE]
     a.forcelimited = True

@@ -25,7 +25,7 @@ from disco_core.geometry import invert_transform
 from disco_ros import convert
 from disco_ros import runtime as rt
 
-from .build import FINGER_SPEED
+from .build import ARM_KP, ARM_KV, FINGER_SPEED, GRIP_FORCE, GRIP_FORCE_PEAK
 from .controller import validate_trajectory
 from .scene import SceneSpec, make_scene
 
@@ -41,6 +41,9 @@ ResetScene = rt.get_interface("disco_msgs/srv/ResetScene")
 GetGroundTruth = rt.get_interface("disco_msgs/srv/GetGroundTruth")
 SetSimRate = rt.get_interface("disco_msgs/srv/SetSimRate")
 GroundTruthObject = rt.get_interface("disco_msgs/msg/GroundTruthObject")
+
+SUBSTEPS = 5  # mj_step calls per loop: commands and /joint_states work at 10 ms of sim time
+KV_OVER_KP = np.divide(ARM_KV, ARM_KP)  # (7,) velocity feed-forward through the arm's position servos
 
 TF_LINKS = ("panda_link1", "panda_link2", "panda_link3", "panda_link4", "panda_link5", "panda_link6",
             "panda_link7", "panda_link8", "panda_hand", "panda_hand_tcp", "panda_leftfinger", "panda_rightfinger")
@@ -76,8 +79,7 @@ class SimBridge(rt.Node):
         self.generation = 0
         self.pace_gen = 0          # bumped by ~/set_rate: the real-time pacing restarts from now
         self._build(int(g("seed")), SceneSpec.from_json(str(g("scene_spec"))))
-        self.traj, self.traj_t0, self.traj_id = None, 0.0, 0
-        self.grip_target = 0.08
+        self.traj_t0, self.traj_id = 0.0, 0
 
         sensor = rt.qos_profile_sensor_data
         self.pub_js = self.create_publisher(JointState, "/joint_states", 10)
@@ -141,13 +143,12 @@ class SimBridge(rt.Node):
                     wall0, sim0 = time.monotonic(), self.data.time
                 if self.traj is not None:
                     q, qd = self.traj.sample(self.data.time - self.traj_t0)
-                    kv_kp = 0.1  # ARM_KV / ARM_KP: velocity feed-forward through the position servo
-                    self.data.ctrl[self.scene.arm_act] = q + kv_kp * qd
+                    self.data.ctrl[self.scene.arm_act] = q + KV_OVER_KP * qd
                 # the Franka Hand's fingers move at most 0.05 m/s each (0.1 m/s in width)
                 c = self.data.ctrl[self.scene.grip_act]
-                step = 2 * FINGER_SPEED * 5 * self.model.opt.timestep
+                step = 2 * FINGER_SPEED * SUBSTEPS * self.model.opt.timestep
                 self.data.ctrl[self.scene.grip_act] = c + np.clip(self.grip_target - c, -step, step)
-                for _ in range(5):
+                for _ in range(SUBSTEPS):
                     mujoco.mj_step(self.model, self.data)
                 t = self.data.time
                 publish_js = t >= next_js
@@ -247,7 +248,6 @@ class SimBridge(rt.Node):
         traj, err = self._validate(goal)
         if traj is None:
             self.get_logger().warning(f"FollowJointTrajectory goal rejected: {err}")
-            self.last_rejection = err
             return rt.GoalResponse.REJECT
         return rt.GoalResponse.ACCEPT
 
@@ -309,15 +309,16 @@ class SimBridge(rt.Node):
     # ------------------------------------------------------------------ gripper action
     def on_gripper_goal(self, goal):
         p, f = float(goal.command.position), float(goal.command.max_effort)
-        if not (np.isfinite(p) and 0.0 <= p <= 0.04 + 1e-6) or not np.isfinite(f) or f > 140.0:
-            self.get_logger().warning(f"GripperCommand rejected: command.position {p} must be in [0, 0.04] m "
-                                      f"(per finger), command.max_effort {f} <= 140 N")
+        p_max = self.scene.desc.max_width / 2
+        if not (np.isfinite(p) and 0.0 <= p <= p_max + 1e-6) or not np.isfinite(f) or f > GRIP_FORCE_PEAK:
+            self.get_logger().warning(f"GripperCommand rejected: command.position {p} must be in [0, {p_max:g}] m "
+                                      f"(per finger), command.max_effort {f} <= {GRIP_FORCE_PEAK:g} N")
             return rt.GoalResponse.REJECT
         return rt.GoalResponse.ACCEPT
 
     def execute_gripper(self, gh):
         p, f = float(gh.request.command.position), float(gh.request.command.max_effort)
-        force = 70.0 if f <= 0 else f
+        force = GRIP_FORCE if f <= 0 else f
         with self.lock:
             self.model.actuator_forcerange[self.scene.grip_act] = (-force, force)
             self.grip_target = 2 * p
