@@ -57,15 +57,17 @@ def main(args) -> int:
     steps = args.steps or None
     n = args.num_samples
     s.sample(cloud, [kf], mode="disco", n=n, seed=0)          # warm-up
-    lat, solve = {}, {}
-    for mode in ("none", "vanilla", "disco"):
-        ts, ss = [], []
-        for r in range(args.repeats):
+    # modes interleaved round by round, so a change of load on shared cores hits all of them alike
+    modes = ("none", "vanilla", "disco")
+    ts = {m: [] for m in modes}
+    ratio = []
+    for r in range(args.repeats):
+        for mode in modes:
             t0 = time.perf_counter()
-            out = s.sample(cloud, [kf], mode=mode, n=n, seed=r, steps=steps, rank=False)
-            ts.append(time.perf_counter() - t0)
-            ss.append(out.solve_seconds)
-        lat[mode], solve[mode] = statistics.median(ts), statistics.median(ss)
+            s.sample(cloud, [kf], mode=mode, n=n, seed=r, steps=steps, rank=False)
+            ts[mode].append(time.perf_counter() - t0)
+        ratio.append(ts["disco"][-1] / ts["none"][-1])
+    lat = {m: statistics.median(v) for m, v in ts.items()}
     # with ranking (the node's path) for disco
     t_rank = statistics.median([(lambda t0: (s.sample(cloud, [kf], mode="disco", n=n, seed=r, steps=steps),
                                              time.perf_counter() - t0)[1])(time.perf_counter()) for r in range(3)])
@@ -107,6 +109,7 @@ def main(args) -> int:
         latency_median_s={k: round(v, 4) for k, v in lat.items()},
         latency_disco_with_ranking_s=round(t_rank, 4),
         disco_over_none=round(lat["disco"] / lat["none"], 3),
+        disco_over_none_median_of_round_ratios=round(statistics.median(ratio), 3),
         vanilla_over_none=round(lat["vanilla"] / lat["none"], 3),
         inpaint_solve_per_step_s=dict(ours=ours_per_step, cvxpy_reference=cvx_per_step,
                                       cvxpy_per_sample=cvx_per_step / n),
@@ -118,6 +121,7 @@ def main(args) -> int:
     print(f"grasp sampler bench: {n} grasps, {n_steps} reverse steps, cpu x{args.threads}, cloud: {what}")
     for m in ("none", "vanilla", "disco"):
         print(f"  {m:8s} median {1e3 * lat[m]:8.1f} ms  ({lat[m] / lat['none']:.3f}x none)")
+    print(f"  disco / none, median of per-round ratios: {statistics.median(ratio):.3f}")
     print(f"  disco + ranking (node path) {1e3 * t_rank:.1f} ms")
     print(f"  inpainting solve per reverse step (batch of {n}): ours {1e6 * ours_per_step:.1f} us, "
           f"CVXPY per sample {1e3 * cvx_per_step:.1f} ms ({1e3 * cvx_per_step / n:.2f} ms/sample) "
