@@ -5,6 +5,7 @@
     model = pin.buildModelFromUrdf(d.urdf)                       # kinematics only
     model, cm, vm = pin.buildModelsFromUrdf(d.urdf, d.package_dir)  # with meshes
     d.tcp_frame == "panda_hand_tcp"; d.arm_joints == ("panda_joint1", ..., "panda_joint7")
+    lim = d.joint_limits()  # lim.lower, lim.upper, lim.velocity, lim.effort: (7,) from the URDF
 
 The URDF is example-robot-data 6.0's `panda.urdf` (collision meshes are STL, visual DAE; its
 `package://example-robot-data/...` URIs resolve against `package_dir`). Frames follow the team
@@ -15,11 +16,24 @@ from __future__ import annotations
 
 import os
 import sysconfig
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import NamedTuple
+
+import numpy as np
 
 _REL = os.path.join("cmeel.prefix", "share")
 _URDF = os.path.join("example-robot-data", "robots", "panda_description", "urdf", "panda.urdf")
+
+
+class JointLimits(NamedTuple):
+    """Per-joint URDF `<limit>` values, each (J,) in the order asked for."""
+
+    lower: np.ndarray      # rad
+    upper: np.ndarray      # rad
+    velocity: np.ndarray   # rad/s
+    effort: np.ndarray     # N m
 
 
 @dataclass(frozen=True)
@@ -38,6 +52,25 @@ class PandaDescription:
     max_width: float = 0.08      # m, fully open (each finger joint 0..0.04)
     # A comfortable ready pose (franka_ros "ready"): TCP about 0.3 m in front of the base, pointing down.
     home: tuple = (0.0, -0.785398, 0.0, -2.356194, 0.0, 1.570796, 0.785398)
+
+    def joint_limits(self, joints: tuple | None = None) -> JointLimits:
+        """The URDF's limits of `joints` (default: the arm joints), so no copy of them drifts."""
+        return _urdf_limits(self.urdf, tuple(self.arm_joints if joints is None else joints))
+
+
+@lru_cache(maxsize=8)
+def _urdf_limits(urdf: str, joints: tuple) -> JointLimits:
+    found = {j.get("name"): j.find("limit") for j in ET.parse(urdf).getroot().iter("joint")}
+    rows = []
+    for name in joints:
+        lim = found.get(name)
+        if lim is None:
+            raise KeyError(f"joints: {name!r} has no <limit> in {urdf}")
+        rows.append([float(lim.get(k, "nan")) for k in ("lower", "upper", "velocity", "effort")])
+    cols = np.asarray(rows, dtype=float).reshape(-1, 4).T
+    for c in cols:
+        c.flags.writeable = False  # cached: shared by every caller
+    return JointLimits(*cols)
 
 
 def _candidates():

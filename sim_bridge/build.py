@@ -23,7 +23,7 @@ from .objects import ObjectInstance, object_rgba
 GRIP_FORCE = 70.0          # N, Franka Hand continuous grasp force
 GRIP_FORCE_PEAK = 140.0    # N, its short-term maximum (the most a GripperCommand may ask for)
 FINGER_SPEED = 0.05        # m/s per finger (Franka Hand max)
-# Arm position-servo gains (like the menagerie Panda) and torque limits from the URDF efforts.
+# Arm position-servo gains (like the menagerie Panda); torque limits are the URDF efforts.
 ARM_KP = (4500.0, 4500.0, 3500.0, 3500.0, 2000.0, 2000.0, 2000.0)
 ARM_KV = (450.0, 450.0, 350.0, 350.0, 200.0, 200.0, 200.0)
 OBJECT_CONDIM = 4
@@ -102,6 +102,7 @@ def panda_spec(timestep: float = 0.002) -> mujoco.MjSpec:
     set_options(spec, timestep)
     spec.modelname = "disco_cell"
     d = panda_description()
+    effort = d.joint_limits().effort
     for b in spec.bodies:
         if b.name.startswith("panda_"):
             b.gravcomp = 1.0
@@ -116,8 +117,7 @@ def panda_spec(timestep: float = 0.002) -> mujoco.MjSpec:
         a.set_to_position(kp=ARM_KP[i], kv=ARM_KV[i])
         a.ctrlrange = list(j.range)
         a.ctrllimited = True
-        eff = 87.0 if i < 4 else 12.0
-        a.forcerange = [-eff, eff]
+        a.forcerange = [-effort[i], effort[i]]
         a.forcelimited = True
     _finger_setup(spec, *d.finger_joints)
     for n in d.finger_links:

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# URDF limits of the Panda (example-robot-data panda.urdf)
-PANDA_LOWER = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
-PANDA_UPPER = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
-PANDA_VMAX = np.array([2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61])
+from disco_core.robot_description import panda_description
+
+# (7,) limits of panda_joint1..7, read from the URDF MuJoCo and Pinocchio load
+PANDA_LOWER, PANDA_UPPER, PANDA_VMAX, _ = panda_description().joint_limits()
 
 
 @dataclass

@@ -2,6 +2,7 @@
 import mujoco
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from disco_core.robot_description import panda_description
 from sim_bridge.build import panda_spec
@@ -33,3 +34,20 @@ def test_mujoco_and_pinocchio_hand_and_tcp_poses_agree_to_0p1_mm():
     # TCP is 0.1034 m along the hand z
     T_hand, T_tcp = d.xmat[m.body(desc.hand_frame).id].reshape(3, 3), d.xpos[m.body(desc.tcp_frame).id]
     np.testing.assert_allclose(T_tcp - d.xpos[m.body(desc.hand_frame).id], desc.tcp_offset * T_hand[:, 2], atol=1e-9)
+
+
+def test_joint_limits_come_from_the_urdf_pinocchio_and_mujoco_load():
+    desc = panda_description()
+    lim = desc.joint_limits()
+    pm = pin.buildModelFromUrdf(desc.urdf)
+    np.testing.assert_array_equal(lim.lower, pm.lowerPositionLimit[:7])
+    np.testing.assert_array_equal(lim.upper, pm.upperPositionLimit[:7])
+    np.testing.assert_array_equal(lim.velocity, pm.velocityLimit[:7])
+    np.testing.assert_array_equal(lim.effort, pm.effortLimit[:7])
+    m = panda_spec().compile()
+    for i, j in enumerate(desc.arm_joints):  # the sim's torque limits are the URDF efforts
+        a = m.actuator(f"{j}_pos").id
+        np.testing.assert_array_equal(m.actuator_forcerange[a], [-lim.effort[i], lim.effort[i]])
+    assert desc.joint_limits(desc.finger_joints).upper.tolist() == [desc.max_width / 2] * 2
+    with pytest.raises(KeyError, match="panda_joint9"):
+        desc.joint_limits(("panda_joint9",))
