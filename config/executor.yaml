@@ -18,7 +18,7 @@ executor:
     cloud_resolution: 0.005        # m, octree cell of the scene cloud
     workspace_min: [0.0, -0.7, 0.0]   # TCP safety box in panda_link0 (m)
     workspace_max: [0.9, 0.7, 0.9]
-    max_candidates: 16
+    max_candidates: 64
     ik_restarts: 12
     gripper_max_effort: 70.0       # N (Franka Hand: 70 N continuous)
     gripper_position_per_width: 0.5

@@ -16,7 +16,9 @@ orchestrator:
     capture_max_age: 5.0        # s; frames older are stale (0: the capture node's default); stale/missing
                                 # frames are retried until capture_timeout
     lift_height: 0.0            # 0: the executor's default
-    max_candidates: 16          # candidates handed to the executor after selection
+    max_candidates: 64          # candidates handed to the executor after selection (IK + collisions ~0.3 s each)
     selection_w_dkey: 0.5       # rank = score - w_dkey * D_key / 5 cm - w_approach * (1 + a_z) / 2
     selection_w_approach: 0.2
+    keyframe_tolerance: 0.02    # m; best feasible grasp farther from the keyframe -> sample again with
+    gamma_escalation: [1.0]     #   the next gamma of this list (request gamma <= 0 only; [] = never)
     base_frame: panda_link0

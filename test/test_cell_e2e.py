@@ -80,7 +80,7 @@ def test_pick_up_the_bottle_lifts_it(cell):
     assert res.target.label in ("bottle", "")
     after = cell.client.ground_truth().objects[0]
     assert after.pose.position.z - z0 >= 0.05, (z0, after.pose.position.z)
-    assert [s.stage for s in res.stage_times] == ["capture", "reason", "sample", "select", "execute"]
+    assert list(dict.fromkeys(s.stage for s in res.stage_times)) == ["capture", "reason", "sample", "select", "execute"]
 
 
 @pytest.mark.skipif(not HAS_MODEL, reason="models/grasp_diffusion checkpoint not committed yet")

@@ -83,7 +83,7 @@ class ExecutorNode(rt.Node):
         P("cloud_resolution", 0.005)
         P("workspace_min", [0.0, -0.7, 0.0])
         P("workspace_max", [0.9, 0.7, 0.9])
-        P("max_candidates", 16)
+        P("max_candidates", 64)
         P("ik_restarts", 12)
         P("gripper_max_effort", 70.0)          # N; the Franka Hand holds 70 N continuous
         P("gripper_position_per_width", 0.5)   # GripperCommand position = k * width (franka_gripper, sim: per finger = 0.5)

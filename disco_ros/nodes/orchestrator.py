@@ -117,15 +117,17 @@ class OrchestratorNode(rt.Node):
         P("include_images", True)
         P("capture_max_age", 5.0)
         P("lift_height", 0.0)
-        P("max_candidates", 16)
+        P("max_candidates", 64)
         P("selection_w_dkey", 0.5)
         P("selection_w_approach", 0.2)
+        P("keyframe_tolerance", 0.02)
+        P("gamma_escalation", [1.0])
         P("base_frame", "panda_link0")
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self.p = {k: g(k) for k in ("capture_timeout", "reason_timeout", "sample_timeout", "execute_timeout",
                                     "default_mode", "default_num_samples", "max_num_samples", "include_images",
                                     "capture_max_age", "lift_height", "max_candidates", "selection_w_dkey",
-                                    "selection_w_approach", "base_frame")}
+                                    "selection_w_approach", "base_frame", "keyframe_tolerance", "gamma_escalation")}
         self.names = {s: g(f"{s}_service") for s in ("capture", "reason", "sample", "execute")}
         self.clients = {
             "capture": self.create_client(Capture, self.names["capture"]),
@@ -276,41 +278,59 @@ class OrchestratorNode(rt.Node):
                 cloud = match[0].cloud
                 res.target = match[0]
         self._publish_markers(res.keyframes, [], None, 0.0, res.target)
-        # sample
-        t0 = stage("sample", f"{n} samples, mode {mode}")
-        smp = self.call("sample", SampleGrasps.Request(object_cloud=cloud, keyframes=list(rea.keyframes), mode=mode,
-                                                       gamma=gamma, num_samples=n, seed=seed))
-        done("sample", t0)
-        if smp.error_code != ErrorCode.SUCCESS:
-            raise GoalError(smp.error_code, f"sample: {smp.message}")
-        grasps = list(smp.grasps.grasps)
-        res.candidates = smp.grasps
-        if not grasps:
-            raise GoalError(ErrorCode.NO_VALID_GRASP, "sample: the sampler returned no grasps")
-        # select
-        t0 = stage("select", f"{len(grasps)} candidates")
-        T = np.stack([convert.pose_to_matrix(c.pose.pose) for c in grasps])
-        W = np.array([c.width for c in grasps])
+        # sample -> select (the executor plans IK + collisions, plan_only), escalating gamma: keyframes
+        # are coarse guides, but when no feasible grasp lies within keyframe_tolerance of them the
+        # sampler is asked again with a stronger pull (gamma_escalation), as the paper's ablation
+        # shows a larger gamma forcing the keyframe. An explicit request gamma is used alone.
+        gammas = [gamma] if gamma > 0 else [0.0] + [float(x) for x in self.p["gamma_escalation"]]
+        tol = float(self.p["keyframe_tolerance"])
         cfg = SelectionConfig(w_dkey=float(self.p["selection_w_dkey"]), w_approach=float(self.p["selection_w_approach"]),
                               max_candidates=int(self.p["max_candidates"]))
-        sel = select_candidates(T, W, np.array([c.score for c in grasps]),
-                                np.array([c.keyframe_deviation for c in grasps]), float(snap.table_height), cfg)
-        self._publish_markers(res.keyframes, [(T[i], W[i]) for i in sel.order], None, 0.0, res.target)
-        if not sel.order:
-            done("select", t0)
-            raise GoalError(ErrorCode.NO_VALID_GRASP, f"select: no executable candidate ({sel.summary()})")
-        ranked = GraspArray(grasps=[grasps[i] for i in sel.order])
-        ranked.header = smp.grasps.header
-        ex_req = ExecuteGrasp.Request(candidates=ranked, scene_cloud=snap.scene_cloud,
-                                      table_height=float(snap.table_height), lift_height=float(self.p["lift_height"]),
-                                      plan_only=not bool(req.execute))
-        # the executor plans (IK + collisions) and, when asked, executes; its planning is 'select'
-        if req.execute:
-            ex_req.plan_only = True
+        best = None          # (plan response, ranked, T, W, sel, smp)
+        last_err = None
+        for rnd, g in enumerate(gammas):
+            t0 = stage("sample", f"{n} samples, mode {mode}" + (f", gamma {g:g}" if g > 0 else ""))
+            smp = self.call("sample", SampleGrasps.Request(object_cloud=cloud, keyframes=list(rea.keyframes), mode=mode,
+                                                           gamma=g, num_samples=n, seed=seed + rnd if seed >= 0 else seed))
+            done("sample", t0)
+            if smp.error_code != ErrorCode.SUCCESS:
+                raise GoalError(smp.error_code, f"sample: {smp.message}")
+            grasps = list(smp.grasps.grasps)
+            res.candidates = smp.grasps
+            if not grasps:
+                raise GoalError(ErrorCode.NO_VALID_GRASP, "sample: the sampler returned no grasps")
+            t0 = stage("select", f"{len(grasps)} candidates")
+            T = np.stack([convert.pose_to_matrix(c.pose.pose) for c in grasps])
+            W = np.array([c.width for c in grasps])
+            sel = select_candidates(T, W, np.array([c.score for c in grasps]),
+                                    np.array([c.keyframe_deviation for c in grasps]), float(snap.table_height), cfg)
+            self._publish_markers(res.keyframes, [(T[i], W[i]) for i in sel.order], None, 0.0, res.target)
+            if not sel.order:
+                done("select", t0)
+                last_err = GoalError(ErrorCode.NO_VALID_GRASP, f"select: no executable candidate ({sel.summary()})")
+                continue
+            ranked = GraspArray(grasps=[grasps[i] for i in sel.order])
+            ranked.header = smp.grasps.header
+            ex_req = ExecuteGrasp.Request(candidates=ranked, scene_cloud=snap.scene_cloud,
+                                          table_height=float(snap.table_height),
+                                          lift_height=float(self.p["lift_height"]), plan_only=True)
             plan = self.call("execute", ex_req)
             done("select", t0)
             if plan.error_code != ErrorCode.SUCCESS:
-                raise GoalError(plan.error_code, f"select: {plan.message}")
+                last_err = GoalError(plan.error_code, f"select: {plan.message}")
+                continue
+            dev = float(plan.chosen.keyframe_deviation)
+            if best is None or dev < float(best[0].chosen.keyframe_deviation):
+                best = (plan, ranked, T, W, sel, smp, ex_req)
+            if not res.keyframes or dev <= tol:
+                break
+            self.get_logger().info(f"round {rnd}: best feasible grasp is {dev * 100:.1f} cm from the keyframe "
+                                   f"(> {tol * 100:.1f} cm); sampling again with a stronger pull")
+        if best is None:
+            raise last_err
+        plan, ranked, T, W, sel, smp, ex_req = best
+        res.candidates = smp.grasps
+        if req.execute:
             t0 = stage("execute", f"candidate {sel.order[plan.chosen_index]}")
             ex_req.plan_only = False
             ex_req.candidates = GraspArray(grasps=[ranked.grasps[plan.chosen_index]] +
@@ -319,8 +339,7 @@ class OrchestratorNode(rt.Node):
             ex = self.call("execute", ex_req)
             done("execute", t0)
         else:
-            ex = self.call("execute", ex_req)
-            done("select", t0)
+            ex = plan
         if ex.chosen_index >= 0:
             res.chosen = ex.chosen
             Tc = convert.pose_to_matrix(ex.chosen.pose.pose)
