@@ -18,7 +18,7 @@ import uuid as _uuid
 from typing import Any, Callable
 
 from . import _types
-from ._common import Future, QoSProfile, ServiceUnavailableError, qos_profile_action_status_default
+from ._common import Future, QoSProfile, Time, qos_profile_action_status_default
 from ._zenoh import Client, Publisher, Service, Subscription
 
 
@@ -50,6 +50,11 @@ _ERROR_NONE, _ERROR_REJECTED, _ERROR_UNKNOWN_GOAL_ID, _ERROR_GOAL_TERMINATED = 0
 
 def _iface(name: str):
     return _types.get_interface(name)
+
+
+def _stamp(ns: int):
+    """builtin_interfaces/msg/Time of integer nanoseconds."""
+    return Time(nanoseconds=ns).to_msg()
 
 
 def _uuid_msg(raw: bytes):
@@ -160,7 +165,7 @@ class ActionServer:
             self._node.get_logger().error(f"goal callback of {self._name} raised:\n{traceback.format_exc()}")
             accepted = False
         now = time.time_ns()
-        stamp = _iface("builtin_interfaces/msg/Time")(sec=now // 10**9, nanosec=now % 10**9)
+        stamp = _stamp(now)
         if not accepted:
             responder.reply(_types.serialize(resp_t(accepted=False, stamp=stamp), self._send_srv._res_type))
             return
@@ -254,9 +259,8 @@ class ActionServer:
                         h._set(GoalStatus.STATUS_CANCELING)
                     except RuntimeError:
                         continue
-                canceling.append(_iface("action_msgs/msg/GoalInfo")(
-                    goal_id=_uuid_msg(h._id),
-                    stamp=_iface("builtin_interfaces/msg/Time")(sec=h._stamp_ns // 10**9, nanosec=h._stamp_ns % 10**9)))
+                canceling.append(_iface("action_msgs/msg/GoalInfo")(goal_id=_uuid_msg(h._id),
+                                                                    stamp=_stamp(h._stamp_ns)))
         if canceling:
             code = _ERROR_NONE
         elif not zero and not any(h._id == gid for h in goals):
@@ -272,11 +276,9 @@ class ActionServer:
     def _publish_status(self) -> None:
         GS = _iface("action_msgs/msg/GoalStatus")
         GI = _iface("action_msgs/msg/GoalInfo")
-        T = _iface("builtin_interfaces/msg/Time")
         with self._lock:
-            items = [GS(goal_info=GI(goal_id=_uuid_msg(h._id), stamp=T(sec=h._stamp_ns // 10**9,
-                                                                       nanosec=h._stamp_ns % 10**9)),
-                        status=h.status) for h in self._goals.values()]
+            items = [GS(goal_info=GI(goal_id=_uuid_msg(h._id), stamp=_stamp(h._stamp_ns)), status=h.status)
+                     for h in self._goals.values()]
         try:
             self._status_pub.publish(self._type.Impl.GoalStatusMessage(status_list=items))
         except Exception:  # noqa: BLE001
@@ -416,9 +418,8 @@ class ActionClient:
         return fut
 
     def _cancel_goal_async(self, handle: ClientGoalHandle) -> Future:
-        T = _iface("builtin_interfaces/msg/Time")
         req = _iface("action_msgs/srv/CancelGoal").Request(
-            goal_info=_iface("action_msgs/msg/GoalInfo")(goal_id=_uuid_msg(handle._id), stamp=T()))
+            goal_info=_iface("action_msgs/msg/GoalInfo")(goal_id=_uuid_msg(handle._id), stamp=_stamp(0)))
         return self._cancel.call_async(req)
 
     def destroy(self) -> None:
@@ -427,4 +428,4 @@ class ActionClient:
 
 
 __all__ = ["ActionClient", "ActionServer", "CancelResponse", "ClientGoalHandle", "GoalResponse",
-           "GoalStatus", "ServerGoalHandle", "ServiceUnavailableError"]
+           "GoalStatus", "ServerGoalHandle"]

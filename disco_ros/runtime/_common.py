@@ -480,7 +480,6 @@ class RcutilsLogger:
     def __init__(self, name: str):
         self.name = name
         self._log = logging.getLogger("ros." + name if name else "ros")
-        self._log.name  # noqa: B018
         self._once: set[str] = set()
         self._throttle: dict[tuple, float] = {}
 

@@ -38,10 +38,8 @@ NUMPY_DTYPES = {
     "int32": np.int32, "uint32": np.uint32, "int64": np.int64, "uint64": np.uint64,
     "float32": np.float32, "float64": np.float64,
 }
-_SCALAR_DEFAULTS = {"bool": False, "string": ""}
 
 _REPO_ROOT = Path(__file__).resolve().parents[2]
-_INTERFACE_DIRS = [_REPO_ROOT / "disco_msgs", Path(__file__).resolve().parents[1] / "interfaces"]
 
 
 class InterfaceError(LookupError):

@@ -30,7 +30,7 @@ from typing import Any, Callable
 import zenoh
 
 from . import _types
-from ._args import NameResolver, RosArgs, load_params_file, normalize_namespace, parse_ros_args
+from ._args import NameResolver, RosArgs, load_params_file, parse_ros_args
 from ._common import (
     Clock,
     ClockType,
@@ -38,7 +38,6 @@ from ._common import (
     GraphEntity,
     HistoryPolicy,
     DurabilityPolicy,
-    InvalidParameterValueException,
     Parameter,
     ParameterAlreadyDeclaredException,
     ParameterNotDeclaredException,
@@ -1233,10 +1232,6 @@ class _Rate:
 
     def destroy(self) -> None:
         pass
-
-
-def get_interface(name: str) -> type:
-    return _types.get_interface(name)
 
 
 
