@@ -77,12 +77,14 @@ def test_embedder_resolves_unknown_synonyms_and_rejects_unrelated_nouns():
 def test_no_eval_instruction_appears_verbatim_in_vocabulary_or_rules():
     from disco_ros.cli._reasoner_common import load_eval_set
 
-    es = load_eval_set()
+    sets = [load_eval_set(f"config/eval/{n}.yaml") for n in
+            ("reasoner_instructions", "reasoner_heldout", "reasoner_heldout2")]
     vocab = [v.lower() for v in language.vocabulary()]
     src = open(language.__file__).read().lower() + open(__import__("disco_core.reasoning.offline",
                                                                    fromlist=["x"]).__file__).read().lower()
-    sentences = [s for t in es["tasks"] for s in t["instructions"]] + [n["instruction"] for n in es["negatives"]]
-    assert len(sentences) >= 60
+    sentences = [s for es in sets for t in es["tasks"] for s in t["instructions"]] + \
+        [n["instruction"] for es in sets for n in es["negatives"]]
+    assert len(sentences) >= 150
     for s in sentences:
         norm = re.sub(r"\s+", " ", s.lower().replace("{color}", "").strip(" ?!.,"))
         assert norm not in vocab, s
