@@ -7,6 +7,7 @@ import pytest
 
 from disco_ros.runtime._args import (
     NameResolver,
+    RosArgs,
     RosArgsError,
     expand_name,
     load_params_file,
@@ -124,3 +125,14 @@ def test_node_parameters_from_file_and_overrides(tmp_path, monkeypatch):
         node.destroy_node()
     finally:
         rt.shutdown()
+
+
+@pytest.mark.parametrize("var, value", [("ROS_DOMAIN_ID", "one"), ("ROS_DOMAIN_ID", "-1"),
+                                        ("DISCO_ROUTER_WAIT_S", "3s"), ("DISCO_EXECUTOR_THREADS", "2.5")])
+def test_bad_environment_numbers_name_the_variable(monkeypatch, var, value):
+    """Checked before the Zenoh session opens: nothing is left running behind the error."""
+    from disco_ros.runtime._zenoh import Context
+
+    monkeypatch.setenv(var, value)
+    with pytest.raises(ValueError, match=f"{var}='{value}'"):
+        Context(RosArgs())

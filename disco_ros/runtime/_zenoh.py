@@ -98,6 +98,18 @@ def _matching(entity: Any) -> bool | None:
     return bool(getattr(ms, "matching", ms))
 
 
+def _env_number(name: str, default: str, kind: type = float) -> Any:
+    """Numeric environment variable (>= 0); a bad value is an error naming the variable."""
+    text = os.environ.get(name, "").strip() or default
+    try:
+        value = kind(text)
+    except ValueError:
+        value = None
+    if value is None or not value >= 0:
+        raise ValueError(f"{name}={text!r}: expected {'an integer' if kind is int else 'a number'} >= 0")
+    return value
+
+
 def _mangle(name: str) -> str:
     return name.replace("/", "%")
 
@@ -163,7 +175,8 @@ def make_config(kind: str = "session") -> "zenoh.Config":
 
 
 class _Executor:
-    def __init__(self, max_workers: int = 32):
+    def __init__(self, workers: int = 2, max_workers: int = 32):
+        self._initial = max(1, workers)
         self._q: deque = deque()
         self._cv = threading.Condition()
         self._workers = 0
@@ -177,8 +190,7 @@ class _Executor:
             if self._started:
                 return
             self._started = True
-            n = int(os.environ.get("DISCO_EXECUTOR_THREADS", "2"))
-            for _ in range(max(1, n)):
+            for _ in range(self._initial):
                 self._spawn()
             if self._q:
                 self._cv.notify_all()
@@ -347,20 +359,21 @@ class _Graph:
 class Context:
     def __init__(self, args: RosArgs, domain_id: int | None = None):
         self.args = args
-        env_domain = os.environ.get("ROS_DOMAIN_ID", "0").strip() or "0"
-        self.domain_id = int(domain_id if domain_id is not None else env_domain)
+        # every setting is read before the session opens, so a bad one leaves nothing running
+        self.domain_id = int(domain_id) if domain_id is not None else _env_number("ROS_DOMAIN_ID", "0", int)
+        wait_s = _env_number("DISCO_ROUTER_WAIT_S", "3")
+        workers = _env_number("DISCO_EXECUTOR_THREADS", "2", int)
         setup_logging(args.log_level)
         self.session = zenoh.open(make_config("session"))
         self.zid = str(self.session.zid())
         # like rmw_zenoh's router check: give the connection to the router a moment before the
         # graph is read, so tokens that already exist are seen (a late router still works)
-        wait_s = float(os.environ.get("DISCO_ROUTER_WAIT_S", "3"))
         deadline = time.monotonic() + wait_s
         while not self.session.info.routers_zid() and time.monotonic() < deadline:
             time.sleep(0.02)
         self._ids = itertools.count()
         self.nodes: list["Node"] = []  # before the graph: its liveliness callbacks read it at once
-        self.executor = _Executor()
+        self.executor = _Executor(workers)
         self.graph = _Graph(self)
         self.timers = _TimerThread(self)
         self._shutdown = threading.Event()  # requested (rt.shutdown, SIGINT/SIGTERM while spinning)
@@ -558,8 +571,8 @@ class _TimerThread:
 
 class Timer:
     def __init__(self, node: "Node", period: float, callback: Callable[[], Any]):
-        if period <= 0:
-            raise ValueError("timer period must be > 0")
+        if not period > 0:  # also NaN
+            raise ValueError(f"timer period must be > 0 s, got {period!r}")
         self._node = node
         self._period = float(period)
         self.timer_period_ns = int(period * 1e9)
@@ -1221,6 +1234,8 @@ class SetParametersResult:
 
 class _Rate:
     def __init__(self, hz: float):
+        if not hz > 0:
+            raise ValueError(f"rate frequency must be > 0 Hz, got {hz!r}")
         self._period = 1.0 / hz
         self._next = time.monotonic() + self._period
 
