@@ -102,3 +102,26 @@ def test_checkpoint_round_trip(sampler, tmp_path):
     a = s2.sample(_cloud(), [], mode="none", n=4, seed=0)
     b = s2.sample(_cloud(), [], mode="none", n=4, seed=0)
     assert np.allclose(a.T, b.T)   # seeded: reproducible
+
+
+def test_canonical_symmetry():
+    """canonical=True returns, per grasp, itself or its half turn about the approach axis."""
+    rng = np.random.default_rng(3)
+    cloud = _cloud()
+    fr = rep.norm_frame(cloud)
+    T = np.tile(np.eye(4), (20, 1, 1))
+    for k in range(20):
+        q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        T[k, :3, :3] = q * np.sign(np.linalg.det(q))
+        T[k, :3, 3] = cloud.mean(0)
+    back = rep.vec_to_grasps(rep.grasps_to_vec(T, fr, canonical=True), fr)
+    half = np.diag([-1.0, -1.0, 1.0])
+    flipped = 0
+    for k in range(20):
+        same = np.allclose(back[k], T[k], atol=1e-9)
+        turned = np.allclose(back[k, :3, :3], T[k, :3, :3] @ half, atol=1e-9)
+        assert same or turned
+        flipped += turned
+        y = (fr.R.T @ back[k, :3, :3])[:, 1]
+        assert y @ rep.SYMMETRY_REF >= 0
+    assert 0 < flipped < 20

@@ -77,7 +77,7 @@ def sample_points(cloud: np.ndarray, n: int, rng) -> np.ndarray:
 
 
 def load_training_set(root: str, split: str = "train", n_points: int = 256, seed: int = 0,
-                      max_instances: int | None = None) -> GraspTrainingSet:
+                      max_instances: int | None = None, canonical: bool = False) -> GraspTrainingSet:
     """Successful grasps of the instances of `split`, in each instance's normalised frame."""
     man = load_manifest(root)
     rng = np.random.default_rng(seed)
@@ -90,7 +90,7 @@ def load_training_set(root: str, split: str = "train", n_points: int = 256, seed
         ok = z["success"].astype(bool)
         k = len(clouds)
         clouds.append(fr.to_norm(sample_points(z["cloud"], n_points, rng)).astype(np.float32))
-        g = grasps_to_vec(z["grasps"][ok], fr).astype(np.float32)
+        g = grasps_to_vec(z["grasps"][ok], fr, canonical=canonical).astype(np.float32)
         grasps.append(g)
         owner.append(np.full(len(g), k))
         insts.append(rec)

@@ -57,11 +57,24 @@ def norm_frame(points: np.ndarray, yaw_align: bool = True) -> NormFrame:
     return NormFrame(c, R, max(s, 1e-3))
 
 
-def grasps_to_vec(T: np.ndarray, frame: NormFrame) -> np.ndarray:
-    """(N, 4, 4) T_base_tcp -> (N, 9) normalised grasp vectors."""
+#: generic reference direction that picks one of the two symmetric versions of a grasp
+SYMMETRY_REF = np.array([1.0, 2.0, 3.0]) / np.sqrt(14.0)
+
+
+def grasps_to_vec(T: np.ndarray, frame: NormFrame, canonical: bool = False) -> np.ndarray:
+    """(N, 4, 4) T_base_tcp -> (N, 9) normalised grasp vectors.
+
+    canonical: the parallel gripper is symmetric under a half turn about its approach axis
+    ((x, y, z) -> (-x, -y, z)); pick the version whose closing axis y has y . SYMMETRY_REF >= 0
+    (in the normalised frame), so the model sees one mode per physical grasp."""
     T = np.asarray(T, float).reshape(-1, 4, 4)
     t = frame.to_norm(T[:, :3, 3])
     Rn = np.einsum("ji,njk->nik", frame.R, T[:, :3, :3])
+    if canonical:
+        flip = np.where(Rn[:, :, 1] @ SYMMETRY_REF < 0, -1.0, 1.0)[:, None]
+        Rn = Rn.copy()
+        Rn[:, :, 0] *= flip
+        Rn[:, :, 1] *= flip
     return np.concatenate([t, Rn[:, :, 0], Rn[:, :, 1]], 1)
 
 

@@ -20,6 +20,8 @@ def add_arguments(p):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--log-every", type=int, default=200)
+    p.add_argument("--canonical", action="store_true",
+                   help="train on one of the two half-turn-symmetric versions of each grasp")
 
 
 def main(args) -> int:
@@ -42,12 +44,12 @@ def main(args) -> int:
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
     try:
-        tr = load_training_set(args.data, "train", n_points=1024, seed=args.seed)
+        tr = load_training_set(args.data, "train", n_points=1024, seed=args.seed, canonical=args.canonical)
     except (ValueError, FileNotFoundError) as e:
         print(f"error: {e}")
         return 1
     try:
-        va = load_training_set(args.data, "heldout", n_points=1024, seed=args.seed)
+        va = load_training_set(args.data, "heldout", n_points=1024, seed=args.seed, canonical=args.canonical)
     except ValueError:
         va = None
     print(f"train: {len(tr.clouds)} instances, {len(tr.grasps)} grasps; "
@@ -117,7 +119,7 @@ def main(args) -> int:
             break
     model.eval()
     man = load_manifest(args.data)
-    cfg = dict(schedule=sched_cfg, n_points=args.points, clip_x0=3.0, sample_steps=None,
+    cfg = dict(schedule=sched_cfg, n_points=args.points, clip_x0=3.0, sample_steps=None, canonical=args.canonical,
                train=dict(iters_done=it + 1, iters_planned=args.iters, batch_instances=args.batch_instances,
                           grasps_per_instance=args.grasps_per_instance, lr=args.lr, seed=args.seed,
                           threads=args.threads, seconds=round(time.time() - t0, 1)),
