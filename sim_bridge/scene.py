@@ -16,6 +16,7 @@ from .cameras import CAM_TO_OPTICAL, DEFAULT_CAMERAS, CameraConfig, depth_to_mm,
 from .objects import ALL_FAMILIES, FAMILIES, PALETTE, make_object
 
 TABLE_HEIGHT = 0.0
+MAX_SETTLE_S = 10.0   # a reset runs settle_time of physics before it answers: keep it bounded
 
 
 @dataclass
@@ -28,7 +29,7 @@ class SceneSpec:
     num_objects: 1, or 2..4 for clutter.
     colors: None = drawn without repetition from the palette, or one colour name per object.
     region: (xmin, xmax, ymin, ymax) of object centres in panda_link0 (m).
-    settle_time: s of physics after placement so poses are truly at rest.
+    settle_time: s of physics after placement so poses are truly at rest (0..MAX_SETTLE_S).
     """
     families: list | None = None
     num_objects: int = 1
@@ -42,6 +43,8 @@ class SceneSpec:
         if self.families is not None:
             if isinstance(self.families, str):
                 self.families = [self.families]
+            if not isinstance(self.families, (list, tuple)):
+                raise ValueError(f"families: must be a list of names, got {self.families!r}")
             bad = [f for f in self.families if f not in ALL_FAMILIES]
             if bad or not self.families:
                 raise ValueError(f"families: unknown {bad or 'empty list'}; expected names from {ALL_FAMILIES}")
@@ -49,6 +52,15 @@ class SceneSpec:
             bad = [c for c in self.colors if c not in PALETTE]
             if bad or len(self.colors) != self.num_objects:
                 raise ValueError(f"colors: need {self.num_objects} names from {tuple(PALETTE)}, got {self.colors!r}")
+        try:
+            x0, x1, y0, y1 = (float(v) for v in self.region)
+        except (TypeError, ValueError):
+            x0 = x1 = y0 = y1 = math.nan
+        if not (math.isfinite(x0 + x1 + y0 + y1) and x0 <= x1 and y0 <= y1):
+            raise ValueError(f"region: need finite (xmin, xmax, ymin, ymax) with min <= max, got {self.region!r}")
+        t = self.settle_time
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0 <= t <= MAX_SETTLE_S:
+            raise ValueError(f"settle_time: must be a number of seconds in [0, {MAX_SETTLE_S:g}], got {t!r}")
 
     @classmethod
     def from_json(cls, text: str) -> "SceneSpec":
@@ -60,7 +72,10 @@ class SceneSpec:
         except json.JSONDecodeError:
             import yaml  # noqa: PLC0415
 
-            d = yaml.safe_load(text)
+            try:
+                d = yaml.safe_load(text)
+            except yaml.YAMLError as exc:
+                raise ValueError(f"scene_spec: neither JSON nor YAML: {exc}") from exc
         if not isinstance(d, dict):
             raise ValueError("scene_spec: must be a JSON/YAML mapping")
         unknown = set(d) - set(cls.__dataclass_fields__)

@@ -69,6 +69,17 @@ def test_scene_spec_validation_names_the_field():
     with pytest.raises(ValueError, match="scene_spec"):
         SceneSpec.from_json('{"bogus": 1}')
     assert SceneSpec.from_json('{"families": ["mug"], "num_objects": 2}').num_objects == 2
+    with pytest.raises(ValueError, match="scene_spec: neither JSON nor YAML"):
+        SceneSpec.from_json("families: [mug")   # a ResetScene answer, not a failed service
+    with pytest.raises(ValueError, match="families: must be a list"):
+        SceneSpec.from_json('{"families": 3}')
+    for region in ([0.4, 0.6], [0.6, 0.4, -0.1, 0.1], [0.4, "x", -0.1, 0.1], [0.4, float("nan"), 0, 0]):
+        with pytest.raises(ValueError, match="region"):
+            SceneSpec(region=region).validate()
+    for t in (-1.0, 1e9, float("nan"), "0.3"):
+        with pytest.raises(ValueError, match="settle_time"):
+            SceneSpec(settle_time=t).validate()
+    SceneSpec(region=[0.4, 0.6, -0.1, 0.1], settle_time=0).validate()
 
 
 def test_camera_intrinsics_and_ground_truth(clutter):
