@@ -177,6 +177,16 @@ class OfflineReasoner:
             d = self.side_dir(side, scene)
             part = max(("head", "handle"), key=lambda q: float(geo.parts[q].point[:2] @ d))
             why += f": the {part}"
+        if family == "mug" and geo.parts["handle"].confidence < 0.5 and scene.views:
+            found = parts.handle_from_views(geo, scene.views, target.color)
+            if found is not None:  # re-aim the handle and the parts placed opposite it
+                hp, hd, score = found
+                geo.handle_dir = hd
+                geo.parts["handle"] = parts.PartEstimate("handle", hp, f"handle not in the cloud; found in the "
+                                                         f"views by render-and-compare (score {score:.0f})", 0.6)
+                top = geo.height
+                geo.parts["rim"].point = parts.side_point(geo, -hd, geo.table_z + top - 0.006)
+                geo.parts["body"].point = parts.side_point(geo, -hd, geo.table_z + 0.5 * top)
         est = geo.parts.get(part)
         if est is None:
             est = geo.parts.get("body") or next(iter(geo.parts.values()))

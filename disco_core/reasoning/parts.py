@@ -194,3 +194,50 @@ def _lying(p, family, table_z) -> ObjectGeometry:
     geo.parts["handle"] = PartEstimate("handle", hpt, "on the principal axis, away from the wide end", conf)
     geo.notes.append(f"{family}: length {L:.3f} m, head toward ({axis[0]:+.2f}, {axis[1]:+.2f})")
     return geo
+
+
+def handle_from_views(geo: ObjectGeometry, views: dict, color: str, n_dirs: int = 36):
+    """Mug handle direction when the cloud shows no protrusion (depth dropped the thin handle).
+
+    Render-and-compare in the calibrated views: for each candidate direction, points of a generic
+    handle arc (2.5 cm out from the wall, over the middle 60 % of the height) are projected into
+    every view with colour and depth. A projected point supports the direction when the pixel has
+    the object's colour name and its depth is missing or matches; it counts against when the pixel
+    shows something else farther away (the camera sees past where the handle would be); pixels
+    with a nearer surface are occluded and say nothing. Returns (point (3,), direction (2,), score)
+    or None when no direction is clearly supported.
+    """
+    from ..perception.camera import project
+    from ..perception.color import name_pixel_colors
+
+    ok_names = {color} | ({"gray"} if color in ("white", "black", "gray") else set())
+    c, r, h, tz = geo.center_xy, geo.radius, geo.height, geo.table_z
+    t = np.linspace(-np.pi / 2, np.pi / 2, 9)
+    scores = np.zeros(n_dirs)
+    dirs = [np.array([np.cos(a), np.sin(a)]) for a in np.linspace(0, 2 * np.pi, n_dirs, endpoint=False)]
+    for v in views.values():
+        if v.rgb is None or v.depth is None:
+            continue
+        H, W = v.depth.shape
+        for k, d in enumerate(dirs):
+            rad = r + 0.004 + 0.021 * np.cos(t)
+            pts = np.column_stack([c[0] + rad * d[0], c[1] + rad * d[1], tz + 0.5 * h + 0.3 * h * np.sin(t)])
+            px, z = project(pts, v.K, v.T_base_optical)
+            col, row = np.round(px[:, 0]).astype(int), np.round(px[:, 1]).astype(int)
+            inside = (z > 0) & (col >= 0) & (col < W) & (row >= 0) & (row < H)
+            if not inside.any():
+                continue
+            D = v.depth[row[inside], col[inside]].astype(float) * 1e-3
+            zi = z[inside]
+            names = name_pixel_colors(v.rgb[row[inside], col[inside]].astype(float) / 255.0)
+            same = np.isin(names.astype(str), list(ok_names))
+            occluded = (D > 0) & (D < zi - 0.01)
+            support = same & ((D == 0) | (np.abs(D - zi) < 0.015)) & ~occluded
+            against = (D > zi + 0.02) & ~same
+            scores[k] += support.sum() - against.sum()
+    best = int(np.argmax(scores))
+    if scores[best] <= 0 or scores[best] < np.median(scores) + 3:
+        return None
+    d = dirs[best]
+    p = np.array([c[0] + (r + 0.017) * d[0], c[1] + (r + 0.017) * d[1], tz + 0.5 * h])
+    return p, d, float(scores[best])
