@@ -10,22 +10,15 @@ from __future__ import annotations
 import os
 import sys
 import threading
-import time
 
 import pytest
+
+sys.path.insert(0, os.path.dirname(__file__))
+from _polling import wait_until  # noqa: E402
 
 HERE = os.path.abspath(__file__)
 
 pytest.importorskip("pyzeros")
-
-
-def _wait(pred, timeout=15.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(0.02)
-    return pred()
 
 
 def test_hashes_agree_with_ros2_pyterfaces():
@@ -72,15 +65,15 @@ def test_pyzeros_pub_sub_and_service(zenoh_router, start_node):
         assert f"PZ_ATT {pack_attachment(5, bytes(range(16)), 7).hex()}" in peer.output()
 
         # pyzeros subscriber receives our String
-        assert _wait(lambda: pub.publish(String(data="hello from disco")) or "PZ_GOT hello from disco" in peer.output(),
-                     20), peer.output()
+        assert wait_until(lambda: pub.publish(String(data="hello from disco")) or "PZ_GOT hello from disco" in peer.output(),
+                          20), peer.output()
         # our subscriber receives pyzeros' String
-        assert _wait(lambda: "hello from pyzeros" in got, 20), peer.output()
+        assert wait_until(lambda: "hello from pyzeros" in got, 20), peer.output()
         # a pyzeros client calls our service
         assert peer.wait_for_output("PZ_RESPONSE True served by disco runtime", 20), peer.output()
         assert calls
         # the graph sees the pyzeros node through its liveliness tokens
-        assert _wait(lambda: "pz_peer" in node.get_node_names(), 10)
+        assert wait_until(lambda: "pz_peer" in node.get_node_names(), 10)
     finally:
         node.destroy_node()
         rt.shutdown()

@@ -14,6 +14,9 @@ import time
 import numpy as np
 import pytest
 
+sys.path.insert(0, os.path.dirname(__file__))
+from _polling import wait_until  # noqa: E402
+
 HERE = os.path.abspath(__file__)
 CLOUD_BYTES = 1 << 20  # 1 MiB of point data
 
@@ -60,15 +63,6 @@ def _child(start_node, role: str, *ros_args: str, env: dict | None = None):
     return p
 
 
-def _wait(pred, timeout=10.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(0.02)
-    return pred()
-
-
 # ------------------------------------------------------------------------------------------------
 # tests
 
@@ -103,7 +97,7 @@ def test_pointcloud_1mb_between_processes(rt_node, start_node):
     got: list = []
     rt_node.create_subscription(PointCloud2, "/rt_test/cloud", got.append, 2)
     pub = _child(start_node, "cloud_talker", "-p", "seed:=7", "-r", "cloud:=/rt_test/cloud")
-    assert _wait(lambda: got, 20), pub.output()
+    assert wait_until(lambda: got, 20), pub.output()
     msg = got[0]
     want = _cloud(7)
     data = np.asarray(msg.data)
@@ -161,7 +155,7 @@ def test_malformed_payload_logged_dropped_node_survives(rt_node, start_node):
     rt_node.create_subscription(String, "/rt_test/echo_out", lambda m: out.append(m.data), 10)
     echo = _child(start_node, "echo")
     pub = rt_node.create_publisher(String, "/rt_test/echo_in", 10)
-    assert _wait(lambda: pub.get_subscription_count() > 0, 10)
+    assert wait_until(lambda: pub.get_subscription_count() > 0, 10)
     time.sleep(0.3)
     session = rt_node.context.session
     session.put(pub.key, b"\x00\x01\x00\x00\xff\xff\xff\x7fgarbage")  # string length 2^31
@@ -172,7 +166,7 @@ def test_malformed_payload_logged_dropped_node_survives(rt_node, start_node):
     session.put(pub.key, wrong)
     assert echo.wait_for_output("dropped a malformed message on /rt_test/echo_in", 10), echo.output()
     pub.publish(String(data="still alive"))
-    assert _wait(lambda: "echo: still alive" in out, 10), echo.output()
+    assert wait_until(lambda: "echo: still alive" in out, 10), echo.output()
     assert echo.alive()
 
 
@@ -212,7 +206,7 @@ def test_type_mismatch_on_a_topic_is_reported(rt_node):
         rt_node.create_publisher(rt.get_interface("std_msgs/msg/String"), "/rt_test/mixed", 10)
         other = rt.Node("mixed_types")
         other.create_subscription(rt.get_interface("std_msgs/msg/Header"), "/rt_test/mixed", print, 10)
-        assert _wait(lambda: any("/rt_test/mixed" in m and "will not communicate" in m for m in records), 5)
+        assert wait_until(lambda: any("/rt_test/mixed" in m and "will not communicate" in m for m in records), 5)
         other.destroy_node()
     finally:
         logging.getLogger("ros").removeHandler(handler)
@@ -226,7 +220,7 @@ def test_domains_do_not_see_each_other(rt_node, start_node):
     rt_node.create_subscription(String, "/rt_test/iso", lambda m: got.append(m.data), 10)
     _child(start_node, "talker", "-r", "__node:=talker_d7", "-p", "text:=from7", env={"ROS_DOMAIN_ID": "7"})
     _child(start_node, "talker", "-r", "__node:=talker_d0", "-p", "text:=from0", env={"ROS_DOMAIN_ID": "0"})
-    assert _wait(lambda: "from0" in got, 10)
+    assert wait_until(lambda: "from0" in got, 10)
     time.sleep(0.5)
     assert "from7" not in got
     names = rt_node.get_node_names()
@@ -283,7 +277,7 @@ def test_transient_local_late_joiner(rt_node):
     got: list = []
     late = rt.Node("late_joiner")
     late.create_subscription(String, "/rt_test/latched", lambda m: got.append(m.data), qos)
-    assert _wait(lambda: got, 10)
+    assert wait_until(lambda: got, 10)
     assert got == ["latest"]
     late.destroy_node()
 
@@ -295,9 +289,9 @@ def test_use_sim_time_follows_clock(rt_node):
     sim = rt.Node("sim_clock_user", parameter_overrides=[rt.Parameter("use_sim_time", value=True)])
     assert sim.get_parameter("use_sim_time").value is True
     pub = rt_node.create_publisher(Clock, "/clock", 10)
-    assert _wait(lambda: pub.get_subscription_count() > 0, 10)
+    assert wait_until(lambda: pub.get_subscription_count() > 0, 10)
     t0 = rt.Time(seconds=1234, nanoseconds=5678)
-    assert _wait(lambda: (pub.publish(Clock(clock=t0.to_msg())) or
+    assert wait_until(lambda: (pub.publish(Clock(clock=t0.to_msg())) or
                           sim.get_clock().now().nanoseconds == t0.nanoseconds), 10)
     assert sim.get_clock().now().to_msg().sec == 1234
     assert abs(rt_node.get_clock().now().nanoseconds - time.time_ns()) < 5e9  # wall clock node
@@ -309,7 +303,7 @@ def test_use_sim_time_follows_clock(rt_node):
     for k in range(1, 7):
         pub.publish(Clock(clock=(t0 + rt.Duration(seconds=0.5 * k)).to_msg()))
         time.sleep(0.05)
-    assert _wait(lambda: len(fired) >= 2, 5)
+    assert wait_until(lambda: len(fired) >= 2, 5)
     time.sleep(0.2)
     assert 2 <= len(fired) <= 3, fired
     assert all(f >= t0.nanoseconds + 10**9 for f in fired)
@@ -318,7 +312,7 @@ def test_use_sim_time_follows_clock(rt_node):
 
 def test_graph_lists_topics_services_nodes(rt_node, start_node):
     _child(start_node, "relay", "-r", "__node:=graph_relay")
-    assert _wait(lambda: "graph_relay" in rt_node.get_node_names(), 10)
+    assert wait_until(lambda: "graph_relay" in rt_node.get_node_names(), 10)
     services = dict(rt_node.get_service_names_and_types())
     assert services.get("/graph_relay/relay") == ["std_srvs/srv/SetBool"]
     ents = [e for e in rt_node.get_graph_entities("SC") if e.node == "graph_relay"]
