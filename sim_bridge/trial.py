@@ -367,9 +367,18 @@ class GraspTrialRunner:
 
     def run_many(self, T_base_tcp, widths, seeds=None, progress: bool = False) -> list:
         """Trials for T (N,4,4), widths (N,) or scalar; seeds (N,) or None (= 0..N-1)."""
-        Ts = np.asarray(T_base_tcp, float).reshape(-1, 4, 4)
-        w = np.broadcast_to(np.asarray(widths, float), (len(Ts),))
-        s = np.arange(len(Ts)) if seeds is None else np.broadcast_to(np.asarray(seeds), (len(Ts),))
+        Ts = np.asarray(T_base_tcp, float)
+        if Ts.shape[-2:] != (4, 4):
+            raise ValueError(f"T_base_tcp: need (N,4,4) or (4,4) poses, got shape {Ts.shape}")
+        Ts = Ts.reshape(-1, 4, 4)
+        try:
+            w = np.broadcast_to(np.asarray(widths, float), (len(Ts),))
+        except ValueError:
+            raise ValueError(f"widths: need a scalar or {len(Ts)} values, got shape {np.shape(widths)}") from None
+        try:
+            s = np.arange(len(Ts)) if seeds is None else np.broadcast_to(np.asarray(seeds), (len(Ts),))
+        except ValueError:
+            raise ValueError(f"seeds: need None, a scalar or {len(Ts)} values, got shape {np.shape(seeds)}") from None
         it = range(len(Ts))
         if progress:
             from tqdm import tqdm  # noqa: PLC0415

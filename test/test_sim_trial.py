@@ -98,6 +98,12 @@ def test_bad_inputs_raise_clear_errors():
         runner.run(np.eye(4), -0.01)
     with pytest.raises(ValueError, match="target_id"):
         GraspTrialRunner(obj, target_id=9)
+    with pytest.raises(ValueError, match=r"T_base_tcp: need \(N,4,4\)"):
+        runner.run_many(np.zeros((2, 3, 3)), 0.05)
+    with pytest.raises(ValueError, match="widths: need a scalar or 2 values"):
+        runner.run_many(np.stack([np.eye(4)] * 2), [0.05, 0.05, 0.05])
+    with pytest.raises(ValueError, match="seeds"):
+        runner.run_many(np.stack([np.eye(4)] * 2), 0.05, seeds=[1, 2, 3])
     with pytest.raises(ValueError, match="family"):
         make_object("spoon", np.random.default_rng(0))
 
