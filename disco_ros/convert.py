@@ -87,14 +87,23 @@ def _unpack_rgb(packed: np.ndarray) -> np.ndarray:
 
 def cloud_to_msg(points: np.ndarray, colors: np.ndarray | None = None, frame_id: str = "panda_link0",
                  stamp_ns: int = 0):
-    """PointCloud2 (unordered, height 1) from (N, 3) points in metres and optional (N, 3) uint8 colours."""
-    points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    """PointCloud2 (unordered, height 1) from (N, 3) points in metres and optional (N, 3) uint8 colours.
+
+    (..., 3) arrays (e.g. an organised (H, W, 3) cloud) are flattened to (N, 3).
+    """
+    points = np.asarray(points, dtype=np.float32)
+    if points.size and (points.ndim == 0 or points.shape[-1] != 3):  # [] is an empty cloud
+        raise ConversionError(f"points: need (N, 3) coordinates, got shape {points.shape}")
+    points = points.reshape(-1, 3)
     PointField = _msg("sensor_msgs/msg/PointField")
     names = ["x", "y", "z"] + (["rgb"] if colors is not None else [])
     fields = [PointField(name=n, offset=4 * i, datatype=_FLOAT32, count=1) for i, n in enumerate(names)]
     columns = [points]
     if colors is not None:
-        colors = np.asarray(colors).reshape(-1, 3)
+        colors = np.asarray(colors)
+        if colors.size and (colors.ndim == 0 or colors.shape[-1] != 3):
+            raise ConversionError(f"colors: need (N, 3) RGB, got shape {colors.shape}")
+        colors = colors.reshape(-1, 3)
         if len(colors) != len(points):
             raise ConversionError(f"colors has {len(colors)} rows but points has {len(points)}")
         columns.append(_pack_rgb(colors)[:, None])
@@ -131,7 +140,9 @@ def msg_to_cloud(msg, with_colors: bool = False):
 
     def column(name: str) -> np.ndarray:
         f = fields[name]
-        dt = np.dtype(_POINTFIELD_DTYPES.get(int(f.datatype), "f4")).newbyteorder("<")
+        if int(f.datatype) not in _POINTFIELD_DTYPES:
+            raise ConversionError(f"PointCloud2.fields['{name}'].datatype {f.datatype} is not a PointField type")
+        dt = np.dtype(_POINTFIELD_DTYPES[int(f.datatype)]).newbyteorder("<")
         off = int(f.offset)
         if off + dt.itemsize > step:
             raise ConversionError(f"PointCloud2.fields['{name}'].offset {off} exceeds point_step {step}")
@@ -154,7 +165,7 @@ def image_to_msg(array: np.ndarray, encoding: str, frame_id: str = "", stamp_ns:
         raise ConversionError(f"Image.encoding '{encoding}' is not supported")
     dtype, ch = _IMAGE_ENCODINGS[encoding]
     a = np.ascontiguousarray(np.asarray(array).astype(np.dtype(dtype), copy=False))
-    if a.ndim == 2 and ch != 1 or a.ndim == 3 and a.shape[2] != ch:
+    if a.ndim not in (2, 3) or a.ndim == 2 and ch != 1 or a.ndim == 3 and a.shape[2] != ch:
         raise ConversionError(f"Image array shape {a.shape} does not match encoding '{encoding}'")
     h, w = a.shape[:2]
     return _msg("sensor_msgs/msg/Image")(
@@ -212,13 +223,19 @@ def matrix_to_pose(T: np.ndarray):
     )
 
 
-def pose_to_matrix(pose) -> np.ndarray:
-    """(4, 4) transform of a geometry_msgs/Pose."""
-    p, o = pose.position, pose.orientation
+def _rotation(o, field: str) -> np.ndarray:
+    """(3, 3) rotation of a geometry_msgs/Quaternion; a zero or non-finite one is an error naming
+    `field` (normalising it would silently give NaNs)."""
     q = np.array([o.x, o.y, o.z, o.w], dtype=float)
     if not np.all(np.isfinite(q)) or np.linalg.norm(q) < 1e-9:
-        raise ConversionError("Pose.orientation is not a valid quaternion")
-    return make_transform(quat_to_matrix(q), [p.x, p.y, p.z])
+        raise ConversionError(f"{field} is not a valid quaternion")
+    return quat_to_matrix(q)
+
+
+def pose_to_matrix(pose) -> np.ndarray:
+    """(4, 4) transform of a geometry_msgs/Pose."""
+    p = pose.position
+    return make_transform(_rotation(pose.orientation, "Pose.orientation"), [p.x, p.y, p.z])
 
 
 def matrix_to_transform(T: np.ndarray):
@@ -232,8 +249,8 @@ def matrix_to_transform(T: np.ndarray):
 
 def transform_to_matrix(tf) -> np.ndarray:
     """(4, 4) transform of a geometry_msgs/Transform."""
-    t, o = tf.translation, tf.rotation
-    return make_transform(quat_to_matrix([o.x, o.y, o.z, o.w]), [t.x, t.y, t.z])
+    t = tf.translation
+    return make_transform(_rotation(tf.rotation, "Transform.rotation"), [t.x, t.y, t.z])
 
 
 def point_to_array(p) -> np.ndarray:
