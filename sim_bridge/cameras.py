@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from disco_core.perception.camera import backproject as perception_backproject
+
 WIDTH, HEIGHT = 640, 480
 FX = FY = 615.0
 BASELINE = 0.050       # m, D435 stereo baseline
@@ -125,10 +127,8 @@ def depth_to_mm(depth_m: np.ndarray) -> np.ndarray:
 
 
 def backproject(depth_mm: np.ndarray, K: np.ndarray, T_base_optical: np.ndarray) -> np.ndarray:
-    """Valid depth pixels -> (N,3) points in the base frame."""
-    v, u = np.nonzero(depth_mm)
-    z = depth_mm[v, u].astype(np.float64) / 1000.0
-    x = (u - K[0, 2]) / K[0, 0] * z
-    y = (v - K[1, 2]) / K[1, 1] * z
-    p = np.stack([x, y, z], 1)
-    return p @ T_base_optical[:3, :3].T + T_base_optical[:3, 3]
+    """(N,3) base-frame points of every pixel with depth (!= 0) of an (H,W) uint16 mm image.
+
+    The perception pipeline's back-projection with no range cut: the simulator already zeroed
+    what the camera cannot see."""
+    return perception_backproject(depth_mm, K, T_base_optical, min_depth=0.0, max_depth=np.inf)[0]
