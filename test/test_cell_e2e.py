@@ -115,13 +115,16 @@ def test_no_banana_is_a_clear_error_and_no_motion(cell):
 
 @pytest.mark.skipif(not HAS_MODEL, reason="models/grasp_diffusion checkpoint not committed yet")
 def test_unreachable_object_is_an_error_and_no_motion(cell):
-    # a bottle at the far corner of the table, ~0.95 m from the base axis
-    scene(cell, "bottle", 3, region=[0.84, 0.845, 0.42, 0.43])
+    # a fork lying at the far corner of the table, ~0.85 m from the base axis: beyond the reach of
+    # the (top-down) grasps a flat object allows
+    obj = scene(cell, "fork", 3, region=[0.78, 0.82, 0.25, 0.32])
+    print("fork at", obj.pose.position)
     q0 = wait_for(lambda: cell.client.arm_q(), 20)
-    res = cell.client.language_grasp("pick up the bottle", execute=True, seed=0)
+    res = cell.client.language_grasp("pick up the fork", execute=True, seed=0)
+    print(res.error_code, res.message)
     assert not res.success, res.message
-    assert res.error_code in (E(cell).UNREACHABLE, E(cell).IN_COLLISION, E(cell).NO_VALID_GRASP,
-                              E(cell).NO_SUCH_OBJECT), res.message
+    assert res.error_code in (E(cell).UNREACHABLE, E(cell).IN_COLLISION, E(cell).NO_VALID_GRASP), res.message
+    assert res.keyframes, "the fork must be found: the failure has to come from reachability"
     time.sleep(1.0)
     assert still(cell, q0)
 
