@@ -33,6 +33,7 @@ CONVENTIONS = {
               "fork": ["handle", "head"]},
 }
 GENERIC_PARTS = ["body", "top", "bottom"]
+NEAR_COLORS = {"white": ("gray",), "black": ("gray",), "gray": ("white", "black")}
 SIDE_END = "<side end>"  # lying tools: the end on the named side, decided from the geometry
 WHY = {
     "hand_over": "to hand it over, hold the end the receiver does not want so the grip part is offered",
@@ -91,6 +92,9 @@ class OfflineReasoner:
             cands = fam
         if P.color:
             col = [o for o in cands if o.color == P.color]
+            if not col and P.color in NEAR_COLORS:
+                # shading moves white and black objects toward gray; accept gray as the nearest reading
+                col = [o for o in cands if o.color in NEAR_COLORS[P.color]]
             if not col:
                 what = P.family or "object"
                 raise ReasonError(NO_SUCH_OBJECT, f"no {P.color} {what} in the scene (seen: {seen})")
