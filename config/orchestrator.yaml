@@ -20,5 +20,5 @@ orchestrator:
     selection_w_dkey: 0.5       # rank = score - w_dkey * D_key / 5 cm - w_approach * (1 + a_z) / 2
     selection_w_approach: 0.2
     keyframe_tolerance: 0.02    # m; best feasible grasp farther from the keyframe -> sample again with
-    gamma_escalation: [1.0]     #   the next gamma of this list (request gamma <= 0 only; [] = never)
+    gamma_escalation: [1.0, 1.0]  # the next gamma of this list, new seed each round (request gamma <= 0 only; [] = never)
     base_frame: panda_link0

@@ -1,24 +1,103 @@
-"""`disco demo` (what `make demo` runs).
+"""`disco demo` (what `make demo` runs): the simulated cell end to end.
 
-Placeholder until the cell demo of issue 5 replaces this module: it runs `disco bench transport`,
-i.e. two processes over a private Zenoh router exchanging 1 MB point clouds and service calls,
-and prints the latency figures.
+Starts the sim cell as separate processes over Zenoh (a private `disco router` and `disco up` of
+config/cells/sim.yaml: sim_bridge, capture, keyframe_reasoner (offline), grasp_sampler (committed
+checkpoint), executor, orchestrator), then asks the language-goal service for
+
+  1. "grasp the mug by the handle"      (a task of the paper)
+  2. "hand over the hammer"             (unseen wording: hold the head so the handle is offered)
+
+on a table with a mug and a hammer, prints what happened (target, keyframes, reasoning, chosen
+grasp, stage times, whether the object was lifted, from the simulator's ground truth), and writes
+a PNG of each executed grasp (front and left views, keyframes, candidates, chosen grasp) to --out.
 """
 from __future__ import annotations
 
-HELP = "run the demo (for now: disco bench transport)"
+HELP = "run the simulated cell end to end on two language goals and write a PNG of each grasp"
+
+GOALS = ("grasp the mug by the handle", "hand over the hammer")
 
 
 def add_arguments(p) -> None:
-    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+    p.add_argument("--out", default="out/demo", help="directory for PNGs and the cell log")
+    p.add_argument("--seed", type=int, default=1, help="scene seed")
+    p.add_argument("--instruction", action="append", default=[], help="replace the two default goals")
+    p.add_argument("--plan-only", action="store_true", help="do not move the robot")
+    p.add_argument("--startup-timeout", type=float, default=300.0)
+
+
+def _slug(text: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in text.lower()).strip("_")[:40]
+
+
+def _capture(client, tries: int = 20):
+    """A capture snapshot with images (None if the cameras never gave a fresh one)."""
+    import time
+
+    for _ in range(tries):
+        cap = client.rt.call_service(client.capture, client.Capture.Request(include_images=True, max_age=10.0),
+                                     timeout_sec=60)
+        if cap.error_code == 0:
+            return cap
+        time.sleep(0.5)
+    return None
 
 
 def main(args) -> int:
-    import argparse
+    import time
+    from pathlib import Path
 
-    from disco_ros.cli import bench_transport
+    import numpy as np
 
-    print("disco demo: the cell demo is not there yet; running `disco bench transport`", flush=True)
-    bench_args = argparse.Namespace(json=args.json, count=200, calls=500, warmup=20, points=65536,
-                                    use_running_router=False)
-    return bench_transport.main(bench_args)
+    from disco_ros.cli._cell import CellClient, RunningCell, describe, draw_views, error_name
+
+    out = Path(args.out)
+    goals = args.instruction or list(GOALS)
+    t_start = time.time()
+    print(f"disco demo: starting the sim cell (log: {out / 'cell.log'}) ...", flush=True)
+    failures = 0
+    with RunningCell(out) as cell:
+        client = CellClient("disco_demo")
+        client.on_stale = lambda: cell.restart("capture")
+        try:
+            if not client.wait_ready(args.startup_timeout):
+                print("error: the cell did not come up; last log lines:\n" + cell.log()[-2000:])
+                return 1
+            from disco_ros import convert
+
+            for i, instruction in enumerate(goals):
+                print(f"\n=== goal {i + 1}: \"{instruction}\"", flush=True)
+                client.reset_scene(seed=args.seed, families=["mug", "hammer"], num_objects=2)
+                gt0 = {o.id: o for o in client.ground_truth().objects}
+                before = _capture(client)          # the scene the grasp is planned on, for the picture
+                t0 = time.time()
+                res = client.language_grasp(instruction, execute=not args.plan_only, seed=0)
+                dt = time.time() - t0
+                print(describe(res))
+                print(f"  wall time {dt:.1f} s")
+                if not res.success:
+                    failures += 1
+                    continue
+                gt1 = {o.id: o for o in client.ground_truth().objects}
+                for oid, o in gt1.items():
+                    dz = o.pose.position.z - gt0[oid].pose.position.z
+                    if abs(dz) > 0.01:
+                        print(f"  simulator: the {o.color} {o.family} moved {dz * 100:+.1f} cm in z")
+                cap = before if before is not None else _capture(client)
+                if cap is None:
+                    print("  (no picture: no camera snapshot)")
+                    continue
+                kf = [(np.array([k.position.x, k.position.y, k.position.z]), k.part) for k in res.keyframes]
+                grasps = [(convert.pose_to_matrix(g.pose.pose), g.width) for g in res.candidates.grasps]
+                chosen = (convert.pose_to_matrix(res.chosen.pose.pose), res.chosen.width)
+                png = out / f"grasp_{i + 1}_{_slug(instruction)}.png"
+                draw_views(png, cap.snapshot, kf, grasps, chosen, f'"{instruction}": {res.message[:90]}')
+                after = _capture(client)
+                if after is not None:
+                    draw_views(out / f"grasp_{i + 1}_{_slug(instruction)}_after.png", after.snapshot, [], [], None,
+                               f'after "{instruction}"')
+                print(f"  picture: {png} (and _after.png)")
+        finally:
+            client.close()
+    print(f"\ndisco demo: {len(goals) - failures}/{len(goals)} goals succeeded in {time.time() - t_start:.0f} s")
+    return 0

@@ -121,7 +121,7 @@ class OrchestratorNode(rt.Node):
         P("selection_w_dkey", 0.5)
         P("selection_w_approach", 0.2)
         P("keyframe_tolerance", 0.02)
-        P("gamma_escalation", [1.0])
+        P("gamma_escalation", [1.0, 1.0])
         P("base_frame", "panda_link0")
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self.p = {k: g(k) for k in ("capture_timeout", "reason_timeout", "sample_timeout", "execute_timeout",
