@@ -392,13 +392,7 @@ class SimBridge(rt.Node):
 
 
 def main(args=None):
-    rt.init(args=args)
-    node = SimBridge()
-    try:
-        rt.spin(node)
-    finally:
-        node.destroy_node()
-        rt.shutdown()
+    rt.spin_node(SimBridge, args)
 
 
 if __name__ == "__main__":

@@ -90,6 +90,50 @@ def test_node_that_dies_without_shutdown_exits():
     assert out.returncode == 1 and "start-up failed" in out.stderr
 
 
+_SPIN_NODE = """
+import sys
+from disco_ros import runtime as rt
+class N(rt.Node):
+    def __init__(self):
+        super().__init__("spun")
+        if "boom" in sys.argv:
+            raise RuntimeError("start-up failed")
+        self.ticks = 0
+        self.create_timer(0.05, self.tick)
+    def tick(self):  # a timer fires only once rt.spin runs: SIGINT then stops spin
+        self.ticks += 1
+        if self.ticks == 3:
+            print("READY", rt.ok(), flush=True)
+    def destroy_node(self):
+        print("DESTROYED", flush=True)
+        super().destroy_node()
+rt.spin_node(N, sys.argv)
+print("AFTER", rt.ok(), flush=True)
+"""
+
+
+def test_spin_node_is_a_whole_main():
+    """init, construct, spin until SIGINT, destroy_node, shutdown; shutdown also on a failing ctor."""
+    import signal
+    import subprocess
+
+    env = dict(os.environ, DISCO_ROUTER_WAIT_S="0", DISCO_WARN_NO_ROUTER="0", DISCO_RUNTIME="zenoh",
+               ZENOH_CONFIG_OVERRIDE='connect/endpoints=[];listen/endpoints=["tcp/127.0.0.1:0"]')
+    p = subprocess.Popen([sys.executable, "-c", _SPIN_NODE], env=env, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    try:
+        assert p.stdout.readline().strip() == "READY True"
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=30)
+    finally:
+        p.kill()
+    assert p.returncode == 0, err
+    assert out.split() == ["DESTROYED", "AFTER", "False"]
+    boom = subprocess.run([sys.executable, "-c", _SPIN_NODE, "boom"], env=env, capture_output=True,
+                          text=True, timeout=60)
+    assert boom.returncode == 1 and "start-up failed" in boom.stderr and "READY" not in boom.stdout
+
+
 def test_pointcloud_1mb_between_processes(rt_node, start_node):
     from disco_ros import runtime as rt
 

@@ -1,4 +1,4 @@
-"""Blocking helpers shared by both backends: ``call_service`` and ``run_action``.
+"""Helpers shared by both backends: ``call_service``, ``run_action`` and ``spin_node``.
 
 They only use the rclpy-compatible client API (wait_for_service / call_async / add_done_callback,
 wait_for_server / send_goal_async / get_result_async / cancel_goal_async), so they work on the
@@ -25,6 +25,28 @@ def _wait(future: Any, timeout: float | None) -> bool:
 
 def _name(client: Any) -> str:
     return getattr(client, "srv_name", None) or getattr(client, "resolved_name", None) or "?"
+
+
+def spin_node(node_type: Callable[[], Any], args: list[str] | None = None) -> None:
+    """The whole ``main()`` of a node process, written once instead of in every node::
+
+        rt.init(args=args); node = node_type()
+        try: rt.spin(node)          # until Ctrl-C / SIGTERM
+        finally: node.destroy_node(); rt.shutdown()
+
+    rt.shutdown() also runs when the node's constructor raises (the error propagates).
+    """
+    from . import init, shutdown, spin  # the active backend's
+
+    init(args=args)
+    try:
+        node = node_type()
+        try:
+            spin(node)
+        finally:
+            node.destroy_node()
+    finally:
+        shutdown()
 
 
 def call_service(client: Any, request: Any, timeout_sec: float | None = 5.0) -> Any:
