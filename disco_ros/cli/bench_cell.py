@@ -49,7 +49,10 @@ def main(args) -> int:
                 t0 = time.perf_counter()
                 res = client.language_grasp(args.instruction, execute=args.execute, seed=k)
                 wall = time.perf_counter() - t0
-                st = {s.stage: s.seconds for s in res.stage_times}
+                st = {}
+                for s in res.stage_times:      # sample/select repeat when the orchestrator resamples
+                    st[s.stage] = st.get(s.stage, 0.0) + s.seconds
+                st["rounds"] = float(sum(1 for s in res.stage_times if s.stage == "sample"))
                 if not res.success:
                     errors.append(f"run {k}: [{error_name(res.error_code)}] {res.message}")
                 st["to_first_motion"] = sum(st.get(s, 0.0) for s in ("capture", "reason", "sample", "select"))
@@ -57,7 +60,8 @@ def main(args) -> int:
                 rows.append(st)
         finally:
             client.close()
-    keys = ["capture", "reason", "sample", "select", "to_first_motion"] + (["execute"] if args.execute else []) + ["wall"]
+    keys = (["capture", "reason", "sample", "select", "to_first_motion"] + (["execute"] if args.execute else [])
+            + ["wall", "rounds"])
     fig = {}
     for kk in keys:
         v = [r[kk] for r in rows if kk in r]
