@@ -19,7 +19,7 @@ from typing import Any, Callable
 
 from . import _types
 from ._common import Future, QoSProfile, Time, qos_profile_action_status_default
-from ._zenoh import Client, Publisher, Service, Subscription
+from ._zenoh import Client, Publisher, Service, Subscription, _matching
 
 
 class GoalResponse(enum.IntEnum):
@@ -43,6 +43,11 @@ class GoalStatus:
     STATUS_CANCELED = 5
     STATUS_ABORTED = 6
 
+
+# Every rcl action client subscribes to feedback before it sends a goal, but its subscription may
+# not have reached this process yet when execution starts: the first feedback waits this long
+# for Zenoh to route the feedback topic to a subscriber, instead of being dropped.
+_FEEDBACK_MATCH_WAIT_S = 1.0
 
 _TERMINAL = (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_CANCELED, GoalStatus.STATUS_ABORTED)
 _ERROR_NONE, _ERROR_REJECTED, _ERROR_UNKNOWN_GOAL_ID, _ERROR_GOAL_TERMINATED = 0, 1, 2, 3
@@ -71,6 +76,7 @@ class ServerGoalHandle:
         self._stamp_ns = stamp_ns
         self._status = GoalStatus.STATUS_ACCEPTED
         self._cancel_requested = False
+        self._feedback_sent = False
         self._lock = threading.Lock()
 
     @property
@@ -106,7 +112,13 @@ class ServerGoalHandle:
 
     def publish_feedback(self, feedback: Any) -> None:
         msg = self._server._type.Impl.FeedbackMessage(goal_id=_uuid_msg(self._id), feedback=feedback)
-        self._server._feedback_pub.publish(msg)
+        pub = self._server._feedback_pub
+        if not self._feedback_sent:
+            self._feedback_sent = True
+            deadline = time.monotonic() + _FEEDBACK_MATCH_WAIT_S
+            while _matching(pub._zpub) is False and time.monotonic() < deadline:
+                time.sleep(0.005)
+        pub.publish(msg)
 
     def succeed(self) -> None:
         self._set(GoalStatus.STATUS_SUCCEEDED)
