@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import enum
+import functools
 import logging
 import os
 import sys
@@ -163,6 +164,7 @@ def qos_from(arg: Any) -> QoSProfile:
 # time
 
 
+@functools.total_ordering  # ordered by nanoseconds, like rclpy's
 class Duration:
     def __init__(self, *, seconds: float = 0, nanoseconds: int = 0):
         self.nanoseconds = int(round(seconds * 1e9)) + int(nanoseconds)
@@ -175,9 +177,6 @@ class Duration:
 
     def __lt__(self, o: "Duration") -> bool:
         return self.nanoseconds < o.nanoseconds
-
-    def __le__(self, o: "Duration") -> bool:
-        return self.nanoseconds <= o.nanoseconds
 
     def __hash__(self) -> int:
         return hash(self.nanoseconds)
@@ -199,6 +198,7 @@ class ClockType(enum.IntEnum):
     STEADY_TIME = 3
 
 
+@functools.total_ordering
 class Time:
     def __init__(self, *, seconds: float = 0, nanoseconds: int = 0, clock_type=ClockType.SYSTEM_TIME):
         self.nanoseconds = int(round(seconds * 1e9)) + int(nanoseconds)
@@ -238,15 +238,6 @@ class Time:
 
     def __lt__(self, o: "Time") -> bool:
         return self.nanoseconds < o.nanoseconds
-
-    def __le__(self, o: "Time") -> bool:
-        return self.nanoseconds <= o.nanoseconds
-
-    def __gt__(self, o: "Time") -> bool:
-        return self.nanoseconds > o.nanoseconds
-
-    def __ge__(self, o: "Time") -> bool:
-        return self.nanoseconds >= o.nanoseconds
 
     def __hash__(self) -> int:
         return hash(self.nanoseconds)
