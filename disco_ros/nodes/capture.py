@@ -272,13 +272,7 @@ class CaptureNode(rt.Node):
 
 
 def main(args=None):
-    rt.init(args=args)
-    node = CaptureNode()
-    try:
-        rt.spin(node)
-    finally:
-        node.destroy_node()
-        rt.shutdown()
+    rt.spin_node(CaptureNode, args)
 
 
 if __name__ == "__main__":

@@ -145,13 +145,7 @@ class KeyframeReasonerNode(rt.Node):
 
 
 def main(args=None):
-    rt.init(args=args)
-    node = KeyframeReasonerNode()
-    try:
-        rt.spin(node)
-    finally:
-        node.destroy_node()
-        rt.shutdown()
+    rt.spin_node(KeyframeReasonerNode, args)
 
 
 if __name__ == "__main__":
