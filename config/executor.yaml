@@ -27,4 +27,6 @@ executor:
     motion_timeout_margin: 10.0
     gripper_timeout: 10.0
     joint_state_timeout: 2.0
+    goal_tolerance: 0.005          # rad per joint at each trajectory's end (0: controller default)
+    goal_time_tolerance: 2.0       # s to settle after the end (0: controller default)
     seed: 0

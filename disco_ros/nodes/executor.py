@@ -92,6 +92,8 @@ class ExecutorNode(rt.Node):
         P("motion_timeout_margin", 10.0)       # s beyond the trajectory duration
         P("gripper_timeout", 10.0)
         P("joint_state_timeout", 2.0)
+        P("goal_tolerance", 0.005)             # rad per joint at the end of each trajectory (0: controller default)
+        P("goal_time_tolerance", 2.0)          # s allowed after the end to settle (0: controller default)
         P("seed", 0)
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self.kin = PandaKinematics()
@@ -106,7 +108,7 @@ class ExecutorNode(rt.Node):
         self.limits = SafetyLimits.for_panda(self.kin, cfg.workspace_lo, cfg.workspace_hi)
         self.p = {n: g(n) for n in ("base_frame", "max_candidates", "gripper_max_effort", "gripper_position_per_width",
                                     "empty_width", "server_timeout", "motion_timeout_margin", "gripper_timeout",
-                                    "joint_state_timeout", "seed")}
+                                    "joint_state_timeout", "seed", "goal_tolerance", "goal_time_tolerance")}
         self._lock = threading.Lock()          # one execution at a time
         self._js_lock = threading.Lock()
         self._q = None
@@ -257,6 +259,14 @@ class ExecutorNode(rt.Node):
         assert_safe(traj.t, traj.q, traj.qd, traj.qdd, self.limits, self.kin.fk)   # last check before it leaves
         goal = FJT.Goal()
         goal.trajectory = trajectory_to_msg(traj, self.kin.joint_names)
+        tol = float(self.p["goal_tolerance"])
+        if tol > 0:   # a held object sags the arm a little under the controller's tight default
+            JT = rt.get_interface("control_msgs/msg/JointTolerance")
+            goal.goal_tolerance = [JT(name=j, position=tol, velocity=0.0, acceleration=0.0) for j in self.kin.joint_names]
+        gtt = float(self.p["goal_time_tolerance"])
+        if gtt > 0:
+            ns = int(gtt * 1e9)
+            goal.goal_time_tolerance = Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
         timeout = traj.duration + float(self.p["motion_timeout_margin"])
         status, result = rt.run_action(self.arm, goal, timeout_sec=timeout)
         if status != STATUS_SUCCEEDED or (result is not None and result.error_code != 0):
