@@ -12,12 +12,13 @@ import math
 
 import numpy as np
 
+from disco_core.geometry import quat_to_matrix
 
-def _quat_to_mat(q):
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+def _quat_to_mat(q_wxyz) -> np.ndarray:
+    """(3, 3) rotation of a prim's MuJoCo-ordered (w, x, y, z) quaternion."""
+    w, x, y, z = q_wxyz
+    return quat_to_matrix([x, y, z, w])
 
 
 def _area(kind, s):

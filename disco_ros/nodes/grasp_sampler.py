@@ -166,13 +166,7 @@ class GraspSamplerNode(rt.Node):
 
 
 def main(args=None):
-    rt.init(args=args)
-    node = GraspSamplerNode()
-    try:
-        rt.spin(node)
-    finally:
-        node.destroy_node()
-        rt.shutdown()
+    rt.spin_node(GraspSamplerNode, args)
 
 
 if __name__ == "__main__":
