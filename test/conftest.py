@@ -82,22 +82,36 @@ class RouterProcess:
 
 
 @_pytest.fixture(scope="session")
-def zenoh_router():
-    """Session-wide router on a free port; os.environ is set so this process and every child
-    process connects to it (ZENOH_CONFIG_OVERRIDE). Yields the RouterProcess."""
+def _session_router():
+    """One `disco router` process for the whole session (started by the first module needing it)."""
     router = RouterProcess()
-    old = {k: os.environ.get(k) for k in router.env}
-    os.environ.update(router.env)
-    os.environ.setdefault("DISCO_RUNTIME", "zenoh")
     try:
         yield router
     finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
         router.stop()
+
+
+@_pytest.fixture(scope="module", autouse=True)
+def _isolated_environ():
+    """Restore os.environ after each test module.
+
+    Several modules point the test process at a private router through ZENOH_CONFIG_OVERRIDE;
+    without this a later module would inherit an override naming a router that is gone."""
+    saved = dict(os.environ)
+    try:
+        yield
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)
+
+
+@_pytest.fixture(scope="module")
+def zenoh_router(_session_router):
+    """The session-wide router on a free port; for this module os.environ is set so this process
+    and every child process connects to it (ZENOH_CONFIG_OVERRIDE). Yields the RouterProcess."""
+    os.environ.update(_session_router.env)
+    os.environ.setdefault("DISCO_RUNTIME", "zenoh")
+    yield _session_router
 
 
 class NodeProcess:
