@@ -120,6 +120,10 @@ class SimBridge(rt.Node):
     def _build(self, seed: int, spec: SceneSpec) -> None:
         scene = make_scene(seed, spec)
         with self.lock:
+            # /clock never runs backwards across a reset (the new MjData starts near t = 0): nodes
+            # with use_sim_time would otherwise keep the old scene's later-stamped frames as newest.
+            old_ns = self.sim_ns() if getattr(self, "data", None) is not None else 0
+            self.clock_offset_ns = old_ns + 1_000_000 - int(round(scene.data.time * 1e9))
             self.scene = scene
             self.model, self.data = scene.model, scene.data
             self.snapshot = mujoco.MjData(scene.model)
@@ -128,7 +132,8 @@ class SimBridge(rt.Node):
             self.generation += 1
 
     def sim_ns(self) -> int:
-        return int(round(self.data.time * 1e9))
+        """Published simulation time (ns): MuJoCo's time plus the offset that keeps it monotonic."""
+        return self.clock_offset_ns + int(round(self.data.time * 1e9))
 
     # ------------------------------------------------------------------ physics thread
     def _physics_loop(self) -> None:
@@ -151,6 +156,7 @@ class SimBridge(rt.Node):
                 for _ in range(SUBSTEPS):
                     mujoco.mj_step(self.model, self.data)
                 t = self.data.time
+                clock_ns = self.sim_ns()
                 publish_js = t >= next_js
                 if publish_js:
                     next_js = t + self.js_period
@@ -167,7 +173,7 @@ class SimBridge(rt.Node):
             if publish_js:
                 self.pub_js.publish(js)
                 self.pub_tf.publish(tf)
-                self.pub_clock.publish(Clock(clock=convert.stamp_from_ns(int(t * 1e9))))
+                self.pub_clock.publish(Clock(clock=convert.stamp_from_ns(clock_ns)))
             if realtime:
                 ahead = (t - sim0) / max(rate, 1e-6) - (time.monotonic() - wall0)
                 if ahead > 0:

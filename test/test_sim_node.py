@@ -186,3 +186,24 @@ def test_a_canceled_trajectory_stops_the_arm_short_of_its_goal(cell):
     assert js.ev.wait(10)
     q2 = np.asarray(js.msg.position, float)[0]
     assert abs(q2 - target[0]) > 0.5 and abs(q2 - q1) < 1e-3   # stopped, far from the goal
+
+
+def test_clock_keeps_running_forward_across_a_scene_reset(cell):
+    """A reset builds a new MjData (t ~ 0); /clock and stamps must not jump back, or nodes on
+    use_sim_time would keep the previous scene's later-stamped frames as the newest."""
+    from disco_ros.convert import ns_from_stamp
+
+    rt, node, proc = cell
+    Clock = rt.get_interface("rosgraph_msgs/msg/Clock")
+    Reset = rt.get_interface("disco_msgs/srv/ResetScene")
+    clock = Latest()
+    node.create_subscription(Clock, "/clock", clock, 10)
+    assert clock.ev.wait(60)
+    time.sleep(0.5)
+    before = ns_from_stamp(clock.msg.clock)
+    r = rt.call_service(node.create_client(Reset, "/sim_bridge/reset_scene"), Reset.Request(seed=5, scene_spec=""),
+                        timeout_sec=60)
+    assert r.success, r.message
+    clock.ev.clear()
+    assert clock.ev.wait(30)
+    assert ns_from_stamp(clock.msg.clock) > before
