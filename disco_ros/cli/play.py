@@ -21,27 +21,40 @@ def main(args) -> int:
     import time
 
     from disco_ros import runtime as rt
-    from disco_ros.bags import BagError, read_messages
+    from disco_ros.bags import BagError, bag_topics, read_messages
 
     if args.rate <= 0:
         print("--rate must be > 0")
         return 2
     only = {t for t in args.topics.split(",") if t} or None
+    try:
+        topics = {t: ty for t, ty in bag_topics(args.bag).items() if only is None or t in only}
+    except BagError as e:
+        topics = {}  # play what comes before the damage; the loop below reports where it is
+        print(f"warning: {e}")
     rt.init(args=[])
     node = rt.Node("disco_play")
     pubs = {}
     n = 0
     code = 0
+
+    def publisher(topic: str, typename: str):
+        if topic not in pubs:
+            latched = topic == "/tf_static"
+            qos = rt.QoSProfile(depth=10, durability=rt.DurabilityPolicy.TRANSIENT_LOCAL) if latched else 50
+            pubs[topic] = node.create_publisher(rt.get_interface(typename), topic, qos)
+        return pubs[topic]
+
     try:
+        # advertise every topic first, so subscribers have discovered them when playback starts
+        for topic, typename in topics.items():
+            publisher(topic, typename)
         time.sleep(args.start_delay)
         while True:
             t_bag0 = t_wall0 = None
             try:
                 for m in read_messages(args.bag, only):
-                    if m.topic not in pubs:
-                        latched = m.topic == "/tf_static"
-                        qos = rt.QoSProfile(depth=10, durability=rt.DurabilityPolicy.TRANSIENT_LOCAL) if latched else 50
-                        pubs[m.topic] = node.create_publisher(rt.get_interface(m.typename), m.topic, qos)
+                    publisher(m.topic, m.typename)
                     if t_bag0 is None:
                         t_bag0, t_wall0 = m.log_time, time.monotonic()
                     due = t_wall0 + (m.log_time - t_bag0) * 1e-9 / args.rate
