@@ -335,13 +335,7 @@ class ExecutorNode(rt.Node):
 
 
 def main(args=None):
-    rt.init(args=args)
-    node = ExecutorNode()
-    try:
-        rt.spin(node)
-    finally:
-        node.destroy_node()
-        rt.shutdown()
+    rt.spin_node(ExecutorNode, args)
 
 
 if __name__ == "__main__":

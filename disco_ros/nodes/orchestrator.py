@@ -362,13 +362,7 @@ class OrchestratorNode(rt.Node):
 
 
 def main(args=None):
-    rt.init(args=args)
-    node = OrchestratorNode()
-    try:
-        rt.spin(node)
-    finally:
-        node.destroy_node()
-        rt.shutdown()
+    rt.spin_node(OrchestratorNode, args)
 
 
 if __name__ == "__main__":
