@@ -4,22 +4,15 @@ sim_bridge publishes the three RGB-D cameras and TF; capture fuses and segments 
 turns instructions into keyframes. Ground truth (sim_bridge ~/ground_truth) is read only here, to judge.
 """
 import os
-import socket
-import subprocess
-import sys
 import threading
 import time
 
 import numpy as np
 import pytest
 
+from conftest import start_node_process
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-ROUTER = (
-    "import sys, time, zenoh\n"
-    "from disco_ros.runtime._zenoh import make_config\n"
-    "c = make_config('router'); c.insert_json5('listen/endpoints', '[\"tcp/127.0.0.1:%d\"]' % int(sys.argv[1]))\n"
-    "s = zenoh.open(c); print('UP', flush=True)\n"
-    "while True: time.sleep(1)\n")
 SIM_PARAMS = """sim_bridge:
   ros__parameters:
     seed: 11
@@ -31,38 +24,24 @@ SIM_PARAMS = """sim_bridge:
 """
 
 
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture(scope="module")
-def cell(tmp_path_factory):
-    port = _free_port()
-    env = dict(os.environ, ZENOH_CONFIG_OVERRIDE=f'connect/endpoints=["tcp/127.0.0.1:{port}"]',
-               MUJOCO_GL="egl", OMP_NUM_THREADS="1", HF_HUB_OFFLINE="1")
+def cell(tmp_path_factory, zenoh_router):
+    env = {"MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1"}
     params = tmp_path_factory.mktemp("cell") / "sim.yaml"
     params.write_text(SIM_PARAMS)
-    procs = []
-
-    def start(args):
-        p = subprocess.Popen([sys.executable, *args], env=env, cwd=ROOT, stdout=subprocess.PIPE,
-                             stderr=subprocess.STDOUT, text=True)
-        procs.append(p)
-        return p
-
-    router = start(["-c", ROUTER, str(port)])
-    assert router.stdout.readline().strip() == "UP"
-    start(["-m", "sim_bridge.node", "--ros-args", "--params-file", str(params)])
-    start(["-m", "disco_ros.nodes.capture", "--ros-args", "--params-file", os.path.join(ROOT, "config/capture.yaml")])
-    start(["-m", "disco_ros.nodes.capture", "--ros-args", "-r", "__node:=capture_nocam", "-p", "cameras:=[side]"])
-    start(["-m", "disco_ros.nodes.keyframe_reasoner", "--ros-args", "--params-file",
-           os.path.join(ROOT, "config/keyframe_reasoner.yaml")])
-    old = os.environ.get("ZENOH_CONFIG_OVERRIDE")
-    os.environ["ZENOH_CONFIG_OVERRIDE"] = env["ZENOH_CONFIG_OVERRIDE"]
+    procs = [
+        start_node_process("sim_bridge.node", "--params-file", str(params), env=env),
+        start_node_process("disco_ros.nodes.capture", "--params-file", os.path.join(ROOT, "config/capture.yaml"),
+                           env=env),
+        start_node_process("disco_ros.nodes.capture", "-r", "__node:=capture_nocam", "-p", "cameras:=[side]",
+                           env=env, name="capture_nocam"),
+        start_node_process("disco_ros.nodes.keyframe_reasoner", "--params-file",
+                           os.path.join(ROOT, "config/keyframe_reasoner.yaml"), env=env),
+    ]
     from disco_ros import runtime as rt
 
+    if rt.ok():  # a context another module left open: start clean on the session router
+        rt.shutdown()
     rt.init(args=[])
     client = rt.Node("reasoner_node_test")
     threading.Thread(target=rt.spin, args=(client,), daemon=True).start()
@@ -72,15 +51,7 @@ def cell(tmp_path_factory):
         client.destroy_node()
         rt.shutdown()
         for p in reversed(procs):
-            p.terminate()
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-        if old is None:
-            os.environ.pop("ZENOH_CONFIG_OVERRIDE", None)
-        else:
-            os.environ["ZENOH_CONFIG_OVERRIDE"] = old
+            p.stop()
 
 
 def _call(rt, node, srv, name, req, timeout=60.0):

@@ -1,30 +1,17 @@
 """grasp_sampler node as a separate process over a real Zenoh router: results and error codes."""
 import os
-import socket
-import subprocess
-import sys
 import threading
 
 import numpy as np
 import pytest
 
+from conftest import start_node_process
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-ROUTER = (
-    "import sys, time, zenoh\n"
-    "from disco_ros.runtime._zenoh import make_config\n"
-    "c = make_config('router'); c.insert_json5('listen/endpoints', '[\"tcp/127.0.0.1:%d\"]' % int(sys.argv[1]))\n"
-    "s = zenoh.open(c); print('UP', flush=True)\n"
-    "while True: time.sleep(1)\n")
-
-
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
-def cell(tmp_path_factory):
+def cell(tmp_path_factory, zenoh_router):
     import torch
 
     from disco_core.diffusion.model import GraspDiffusionModel
@@ -35,18 +22,14 @@ def cell(tmp_path_factory):
     model_dir = str(tmp_path_factory.mktemp("model"))
     GraspSampler(GraspDiffusionModel(feat=32, width=64, depth=2), Schedule.make(20),
                  dict(schedule=dict(n_steps=20, kind="cosine"), n_points=64)).save(model_dir)
-    port = _free_port()
-    env = dict(os.environ, ZENOH_CONFIG_OVERRIDE=f'connect/endpoints=["tcp/127.0.0.1:{port}"]', OMP_NUM_THREADS="1")
-    router = subprocess.Popen([sys.executable, "-c", ROUTER, str(port)], env=env, stdout=subprocess.PIPE, text=True)
-    assert router.stdout.readline().strip() == "UP"
-    node = subprocess.Popen([sys.executable, "-m", "disco_ros.nodes.grasp_sampler", "--ros-args",
-                             "--params-file", os.path.join(ROOT, "config", "grasp_sampler.yaml"),
-                             "-p", f"model_path:={model_dir}", "-p", "torch_threads:=1"],
-                            env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    old = os.environ.get("ZENOH_CONFIG_OVERRIDE")
-    os.environ["ZENOH_CONFIG_OVERRIDE"] = env["ZENOH_CONFIG_OVERRIDE"]
+    node = start_node_process("disco_ros.nodes.grasp_sampler", "--params-file",
+                              os.path.join(ROOT, "config", "grasp_sampler.yaml"),
+                              "-p", f"model_path:={model_dir}", "-p", "torch_threads:=1",
+                              env={"OMP_NUM_THREADS": "1"}, name="grasp_sampler")
     from disco_ros import runtime as rt
 
+    if rt.ok():  # a context another module left open: start clean on the session router
+        rt.shutdown()
     rt.init(args=[])
     client = rt.Node("grasp_sampler_test")
     threading.Thread(target=rt.spin, args=(client,), daemon=True).start()
@@ -55,16 +38,7 @@ def cell(tmp_path_factory):
     finally:
         client.destroy_node()
         rt.shutdown()
-        for p in (node, router):
-            p.terminate()
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-        if old is None:
-            os.environ.pop("ZENOH_CONFIG_OVERRIDE", None)
-        else:
-            os.environ["ZENOH_CONFIG_OVERRIDE"] = old
+        node.stop()
 
 
 def _cloud(n=300):
@@ -126,6 +100,6 @@ def test_sample_grasps_over_the_wire(cell):
         kfs = kw.pop("keyframes", ())
         res = _call(rt, client, cloud, kfs, num_samples=kw.pop("num_samples", 4), **kw)
         assert res.error_code == code and field in res.message, (field, res.error_code, res.message)
-    assert proc.poll() is None                                          # still serving
+    assert proc.alive()                                          # still serving
     res = _call(rt, client, _cloud(), [], mode="none", num_samples=4, seed=1)
     assert res.error_code == EC.SUCCESS and res.fallback_steps == 0
