@@ -204,9 +204,12 @@ class OfflineReasoner:
             point = parts.side_point(geo, d, z) if part != "bottom" else \
                 np.array([*(geo.center_xy + 0.7 * geo.radius * d), z])
             side_txt = f", on its {side} side as seen in the front view"
+        top_scores = sorted(target.label_scores.items(), key=lambda kv: -kv[1])[:2]
+        recognised = (f"recognised from its cloud: {', '.join(f'{k} {v:.2f}' for k, v in top_scores)}"
+                      if top_scores else f"labelled '{target.label}' with the snapshot")
         steps = [
             f"Parse: {P.summary()}.",
-            f"Target: {target.describe()} (recognised from its cloud: {', '.join(f'{k} {v:.2f}' for k, v in sorted(target.label_scores.items(), key=lambda kv: -kv[1])[:2])}).",
+            f"Target: {target.describe()} ({recognised}).",
             f"Part: the {part}{side_txt}; {why}.",
             f"Locate: {est.evidence}; {'; '.join(geo.notes)}.",
         ]
