@@ -49,6 +49,41 @@ def names_and_types(node: Any, what: str, include_hidden: bool = False) -> list[
             if n not in own and (include_hidden or not is_hidden(n))]
 
 
+def print_names_and_types(what: str, args: Any, include_hidden: bool, count_only: bool) -> int:
+    """Body of `disco topic list` / `disco service list`: names (with -t their types) or a count."""
+    with cli_node(f"{what}_list", args.spin_time) as node:
+        items = names_and_types(node, what, include_hidden)
+    if count_only:
+        print(len(items))
+        return 0
+    for name, types in items:
+        print(f"{name} [{', '.join(types)}]" if args.show_types else name)
+    return 0
+
+
+def message_from_yaml(command: str, what: str, type_name: str, values: str,
+                      make: Any = lambda interface: interface()) -> tuple[Any, Any] | None:
+    """(interface, message) with fields filled from a YAML mapping, as `ros2 topic pub` and
+    `ros2 service call` take them; None after printing to stderr why it could not be built."""
+    import sys
+
+    import yaml
+
+    from disco_ros import runtime as rt
+
+    try:
+        interface = rt.get_interface(type_name)
+        data = yaml.safe_load(values)
+        return interface, fill(make(interface), data if data is not None else {})
+    except yaml.YAMLError as e:
+        print(f"{command}: the values are not valid YAML: {e}", file=sys.stderr)
+    except FieldError as e:
+        print(f"{command}: bad {what} field: {e}", file=sys.stderr)
+    except Exception as e:  # noqa: BLE001 - unknown type (InterfaceError) etc.
+        print(f"{command}: {e}", file=sys.stderr)
+    return None
+
+
 def _own_names(node: Any, what: str) -> set[str]:
     """Names only this CLI node uses (our echo subscription, our client) - not shown."""
     get = getattr(node, "get_graph_entities", None)

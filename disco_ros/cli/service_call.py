@@ -19,25 +19,15 @@ def main(args) -> int:
     import sys
     import time
 
-    import yaml
-
     from disco_ros import runtime as rt
-    from disco_ros.cli._introspect import FieldError, cli_node, fill, resolve, to_yaml
+    from disco_ros.cli._introspect import cli_node, message_from_yaml, resolve, to_yaml
 
     name = resolve(args.service_name)
-    try:
-        srv = rt.get_interface(args.service_type)
-        data = yaml.safe_load(args.values)
-        request = fill(srv.Request(), data if data is not None else {})
-    except yaml.YAMLError as e:
-        print(f"disco service call: the values are not valid YAML: {e}", file=sys.stderr)
+    built = message_from_yaml("disco service call", "request", args.service_type, args.values,
+                              make=lambda interface: interface.Request())
+    if built is None:
         return 2
-    except FieldError as e:
-        print(f"disco service call: bad request field: {e}", file=sys.stderr)
-        return 2
-    except Exception as e:  # noqa: BLE001 - unknown type (InterfaceError) etc.
-        print(f"disco service call: {e}", file=sys.stderr)
-        return 2
+    srv, request = built
     with cli_node("service_call", 0.0) as node:
         client = node.create_client(srv, name)
         print(f"requester: making request: {to_yaml(request, truncate=64).strip()}")

@@ -13,13 +13,6 @@ def add_arguments(p) -> None:
 
 
 def main(args) -> int:
-    from disco_ros.cli._introspect import cli_node, names_and_types
+    from disco_ros.cli._introspect import print_names_and_types
 
-    with cli_node("service_list", args.spin_time) as node:
-        items = names_and_types(node, "service", args.include_hidden_services)
-    if args.count_services:
-        print(len(items))
-        return 0
-    for name, types in items:
-        print(f"{name} [{', '.join(types)}]" if args.show_types else name)
-    return 0
+    return print_names_and_types("service", args, args.include_hidden_services, args.count_services)

@@ -13,13 +13,6 @@ def add_arguments(p) -> None:
 
 
 def main(args) -> int:
-    from disco_ros.cli._introspect import cli_node, names_and_types
+    from disco_ros.cli._introspect import print_names_and_types
 
-    with cli_node("topic_list", args.spin_time) as node:
-        items = names_and_types(node, "topic", args.include_hidden_topics)
-    if args.count_topics:
-        print(len(items))
-        return 0
-    for name, types in items:
-        print(f"{name} [{', '.join(types)}]" if args.show_types else name)
-    return 0
+    return print_names_and_types("topic", args, args.include_hidden_topics, args.count_topics)

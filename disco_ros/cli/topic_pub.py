@@ -23,26 +23,15 @@ def main(args) -> int:
     import sys
     import time
 
-    import yaml
-
     from disco_ros import runtime as rt
-    from disco_ros.cli._introspect import FieldError, cli_node, fill, resolve, to_yaml
+    from disco_ros.cli._introspect import cli_node, message_from_yaml, resolve, to_yaml
 
     topic = resolve(args.topic)
     count = 1 if args.once else max(args.times, 0)
-    try:
-        msg_type = rt.get_interface(args.type)
-        data = yaml.safe_load(args.values)
-        msg = fill(msg_type(), data if data is not None else {})
-    except yaml.YAMLError as e:
-        print(f"disco topic pub: the values are not valid YAML: {e}", file=sys.stderr)
+    built = message_from_yaml("disco topic pub", "message", args.type, args.values)
+    if built is None:
         return 2
-    except FieldError as e:
-        print(f"disco topic pub: bad message field: {e}", file=sys.stderr)
-        return 2
-    except Exception as e:  # noqa: BLE001 - unknown type
-        print(f"disco topic pub: {e}", file=sys.stderr)
-        return 2
+    msg_type, msg = built
     wait_for = args.wait_matching_subscriptions
     if wait_for is None:
         wait_for = 1 if count else 0
