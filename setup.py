@@ -2,7 +2,7 @@
 import os
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import find_namespace_packages, setup
 
 PACKAGE = "disco_ros"
 
@@ -32,7 +32,10 @@ def share_tree(root: str) -> list[tuple[str, list[str]]]:
 setup(
     name=PACKAGE,
     version="0.1.0",
-    packages=find_packages(include=["disco_core*", "disco_ros*", "sim_bridge*"]),
+    # namespace discovery: data-only folders (interface files, launch files) are package folders
+    # too, so setuptools ships their package_data without "absent from packages" warnings
+    packages=find_namespace_packages(include=["disco_core*", "disco_ros*", "sim_bridge*"],
+                                     exclude=["*.__pycache__"]),
     include_package_data=True,
     package_data={
         "disco_ros": ["interfaces/**/*.msg", "interfaces/**/*.srv", "interfaces/**/*.action"],
