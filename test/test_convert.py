@@ -9,11 +9,7 @@ from disco_ros import runtime as rt
 
 def _cdr_round_trip(msg, type_name):
     """Serialise and parse back, so the test sees what a subscriber in another process sees."""
-    if rt.BACKEND != "zenoh":
-        pytest.skip("CDR round trip is checked on the zenoh backend")
-    from disco_ros.runtime._types import deserialize, serialize
-
-    return deserialize(bytes(serialize(msg, type_name)), type_name)
+    return rt.deserialize_message(rt.serialize_message(msg), rt.get_interface(type_name))
 
 
 def test_cloud_round_trip_keeps_points_and_colours():
