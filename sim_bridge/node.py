@@ -76,6 +76,7 @@ class SimBridge(rt.Node):
         self.js_period = 1.0 / max(1e-3, float(g("joint_state_rate")))
         self.goal_tol, self.goal_time_tol = float(g("goal_tolerance")), float(g("goal_time_tolerance"))
         self.lock = threading.RLock()
+        self.data, self.clock_offset_ns = None, 0  # set by _build
         self.generation = 0
         self.pace_gen = 0          # bumped by ~/set_rate: the real-time pacing restarts from now
         self._build(int(g("seed")), SceneSpec.from_json(str(g("scene_spec"))))
@@ -122,7 +123,7 @@ class SimBridge(rt.Node):
         with self.lock:
             # /clock never runs backwards across a reset (the new MjData starts near t = 0): nodes
             # with use_sim_time would otherwise keep the old scene's later-stamped frames as newest.
-            old_ns = self.sim_ns() if getattr(self, "data", None) is not None else 0
+            old_ns = self.sim_ns() if self.data is not None else 0
             self.clock_offset_ns = old_ns + 1_000_000 - int(round(scene.data.time * 1e9))
             self.scene = scene
             self.model, self.data = scene.model, scene.data
