@@ -15,6 +15,7 @@ Families and parts (sizes, masses, frictions and colours drawn per seed, see `RA
 """
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 
@@ -120,6 +121,23 @@ class ObjectInstance:
 
     def geom_name(self, k: int) -> str:
         return f"{self.name}:{self.prims[k].part}:{k}"
+
+    def to_json(self) -> str:
+        """The whole instance (geometry, physics, pose) as JSON, so a data set can rebuild the exact
+        object its grasps were labelled on even after the scene generator changes."""
+        d = {k: getattr(self, k) for k in ("id", "family", "color", "mass", "friction", "params", "radius")}
+        d["pose"] = np.asarray(self.pose, float).tolist()
+        d["prims"] = [dict(part=p.part, kind=p.kind, size=list(p.size), pos=list(p.pos), quat=list(p.quat),
+                           shade=p.shade) for p in self.prims]
+        return json.dumps(d)
+
+    @classmethod
+    def from_json(cls, text: str) -> "ObjectInstance":
+        d = json.loads(text)
+        prims = [Prim(p["part"], p["kind"], tuple(p["size"]), tuple(p["pos"]), tuple(p["quat"]), p["shade"])
+                 for p in d.pop("prims")]
+        pose = np.asarray(d.pop("pose"), float)
+        return cls(prims=prims, pose=pose, **d)
 
     def surface_points(self, n_per_part: int = 256, seed: int = 0) -> dict:
         """Surface samples per part in the OBJECT frame: dict part -> (n_per_part, 3)."""

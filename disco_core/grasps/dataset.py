@@ -6,7 +6,8 @@
                                          T_base_obj (4, 4), grasps (M, 4, 4) f32 T_base_tcp,
                                          widths (M,), success (M,) bool, part (M,) str (part held,
                                          "" on failure), family, seed, part_names (K,),
-                                         part_centroids (K, 3)
+                                         part_centroids (K, 3), object_json (the ObjectInstance:
+                                         geometry, physics, pose; see sim_bridge.objects)
 Shards are written atomically (tmp + rename) so an interrupted run resumes where it stopped.
 """
 from __future__ import annotations

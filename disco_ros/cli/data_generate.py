@@ -49,6 +49,29 @@ def part_label(touched: dict) -> str:
     return (left or right or [""])[0]
 
 
+def shard_object(z: dict):
+    """The ObjectInstance a shard's grasps were labelled on, at the pose they were labelled at.
+
+    Shards carry the object itself (`object_json`); older ones are rebuilt from their scene seed
+    with the stored T_base_obj, because scene placement may have changed since they were written."""
+    import copy
+
+    import numpy as np
+
+    from sim_bridge import SceneSpec, make_scene
+    from sim_bridge.objects import ObjectInstance
+
+    if "object_json" in z:
+        return ObjectInstance.from_json(str(z["object_json"]))
+    scene = make_scene(seed=int(z["seed"]), spec=SceneSpec(families=[str(z["family"])], num_objects=1))
+    try:
+        obj = copy.deepcopy(scene.objects[0])
+    finally:
+        scene.close()
+    obj.pose = np.asarray(z["T_base_obj"], float)
+    return obj
+
+
 def generate_instance(idx: int, args, families) -> dict:
     import copy
 
@@ -86,7 +109,7 @@ def generate_instance(idx: int, args, families) -> dict:
             if n_ok >= args.success_per_instance:
                 break
     names = list(gt.part_names)
-    return dict(cloud=cloud.astype(np.float32), T_base_obj=obj.pose, grasps=np.array(Ts, np.float32).reshape(-1, 4, 4),
+    return dict(cloud=cloud.astype(np.float32), T_base_obj=obj.pose, object_json=np.array(obj.to_json()), grasps=np.array(Ts, np.float32).reshape(-1, 4, 4),
                 widths=np.array(ws, np.float32), success=np.array(succ, bool), part=np.array(parts, dtype="U16"),
                 family=np.array(fam), seed=np.array(seed), part_names=np.array(names, dtype="U16"),
                 part_centroids=np.array([gt.part_centroids[n] for n in names], np.float64))

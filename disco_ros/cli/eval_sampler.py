@@ -100,7 +100,6 @@ def _sweep_plot(res, fig_dir, paths):
 
 
 def main(args) -> int:
-    import copy
     import json
     import os
     import time
@@ -112,8 +111,7 @@ def main(args) -> int:
 
     from disco_core.grasps import dataset as ds
     from disco_core.grasps import sampler as gs
-    from disco_ros.cli.data_generate import part_label
-    from sim_bridge import SceneSpec, make_scene
+    from disco_ros.cli.data_generate import part_label, shard_object
     from sim_bridge.trial import GraspTrialRunner
 
     torch.set_num_threads(args.threads)
@@ -133,11 +131,8 @@ def main(args) -> int:
     cases = []
     for r in held:
         z = ds.read_shard(os.path.join(args.data, r["file"]))
-        scene = make_scene(seed=int(z["seed"]), spec=SceneSpec(families=[str(z["family"])], num_objects=1))
-        obj = copy.deepcopy(scene.objects[0])
-        obj.pose = scene.object_pose(obj.id)
-        scene.close()
-        cases.append((r, z, GraspTrialRunner(obj)))
+        # the object exactly as its grasps were labelled (pose included): its cloud was taken there
+        cases.append((r, z, GraspTrialRunner(shard_object(z))))
 
     def trials(runner, out, part=None):
         idx = range(len(out.T)) if not args.top_k else range(min(args.top_k, len(out.T)))
