@@ -77,3 +77,25 @@ def test_recorded_successes_replay_on_the_rebuilt_object(small_set, legacy):
     obj.pose = moved
     shifted = GraspTrialRunner(obj)
     assert np.mean([shifted.run(z["grasps"][k].astype(float), float(z["widths"][k])).success for k in ok]) < 0.5
+
+
+def test_train_writes_checkpoint_config_metrics_and_plot(small_set, tmp_path):
+    """`disco train` on the small set: a loadable checkpoint whose config names its data, metrics
+    with a falling loss, and the loss plot."""
+    from disco_core.grasps.sampler import GraspSampler
+
+    out = tmp_path / "model"
+    cmd = [sys.executable, "-c", "import sys; from disco_ros.cli import main; sys.exit(main())", "train",
+           "--data", str(small_set), "--out", str(out), "--iters", "60", "--minutes", "2", "--width", "64",
+           "--depth", "1", "--feat", "32", "--batch-instances", "3", "--log-every", "20",
+           "--loss-plot", str(tmp_path / "loss.png")]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0, r.stdout + r.stderr
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["data"]["root"] == str(small_set) and cfg["train"]["iters_done"] == 60
+    metrics = json.loads((out / "train_metrics.json").read_text())
+    assert metrics["log"][-1]["loss"] < metrics["log"][0]["loss"]
+    assert (tmp_path / "loss.png").stat().st_size > 1000
+    z = ds.read_shard(ds.shard_path(str(small_set), 0))
+    res = GraspSampler.load(str(out)).sample(z["cloud"], [], mode="none", n=4, seed=0)
+    assert res.T.shape == (4, 4, 4) and np.all(np.isfinite(res.T))

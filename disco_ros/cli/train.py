@@ -20,8 +20,35 @@ def add_arguments(p):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--log-every", type=int, default=200)
+    p.add_argument("--loss-plot", default="docs/figures/train_loss.png", help="PNG of the loss curves ('' = none)")
     p.add_argument("--canonical", action="store_true",
                    help="train on one of the two half-turn-symmetric versions of each grasp")
+
+
+def plot_losses(log: list, path: str, title: str = "") -> str:
+    """Train (EMA) and held-out loss against iteration, from train_metrics.json's "log"."""
+    import os
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    its = [r["it"] for r in log]
+    fig, ax = plt.subplots(figsize=(6, 3.4))
+    ax.semilogy(its, [r["loss"] for r in log], label="train (EMA)")
+    if any(r.get("val_loss") is not None for r in log):
+        ax.semilogy(its, [r["val_loss"] for r in log], label="held-out instances")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("L_simple (epsilon MSE)")
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def main(args) -> int:
@@ -138,6 +165,9 @@ def main(args) -> int:
         json.dump(dict(seed=man.get("config", {}).get("seed"), generator=man.get("config", {}),
                        command="disco data generate " + " ".join(f"--{k.replace('_', '-')} {v}" for k, v in man.get("config", {}).items()
                                                                  if k in ("instances", "success_per_instance", "max_trials", "seed"))), f, indent=1)
+    if args.loss_plot:
+        print("wrote", plot_losses(log, args.loss_plot, f"{args.out}: {it + 1} iterations, "
+                                   f"{len(tr.clouds)} train instances, {len(tr.grasps)} grasps"))
     print(f"wrote {path} ({os.path.getsize(path) / 1e6:.1f} MB); train loss {log[-1]['loss']:.4f}, "
           f"held-out loss {log[-1]['val_loss']}")
     return 0
