@@ -235,7 +235,10 @@ class _BaseAxesHook(ip.InpaintHook):
         def to_base(x):
             return torch.cat([x[:, :3] @ R.T, x[:, 3:]], 1)
 
-        a_t, mu = to_base(info.a_tilde), to_base(info.mu)
+        a_t = to_base(info.a_tilde)
+        # mu enters the step only for the nll bound or a mean-centred ball: skip its rotation else
+        uses_mu = self.cfg.bound == "nll" or self.cfg.center == "mean"
+        mu = to_base(info.mu) if uses_mu else a_t
         known = ip.known_part(self.key.to(a_t.dtype), info.abar_prev, self.cfg.noise_known, self.generator)
         lin = None
         if self.cfg.linear is not None and (self.cfg.linear_last_steps <= 0
