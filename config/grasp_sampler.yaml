@@ -10,7 +10,7 @@ grasp_sampler:
     max_num_samples: 512
     bound: excess                  # excess (NLL above its minimum, default) | nll (Eq. 12 literally)
     center: sample                 # excess bound centred on the model's sample a~ (sample) or on mu (mean)
-    gamma_position: 0.01           # paper appendix: 1e-2 for position keyframes
+    gamma_position: 0.1            # knee of our gamma sweep (docs/diffusion.md); the paper uses 1e-2
     gamma_velocity: 0.001          # 1e-3 for velocities
     gamma_joint: 0.012345679       # 3^-4 for joint values
     sample_steps: 0                # 0 = all diffusion steps; fewer = strided (DDIM-style, eta 1)

@@ -55,8 +55,11 @@ MODES = ("none", "vanilla", "disco")
 BOUNDS = ("excess", "nll")
 CENTERS = ("sample", "mean")
 
-#: Paper appendix: gamma per keyframe type (position 1e-2, velocity 1e-3, joint values 3^-4).
-GAMMA_DEFAULTS = {"position": 1e-2, "velocity": 1e-3, "joint": 3.0**-4}
+#: gamma per keyframe type. The paper's appendix uses position 1e-2, velocity 1e-3, joint values
+#: 3^-4; for positions our gamma sweep of the grasp model (bound "excess", translation in the
+#: object's normalised frame; docs/diffusion.md) puts the knee at 1e-1: more part matches than
+#: 1e-2 (41.9 vs 37.1 %) at nearly the same lift success (82.5 vs 85.0 %), while 1 drops to 57 %.
+GAMMA_DEFAULTS = {"position": 1e-1, "velocity": 1e-3, "joint": 3.0**-4}
 #: disco_msgs/msg/Keyframe type constants -> names.
 KEYFRAME_TYPES = {0: "position", 1: "velocity", 2: "joint"}
 

@@ -158,7 +158,7 @@ def test_inpaint_step_with_linear_rows():
 
 
 def test_gamma_types_and_schedules():
-    assert ip.gamma_for_type(0) == 1e-2 and ip.gamma_for_type(1) == 1e-3
+    assert ip.gamma_for_type(0) == 1e-1 and ip.gamma_for_type(1) == 1e-3
     assert ip.gamma_for_type("position", {"position": 0.5}) == 0.5
     with pytest.raises(ValueError):
         ip.gamma_for_type(7)

@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from disco_core import inpainting as ip
 from disco_ros import convert
 from disco_ros import runtime as rt
 
@@ -46,9 +47,9 @@ class GraspSamplerNode(rt.Node):
         p("max_num_samples", 512)
         p("bound", "excess")                 # excess | nll
         p("center", "sample")                # sample | mean (excess only)
-        p("gamma_position", 1e-2)
-        p("gamma_velocity", 1e-3)
-        p("gamma_joint", 3.0 ** -4)
+        p("gamma_position", ip.GAMMA_DEFAULTS["position"])
+        p("gamma_velocity", ip.GAMMA_DEFAULTS["velocity"])
+        p("gamma_joint", ip.GAMMA_DEFAULTS["joint"])
         p("sample_steps", 0)                 # 0: all diffusion steps; < N: strided (DDIM-style)
         p("noise_known", True)
         p("table_height", 0.0)
