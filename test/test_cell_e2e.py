@@ -38,9 +38,6 @@ def cell(tmp_path_factory):
                         node_parameters={"orchestrator": {"sample_timeout": 25.0}}, respawn=True)
     c.start("up", [PY, "-m", "disco_ros", "up", desc, "--router", "never", "--no-color"])
     c.client = CellClient("test_cell_e2e")
-    from disco_ros.cli._cell import restart_node
-
-    c.client.on_stale = lambda: restart_node(lambda: c.log("up"), "capture")
     assert c.client.wait_ready(240), c.log("up")[-3000:]
     assert wait_for(lambda: "grasp_sampler" in c.log("up") and "ready" in c.log("up"), 120)
     yield c

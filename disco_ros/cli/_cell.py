@@ -21,7 +21,6 @@ class CellClient:
         if init:
             rt.init(args=[])
         self._owns = init
-        self.on_stale = None       # callable run when a reset's frames stay stale (see reset_scene)
         self.node = rt.Node(name)
         self._spin = threading.Thread(target=rt.spin, args=(self.node,), daemon=True)
         self._spin.start()
@@ -68,19 +67,14 @@ class CellClient:
         if not r.success:
             raise RuntimeError(f"reset_scene failed: {r.message}")
         time.sleep(settle)
-        if wait_fresh and not self.wait_fresh_capture(timeout=min(wait_fresh, 20.0)) and self.on_stale is not None:
-            # Known issue (sim_bridge + capture): a reset restarts the sim clock at 0, so frames of
-            # the old scene keep the latest stamps and stay 'newest' in the capture node's
-            # synchroniser until sim time passes them. Restarting the capture node clears it.
-            self.on_stale()
-            self.wait_fresh_capture(timeout=wait_fresh)
+        if wait_fresh and not self.wait_fresh_capture(timeout=wait_fresh):
+            raise RuntimeError(f"reset_scene: the capture node still shows the old scene after {wait_fresh:.0f} s")
         return r
 
     def wait_fresh_capture(self, timeout: float = 60.0, tol: float = 0.06) -> bool:
         """Poll the capture node until its snapshot shows the ground-truth objects (every object
-        centroid within `tol` of a true object position in x, y). The sim restarts its clock at a
-        reset, so frames of the old scene (later stamps) can stay 'newest' in the capture node's
-        synchroniser until its queues roll over."""
+        centroid within `tol` of a true object position in x, y): the camera streams take a few
+        frames to show the new scene after a reset."""
         import numpy as np
 
         gt = self.ground_truth()

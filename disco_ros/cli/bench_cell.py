@@ -35,8 +35,6 @@ def main(args) -> int:
     rows, errors = [], []
     with ctx:
         client = CellClient("disco_bench_cell")
-        if not args.use_running:
-            client.on_stale = lambda: ctx.restart("capture")
         try:
             if not client.wait_ready(300):
                 print("error: the cell did not come up")

@@ -58,7 +58,6 @@ def main(args) -> int:
     failures = 0
     with RunningCell(out) as cell:
         client = CellClient("disco_demo")
-        client.on_stale = lambda: cell.restart("capture")
         try:
             if not client.wait_ready(args.startup_timeout):
                 print("error: the cell did not come up; last log lines:\n" + cell.log()[-2000:])
@@ -67,7 +66,12 @@ def main(args) -> int:
 
             for i, instruction in enumerate(goals):
                 print(f"\n=== goal {i + 1}: \"{instruction}\"", flush=True)
-                client.reset_scene(seed=args.seed, families=["mug", "hammer"], num_objects=2)
+                try:
+                    client.reset_scene(seed=args.seed, families=["mug", "hammer"], num_objects=2)
+                except (RuntimeError, client.rt.RuntimeCallError) as e:
+                    print(f"  error: {e}")
+                    failures += 1
+                    continue
                 gt0 = {o.id: o for o in client.ground_truth().objects}
                 before = _capture(client)          # the scene the grasp is planned on, for the picture
                 t0 = time.time()
