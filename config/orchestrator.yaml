@@ -19,6 +19,8 @@ orchestrator:
     max_candidates: 64          # candidates handed to the executor after selection (IK + collisions ~0.3 s each)
     selection_w_dkey: 0.5       # rank = score - w_dkey * D_key / 5 cm - w_approach * (1 + a_z) / 2
     selection_w_approach: 0.2
-    keyframe_tolerance: 0.02    # m; best feasible grasp farther from the keyframe -> sample again with
-    gamma_escalation: [1.0, 1.0]  # the next gamma of this list, new seed each round (request gamma <= 0 only; [] = never)
+    keyframe_tolerance: 0.02    # m; best feasible grasp farther from the keyframe -> another round
+    gamma_escalation: [1.0, 1.0]  # next gamma when the best feasible grasp is beyond keyframe_tolerance (stronger pull)
+    gamma_relaxation: [0.001]     # next gamma when no candidate is feasible (weaker pull); new seed each round
+    max_sample_rounds: 3          # sampling rounds per goal in all; a request gamma > 0 gets one round
     base_frame: panda_link0

@@ -14,6 +14,11 @@ a table-top arm; +1: from below).
     sel = select_candidates(T (N, 4, 4), widths (N,), scores (N,), dkeys (N,), table_height=0.0)
     sel.order        # indices into the input, best first
     sel.rejected     # {index: reason}
+
+When a sampling round gives nothing good, `ResamplePolicy` says which gamma the next round uses:
+a stronger pull when feasible grasps exist but lie far from the keyframe (the paper's ablation: a
+larger gamma forces the keyframe), a weaker one when none is feasible (the pull itself may be what
+drives the grasps into collision or out of reach, so let the model's own distribution back in).
 """
 from __future__ import annotations
 
@@ -108,3 +113,47 @@ def select_candidates(T: np.ndarray, widths: np.ndarray, scores: np.ndarray | No
             continue
         order.append(i)
     return Selection(order, rank, rejected)
+
+
+@dataclass
+class ResamplePolicy:
+    """gamma of each sampling round. 0 means the sampler's default for the keyframe type.
+
+    escalation: gammas for the rounds after one whose best feasible grasp was farther than the
+        tolerance from the keyframe.
+    relaxation: gammas for the rounds after one with no feasible grasp at all.
+    max_rounds: rounds in all, the first included.
+
+        policy = ResamplePolicy([1.0, 1.0], [1e-3])
+        g = policy.first()                    # 0.0
+        g = policy.next("far")                # 1.0
+        g = policy.next("infeasible")         # 1e-3
+        g = policy.next("infeasible")         # None: stop
+    """
+
+    escalation: list = field(default_factory=list)
+    relaxation: list = field(default_factory=list)
+    max_rounds: int = 3
+
+    def __post_init__(self):
+        self._esc = [float(g) for g in self.escalation]
+        self._rel = [float(g) for g in self.relaxation]
+        self._rounds = 0
+
+    def first(self, request_gamma: float = 0.0) -> float:
+        """An explicit request gamma (> 0) is the only round: the caller asked for that pull."""
+        self._rounds = 1
+        if request_gamma > 0:
+            self._esc, self._rel = [], []
+            return float(request_gamma)
+        return 0.0
+
+    def next(self, outcome: str) -> float | None:
+        """outcome "far" | "infeasible" of the round just run -> the next gamma, or None to stop."""
+        if outcome not in ("far", "infeasible"):
+            raise ValueError(f"outcome: {outcome!r} is not 'far' or 'infeasible'")
+        queue = self._esc if outcome == "far" else self._rel
+        if self._rounds >= self.max_rounds or not queue:
+            return None
+        self._rounds += 1
+        return queue.pop(0)

@@ -1,5 +1,6 @@
 """Candidate selection (disco_core.selection) and marker geometry (disco_core.markers)."""
 import numpy as np
+import pytest
 
 from disco_core.markers import gripper_outline
 from disco_core.selection import SelectionConfig, select_candidates
@@ -61,3 +62,23 @@ def test_gripper_outline_fingers_at_width_along_closing_axis():
     assert np.allclose((tips[1] - tips[0]) / 0.06, T[:3, 1])
     # the palm is behind the TCP, against the approach direction
     assert np.dot(segs[2].mean(0) - T[:3, 3], T[:3, 2]) < 0
+
+
+def test_resample_policy_escalates_when_far_and_relaxes_when_infeasible():
+    from disco_core.selection import ResamplePolicy
+
+    p = ResamplePolicy(escalation=[1.0, 2.0], relaxation=[1e-3], max_rounds=3)
+    assert p.first() == 0.0
+    assert p.next("far") == 1.0                 # feasible but far: pull harder
+    assert p.next("infeasible") == 1e-3         # nothing feasible: let the model back in
+    assert p.next("far") is None                # three rounds in all
+    p = ResamplePolicy(escalation=[1.0], relaxation=[1e-3], max_rounds=5)
+    p.first()
+    assert p.next("infeasible") == 1e-3
+    assert p.next("infeasible") is None         # relaxation list used up
+    assert p.next("far") == 1.0
+    p = ResamplePolicy(escalation=[1.0], relaxation=[1e-3])
+    assert p.first(request_gamma=0.3) == 0.3    # an explicit gamma is the only round
+    assert p.next("far") is None and p.next("infeasible") is None
+    with pytest.raises(ValueError):
+        ResamplePolicy().next("bad")

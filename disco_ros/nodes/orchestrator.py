@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from disco_core.markers import gripper_outline
-from disco_core.selection import SelectionConfig, select_candidates
+from disco_core.selection import ResamplePolicy, SelectionConfig, select_candidates
 from disco_ros import convert
 from disco_ros import runtime as rt
 
@@ -122,12 +122,15 @@ class OrchestratorNode(rt.Node):
         P("selection_w_approach", 0.2)
         P("keyframe_tolerance", 0.02)
         P("gamma_escalation", [1.0, 1.0])
+        P("gamma_relaxation", [1e-3])
+        P("max_sample_rounds", 3)
         P("base_frame", "panda_link0")
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self.p = {k: g(k) for k in ("capture_timeout", "reason_timeout", "sample_timeout", "execute_timeout",
                                     "default_mode", "default_num_samples", "max_num_samples", "include_images",
                                     "capture_max_age", "lift_height", "max_candidates", "selection_w_dkey",
-                                    "selection_w_approach", "base_frame", "keyframe_tolerance", "gamma_escalation")}
+                                    "selection_w_approach", "base_frame", "keyframe_tolerance", "gamma_escalation",
+                                    "gamma_relaxation", "max_sample_rounds")}
         self.names = {s: g(f"{s}_service") for s in ("capture", "reason", "sample", "execute")}
         self.clients = {
             "capture": self.create_client(Capture, self.names["capture"]),
@@ -278,17 +281,20 @@ class OrchestratorNode(rt.Node):
                 cloud = match[0].cloud
                 res.target = match[0]
         self._publish_markers(res.keyframes, [], None, 0.0, res.target)
-        # sample -> select (the executor plans IK + collisions, plan_only), escalating gamma: keyframes
-        # are coarse guides, but when no feasible grasp lies within keyframe_tolerance of them the
-        # sampler is asked again with a stronger pull (gamma_escalation), as the paper's ablation
-        # shows a larger gamma forcing the keyframe. An explicit request gamma is used alone.
-        gammas = [gamma] if gamma > 0 else [0.0] + [float(x) for x in self.p["gamma_escalation"]]
+        # sample -> select (the executor plans IK + collisions, plan_only), in rounds whose gamma
+        # disco_core.selection.ResamplePolicy picks: stronger when the feasible grasps are far from
+        # the keyframe, weaker when none is feasible. An explicit request gamma is used alone.
+        policy = ResamplePolicy(list(self.p["gamma_escalation"]), list(self.p["gamma_relaxation"]),
+                                int(self.p["max_sample_rounds"]))
+        g = policy.first(gamma)
         tol = float(self.p["keyframe_tolerance"])
         cfg = SelectionConfig(w_dkey=float(self.p["selection_w_dkey"]), w_approach=float(self.p["selection_w_approach"]),
                               max_candidates=int(self.p["max_candidates"]))
         best = None          # (plan response, ranked, T, W, sel, smp)
         last_err = None
-        for rnd, g in enumerate(gammas):
+        rnd = -1
+        while g is not None:
+            rnd += 1
             t0 = stage("sample", f"{n} samples, mode {mode}" + (f", gamma {g:g}" if g > 0 else ""))
             smp = self.call("sample", SampleGrasps.Request(object_cloud=cloud, keyframes=list(rea.keyframes), mode=mode,
                                                            gamma=g, num_samples=n, seed=seed + rnd if seed >= 0 else seed))
@@ -308,6 +314,7 @@ class OrchestratorNode(rt.Node):
             if not sel.order:
                 done("select", t0)
                 last_err = GoalError(ErrorCode.NO_VALID_GRASP, f"select: no executable candidate ({sel.summary()})")
+                g = policy.next("infeasible")
                 continue
             ranked = GraspArray(grasps=[grasps[i] for i in sel.order])
             ranked.header = smp.grasps.header
@@ -318,14 +325,20 @@ class OrchestratorNode(rt.Node):
             done("select", t0)
             if plan.error_code != ErrorCode.SUCCESS:
                 last_err = GoalError(plan.error_code, f"select: {plan.message}")
+                g = policy.next("infeasible")
+                if g is not None:
+                    self.get_logger().info(f"round {rnd}: no feasible grasp ({plan.message[:80]}); "
+                                           f"sampling again with a weaker pull (gamma {g:g})")
                 continue
             dev = float(plan.chosen.keyframe_deviation)
             if best is None or dev < float(best[0].chosen.keyframe_deviation):
                 best = (plan, ranked, T, W, sel, smp, ex_req)
             if not res.keyframes or dev <= tol:
                 break
-            self.get_logger().info(f"round {rnd}: best feasible grasp is {dev * 100:.1f} cm from the keyframe "
-                                   f"(> {tol * 100:.1f} cm); sampling again with a stronger pull")
+            g = policy.next("far")
+            if g is not None:
+                self.get_logger().info(f"round {rnd}: best feasible grasp is {dev * 100:.1f} cm from the keyframe "
+                                       f"(> {tol * 100:.1f} cm); sampling again with a stronger pull (gamma {g:g})")
         if best is None:
             raise last_err
         plan, ranked, T, W, sel, smp, ex_req = best
