@@ -89,3 +89,21 @@ def test_capture_on_noisy_sim_finds_each_object_with_colour_and_category(sim):
         assert np.linalg.norm(o.centroid[:2] - c[:2]) < 0.08
         assert o.color == g.color
         assert recognise(o.points, res.table_height)[0] == g.family
+
+
+def test_scene_cloud_holds_the_objects_and_no_table_noise(sim):
+    """The executor avoids every scene-cloud point, so depth noise a few mm above the table must
+    not be in it (it blocked every low grasp: fingertips go within ~1 cm of the table), while
+    every object point stays."""
+    sc, _, noisy, _, gt = sim
+    frames = [Frame(c, f.rgb, f.depth_mm, f.K, f.T_base_optical) for c, f in noisy.items()]
+    res, _ = capture(frames)
+    obj_pts = np.concatenate([o.points for o in res.objects])
+    assert len(res.points) >= len(obj_pts)
+    assert np.all(np.isin(obj_pts.view([("", obj_pts.dtype)] * 3), res.points.view([("", res.points.dtype)] * 3)))
+    # every point is on (or within 2 cm of) a real object's footprint
+    footprint = {o.id: o.radius for o in sc.objects}
+    true_xy = np.array([g.T_base_obj[:2, 3] for g in gt])
+    radius = np.array([footprint[g.id] for g in gt]) + 0.02
+    d = np.linalg.norm(res.points[:, None, :2] - true_xy[None], axis=2) - radius[None]
+    assert np.all(d.min(axis=1) <= 0), f"{int((d.min(axis=1) > 0).sum())} scene points far from every object"

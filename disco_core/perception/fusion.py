@@ -49,7 +49,7 @@ class SegmentedObject:
 
 @dataclass
 class SceneResult:
-    points: np.ndarray            # (M, 3) fused cloud, cropped, table removed
+    points: np.ndarray            # (M, 3) fused cloud, cropped, table and table noise removed
     colors: np.ndarray            # (M, 3)
     table_height: float
     table_normal: np.ndarray
@@ -136,6 +136,16 @@ def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | 
     ids = [l for l in np.unique(labels) if l >= 0]
     ids.sort(key=lambda l: -np.sum(labels == l))
     obj_h = height[above]
+    # The scene cloud (what the executor avoids) keeps only clusters that rise min_object_height
+    # above the table. The rest, unclustered points and low clusters, is depth noise on the table
+    # 6-13 mm up: kept, it put thousands of phantom obstacles at fingertip height around every
+    # low object (a lying hammer's head could not be grasped without 'touching' them).
+    solid = np.zeros(len(obj_pts), dtype=bool)
+    for l in ids:
+        m = labels == l
+        if np.percentile(obj_h[m], 98) >= P.min_object_height:
+            solid |= m
+    res.points, res.colors = obj_pts[solid], obj_cols[solid]
     for k, l in enumerate(i for i in ids if np.sum(labels == i) >= P.min_object_points):
         m = labels == l
         if np.percentile(obj_h[m], 98) < P.min_object_height:
