@@ -34,4 +34,4 @@ else:
     from ._zenoh_api import *  # noqa: F401,F403
     from ._zenoh_api import BACKEND  # noqa: F401
 
-from ._helpers import call_service, run_action, spin_node  # noqa: E402,F401
+from ._helpers import call_service, declare_read_only, run_action, spin_node  # noqa: E402,F401

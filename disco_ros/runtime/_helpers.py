@@ -104,3 +104,12 @@ def run_action(client: Any, goal: Any, feedback_callback: Callable | None = None
         raise ServiceTimeoutError(f"action {name} did not finish within {timeout_sec} s (cancel sent)")
     resp = rfut.result()
     return int(resp.status), resp.result
+
+
+def declare_read_only(node: Any, name: str, value: Any) -> Any:
+    """declare_parameter for a parameter the node reads once, when it starts: declared with
+    ParameterDescriptor(read_only=True), so `ros2 param set` is refused with a reason instead of
+    storing a value the node would silently ignore. Overrides (params files, -p) still apply."""
+    from . import ParameterDescriptor
+
+    return node.declare_parameter(name, value, ParameterDescriptor(read_only=True))

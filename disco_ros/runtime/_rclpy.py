@@ -46,9 +46,9 @@ try:
 except ImportError:  # pragma: no cover
     GoalStatus = None
 try:
-    from rcl_interfaces.msg import SetParametersResult  # noqa: F401
+    from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult  # noqa: F401
 except ImportError:  # pragma: no cover
-    SetParametersResult = None
+    ParameterDescriptor = SetParametersResult = None
 
 BACKEND = "rclpy"
 init = rclpy.init

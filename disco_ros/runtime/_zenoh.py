@@ -31,6 +31,7 @@ import zenoh
 
 from . import _types
 from ._args import NameResolver, RosArgs, load_params_file, parse_ros_args
+from ._param_services import ParameterServices
 from ._common import (
     Clock,
     ClockType,
@@ -958,6 +959,7 @@ class Node:
         self._node_id = self._ctx.next_id()
         self._allow_undeclared = allow_undeclared_parameters
         self._parameters: dict[str, Parameter] = {}
+        self._descriptors: dict[str, Any] = {}
         self._param_cbs: list[Callable] = []
         self._overrides: dict[str, Any] = {}
         fqn = self.get_fully_qualified_name()
@@ -977,6 +979,8 @@ class Node:
         self._ctx.nodes.append(self)
         self.declare_parameter("use_sim_time", False)
         self._apply_use_sim_time(self.get_parameter("use_sim_time").value)
+        # ~/get_parameters, ~/set_parameters, ...: what `ros2 param` talks to (rclpy serves them too)
+        self._param_services = ParameterServices(self) if start_parameter_services else None
         if automatically_declare_parameters_from_overrides:
             for k, v in self._overrides.items():
                 if k not in self._parameters:
@@ -1024,6 +1028,8 @@ class Node:
             value = coerce_param(name, value, self._overrides[name])
         p = Parameter(name, value=value)
         self._parameters[name] = p
+        if descriptor is not None:
+            self._descriptors[name] = descriptor
         return p
 
     def declare_parameters(self, namespace: str, parameters: list, ignore_override: bool = False) -> list[Parameter]:
@@ -1039,6 +1045,14 @@ class Node:
 
     def undeclare_parameter(self, name: str) -> None:
         self._parameters.pop(name, None)
+        self._descriptors.pop(name, None)
+
+    def describe_parameter(self, name: str) -> Any:
+        """rcl_interfaces/msg/ParameterDescriptor of a declared parameter (name and type filled)."""
+        p = self.get_parameter(name)
+        d = self._descriptors.get(name) or ParameterDescriptor()
+        d.name, d.type = name, int(p.type_)
+        return d
 
     def get_parameter(self, name: str) -> Parameter:
         if name in self._parameters:
@@ -1064,6 +1078,10 @@ class Node:
         for p in parameters:
             if p.name not in self._parameters and not self._allow_undeclared:
                 raise ParameterNotDeclaredException(f"parameter {p.name!r} is not declared")
+            if getattr(self._descriptors.get(p.name), "read_only", False):
+                results.append(SetParametersResult(False, f"parameter {p.name!r} is read-only (read when the "
+                                                          "node starts; restart it with the new value)"))
+                continue
             old = self._parameters.get(p.name)
             value = coerce_param(p.name, old.value if old else None, p.value)
             new = Parameter(p.name, value=value)
@@ -1220,6 +1238,11 @@ class Node:
     def get_subscriptions_info_by_topic(self, topic_name: str) -> list[GraphEntity]:
         t = self.resolve_topic_name(topic_name)
         return [e for e in self._ctx.graph.entities("MS") if e.name == t]
+
+
+def ParameterDescriptor(**fields: Any) -> Any:
+    """rcl_interfaces/msg/ParameterDescriptor (rclpy: the message class), e.g. read_only=True."""
+    return _types.get_interface("rcl_interfaces/msg/ParameterDescriptor")(**fields)
 
 
 class SetParametersResult:

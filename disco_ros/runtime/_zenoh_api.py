@@ -34,6 +34,7 @@ from ._zenoh import (  # noqa: F401
     BACKEND,
     Client,
     Node,
+    ParameterDescriptor,
     Publisher,
     Service,
     SetParametersResult,
