@@ -202,3 +202,57 @@ def test_bench_transport_json(graph_env, disco, tmp_path):
     for d in (c, s):
         assert 0 < d["min_ms"] <= d["median_ms"] <= d["p90_ms"] <= d["max_ms"]
         assert isinstance(d["meets_target"], bool)
+
+
+def test_param_list_get_set_dump(graph_env, talker, disco):
+    """`disco param` over the node's rcl_interfaces parameter services (what `ros2 param` uses)."""
+    r = disco(graph_env, "param", "list", "/cli_talker")
+    assert r.returncode == 0, r.stderr
+    assert [ln.strip() for ln in r.stdout.splitlines()] == ["filter.window", "limits", "prefix", "rate_hz",
+                                                            "topic", "use_sim_time"]
+    r = disco(graph_env, "param", "get", "/cli_talker", "rate_hz")
+    assert (r.returncode, r.stdout.strip()) == (0, "Double value is: 20.0"), r.stderr
+    r = disco(graph_env, "param", "set", "/cli_talker", "rate_hz", "5")       # int widens to the double
+    assert (r.returncode, r.stdout.strip()) == (0, "Set parameter successful"), r.stderr
+    r = disco(graph_env, "param", "get", "/cli_talker", "rate_hz")
+    assert r.stdout.strip() == "Double value is: 5.0"
+    r = disco(graph_env, "param", "set", "/cli_talker", "rate_hz", "-1")      # the node's callback refuses
+    assert r.returncode == 1 and "rate_hz must be > 0" in r.stderr, r.stderr
+    r = disco(graph_env, "param", "set", "/cli_talker", "prefix", "[1, 2]")   # wrong type
+    assert r.returncode == 1 and "does not match the declared type str" in r.stderr, r.stderr
+    r = disco(graph_env, "param", "set", "/cli_talker", "nope", "1")
+    assert r.returncode == 1 and "'nope' is not declared" in r.stderr, r.stderr
+    r = disco(graph_env, "param", "set", "/cli_talker", "topic", "/elsewhere")   # read at start only
+    assert r.returncode == 1 and "'topic' is read-only" in r.stderr, r.stderr
+    r = disco(graph_env, "param", "get", "/cli_talker", "nope")
+    assert r.returncode == 1 and "not set" in r.stderr
+    r = disco(graph_env, "param", "dump", "/cli_talker")
+    assert r.returncode == 0, r.stderr
+    dumped = yaml.safe_load(r.stdout)["/cli_talker"]["ros__parameters"]
+    assert dumped == {"filter.window": 5, "limits": [0.1, 0.2], "prefix": "hello", "rate_hz": 5.0,
+                      "topic": "/cli_test/chatter", "use_sim_time": False}
+    r = disco(graph_env, "param", "list", "/no_such_node", "--timeout", "0.5")
+    assert r.returncode == 1 and "node /no_such_node not found" in r.stderr
+
+
+def test_param_services_atomic_set_and_types(graph_env, talker, disco):
+    """The other rcl_interfaces services through a plain `disco service call`: an atomic set with
+    one bad parameter changes none of them; types and descriptors per name."""
+    r = disco(graph_env, "service", "call", "/cli_talker/set_parameters_atomically",
+              "rcl_interfaces/srv/SetParametersAtomically",
+              "{parameters: [{name: rate_hz, value: {type: 3, double_value: 7.0}},"
+              " {name: prefix, value: {type: 2, integer_value: 1}}]}")
+    assert r.returncode == 0, r.stderr
+    result = yaml.safe_load(r.stdout.split("response", 1)[1].split(":", 1)[1])["result"]
+    assert result["successful"] is False and result["reason"].startswith("prefix:")
+    r = disco(graph_env, "param", "get", "/cli_talker", "rate_hz")
+    assert r.stdout.strip() != "Double value is: 7.0"                     # rolled back
+    r = disco(graph_env, "service", "call", "/cli_talker/get_parameter_types",
+              "rcl_interfaces/srv/GetParameterTypes", "{names: [rate_hz, prefix, limits, nope]}")
+    assert r.returncode == 0, r.stderr
+    assert yaml.safe_load(r.stdout.split("response", 1)[1].split(":", 1)[1])["types"] == [3, 4, 8, 0]
+    r = disco(graph_env, "service", "call", "/cli_talker/describe_parameters",
+              "rcl_interfaces/srv/DescribeParameters", "{names: [filter.window, topic]}")
+    window, topic = yaml.safe_load(r.stdout.split("response", 1)[1].split(":", 1)[1])["descriptors"]
+    assert (window["name"], window["type"], window["read_only"]) == ("filter.window", 2, False)
+    assert (topic["name"], topic["type"], topic["read_only"]) == ("topic", 4, True)

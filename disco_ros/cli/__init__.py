@@ -23,6 +23,7 @@ GROUPS = {
     "topic": "inspect topics of a running cell",
     "service": "inspect and call services of a running cell",
     "node": "inspect nodes of a running cell",
+    "param": "list, get, set and dump the parameters of a running node",
 }
 
 

@@ -25,7 +25,7 @@ def cli_node(kind: str, spin_time: float = 0.3) -> Iterator[Any]:
     from disco_ros import runtime as rt
 
     rt.init(args=[])
-    node = rt.Node(f"_disco_{kind}_{os.getpid()}")
+    node = rt.Node(f"_disco_{kind}_{os.getpid()}", start_parameter_services=False)
     try:
         deadline = time.monotonic() + spin_time
         while time.monotonic() < deadline:
