@@ -56,7 +56,8 @@ def _dur(d) -> float:
 class SimBridge(rt.Node):
     def __init__(self):
         super().__init__("sim_bridge")
-        P = self.declare_parameter
+        # read once at start: read-only for `ros2 param set`
+        P = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731
         P("seed", 0)
         P("scene_spec", "")
         P("cameras", ["front", "left", "top"])

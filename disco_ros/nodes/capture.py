@@ -77,7 +77,8 @@ class CaptureNode(rt.Node):
     def __init__(self):
         super().__init__("capture")
         P = SceneParams()
-        d = self.declare_parameter
+        # read once at start: read-only for `ros2 param set`
+        d = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731
         d("cameras", ["front", "left", "top"])
         d("color_topic", "/{camera}/color/image_raw")
         d("depth_topic", "/{camera}/aligned_depth_to_color/image_raw")

@@ -69,7 +69,8 @@ class ExecutorNode(rt.Node):
         super().__init__("executor")
         from disco_core.kinematics import (CollisionChecker, GraspPlanner, PandaKinematics,
                                            PlannerConfig, SafetyLimits)
-        P = self.declare_parameter
+        # read once at start (the safety limits among them): read-only for `ros2 param set`
+        P = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731
         P("arm_action", "/panda_arm_controller/follow_joint_trajectory")
         P("gripper_action", "/panda_gripper/gripper_action")
         P("joint_states_topic", "/joint_states")

@@ -37,10 +37,11 @@ def default_model_path() -> str:
 class GraspSamplerNode(rt.Node):
     def __init__(self):
         super().__init__("grasp_sampler")
-        p = self.declare_parameter
-        p("model_path", "")
-        p("device", "cpu")
-        p("torch_threads", 1)
+        p = self.declare_parameter       # read per request: `ros2 param set` applies to the next one
+        ro = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731  (read at start)
+        ro("model_path", "")
+        ro("device", "cpu")
+        ro("torch_threads", 1)
         p("base_frame", "panda_link0")
         p("default_mode", "disco")
         p("default_num_samples", 64)
@@ -57,7 +58,7 @@ class GraspSamplerNode(rt.Node):
         p("use_table_constraint", True)
         p("workspace", [0.25, 0.80, -0.40, 0.40, 0.0, 0.50])   # xmin xmax ymin ymax zmin zmax
         p("use_workspace_constraint", False)
-        p("min_points", 32)
+        ro("min_points", 32)
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self.g = g
         import torch

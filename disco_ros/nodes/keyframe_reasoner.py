@@ -59,7 +59,8 @@ def snapshot_to_scene(snap, box_min=None, box_max=None) -> SceneInput:
 class KeyframeReasonerNode(rt.Node):
     def __init__(self):
         super().__init__("keyframe_reasoner")
-        d = self.declare_parameter
+        # read once at start: read-only for `ros2 param set`
+        d = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731
         d("backend", "offline")
         d("base_frame", "panda_link0")
         d("use_embedder", True)

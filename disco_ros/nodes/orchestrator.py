@@ -102,11 +102,12 @@ def build_markers(keyframes, grasps, chosen_pose=None, chosen_width=0.0, target=
 class OrchestratorNode(rt.Node):
     def __init__(self):
         super().__init__("orchestrator")
-        P = self.declare_parameter
-        P("capture_service", "/capture/capture")
-        P("reason_service", "/keyframe_reasoner/reason")
-        P("sample_service", "/grasp_sampler/sample_grasps")
-        P("execute_service", "/executor/execute_grasp")
+        P = self.declare_parameter       # re-read at every goal (_read_parameters)
+        ro = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731  (read at start)
+        ro("capture_service", "/capture/capture")
+        ro("reason_service", "/keyframe_reasoner/reason")
+        ro("sample_service", "/grasp_sampler/sample_grasps")
+        ro("execute_service", "/executor/execute_grasp")
         P("capture_timeout", 15.0)
         P("reason_timeout", 60.0)
         P("sample_timeout", 30.0)
@@ -126,11 +127,7 @@ class OrchestratorNode(rt.Node):
         P("max_sample_rounds", 3)
         P("base_frame", "panda_link0")
         g = lambda n: self.get_parameter(n).value  # noqa: E731
-        self.p = {k: g(k) for k in ("capture_timeout", "reason_timeout", "sample_timeout", "execute_timeout",
-                                    "default_mode", "default_num_samples", "max_num_samples", "include_images",
-                                    "capture_max_age", "lift_height", "max_candidates", "selection_w_dkey",
-                                    "selection_w_approach", "base_frame", "keyframe_tolerance", "gamma_escalation",
-                                    "gamma_relaxation", "max_sample_rounds")}
+        self._read_parameters()
         self.names = {s: g(f"{s}_service") for s in ("capture", "reason", "sample", "execute")}
         self.clients = {
             "capture": self.create_client(Capture, self.names["capture"]),
@@ -197,11 +194,22 @@ class OrchestratorNode(rt.Node):
             goal_handle.abort()
         return res
 
+    GOAL_PARAMETERS = ("capture_timeout", "reason_timeout", "sample_timeout", "execute_timeout", "default_mode",
+                       "default_num_samples", "max_num_samples", "include_images", "capture_max_age",
+                       "lift_height", "max_candidates", "selection_w_dkey", "selection_w_approach", "base_frame",
+                       "keyframe_tolerance", "gamma_escalation", "gamma_relaxation", "max_sample_rounds")
+
+    def _read_parameters(self) -> None:
+        """Re-read at every goal, so `ros2 param set /orchestrator ...` applies to the next one
+        (the service names are fixed when the node starts)."""
+        self.p = {k: self.get_parameter(k).value for k in self.GOAL_PARAMETERS}
+
     def run_goal(self, req, res, feedback=None, cancelled=None):
         if not self._busy.acquire(blocking=False):
             res.success, res.error_code = False, ErrorCode.BUSY
             res.message = "busy: another language goal is running"
             return res
+        self._read_parameters()
         instruction = str(req.instruction)
         state = {"stage": "idle"}
         try:
