@@ -183,3 +183,22 @@ def test_action_feedback_per_stage_and_markers(cell):
     else:
         assert status == 6 and result.error_code == E(cell).MODEL_FAILURE
         assert "keyframes" in {m.ns for m in cell.client.markers[-1].markers}
+
+
+def test_ros2_param_style_access_to_the_cell_nodes(cell):
+    """The cell's parameters come from config/*.yaml and are reachable like `ros2 param`: the
+    sampler's gamma can be changed for the next request; the executor's limits are read-only."""
+    import subprocess
+
+    def disco(*args):
+        return subprocess.run([PY, "-m", "disco_ros", "param", *args], env=cell.env, capture_output=True,
+                              text=True, timeout=60)
+
+    r = disco("get", "/grasp_sampler", "gamma_position")
+    assert (r.returncode, r.stdout.strip()) == (0, "Double value is: 0.1"), r.stdout + r.stderr
+    r = disco("set", "/executor", "velocity_scale", "0.9")
+    assert r.returncode == 1 and "read-only" in r.stderr, r.stdout + r.stderr
+    r = disco("set", "/grasp_sampler", "gamma_position", "0.2")
+    assert r.returncode == 0, r.stderr
+    assert disco("get", "/grasp_sampler", "gamma_position").stdout.strip() == "Double value is: 0.2"
+    assert disco("set", "/grasp_sampler", "gamma_position", "0.1").returncode == 0
