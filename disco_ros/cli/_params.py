@@ -10,8 +10,9 @@ def call_param_service(node: Any, target: str, service: str, fill, timeout: floa
     the response, or None after printing why not."""
     from disco_ros import runtime as rt
     from disco_ros.cli._introspect import resolve
+    from disco_ros.runtime._param_services import service_type
 
-    srv = rt.get_interface("rcl_interfaces/srv/" + "".join(w.capitalize() for w in service.split("_")))
+    srv = rt.get_interface(service_type(service))
     name = f"{resolve(target).rstrip('/')}/{service}"
     client = node.create_client(srv, name)
     if not client.wait_for_service(timeout_sec=timeout):

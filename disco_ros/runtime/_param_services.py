@@ -71,6 +71,11 @@ def msg_to_value(msg: Any) -> Any:
     return v.item() if hasattr(v, "item") else v
 
 
+def service_type(name: str) -> str:
+    """Parameter service name -> its interface: "get_parameters" -> "rcl_interfaces/srv/GetParameters"."""
+    return "rcl_interfaces/srv/" + "".join(w.capitalize() for w in name.split("_"))
+
+
 def list_names(names: list[str], prefixes: list[str], depth: int) -> tuple[list[str], list[str]]:
     """rclpy's list_parameters rule: names under any prefix (all when none) within `depth`
     '.'-separated levels of it (0 = any depth); returns (names, their prefixes)."""
@@ -101,8 +106,7 @@ class ParameterServices:
         self.Descriptor = get("rcl_interfaces/msg/ParameterDescriptor")
         self.ListResult = get("rcl_interfaces/msg/ListParametersResult")
         for name in self.NAMES:
-            srv = get("rcl_interfaces/srv/" + "".join(w.capitalize() for w in name.split("_")))
-            node.create_service(srv, f"~/{name}", getattr(self, "_" + name))
+            node.create_service(get(service_type(name)), f"~/{name}", getattr(self, "_" + name))
 
     def _declared(self, name: str) -> Parameter | None:
         return self.node._parameters.get(name)
