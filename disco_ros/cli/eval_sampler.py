@@ -59,7 +59,7 @@ def _plots(res, fig_dir):
         ax.set_xticklabels([f"{nz:g} cm" for nz in noises])
         ax.set_xlabel("keyframe noise")
         ax.set_title(title, fontsize=10)
-    axes[0].legend(fontsize=8)
+    axes[2].legend(fontsize=8, loc="upper left")
     fig.suptitle(f"held-out instances: {res['heldout_instances']}, unconditional success "
                  f"{res['unconditional']['success']:.0%}", fontsize=10)
     fig.tight_layout()
