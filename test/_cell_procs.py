@@ -172,13 +172,7 @@ def fake_controller(log_path: str, object_width: float, arm_fail: bool) -> int:
             gh.succeed()
             return res
 
-    rt.init(args=[])
-    node = Fake()
-    try:
-        rt.spin(node)
-    finally:
-        node.destroy_node()
-        rt.shutdown()
+    rt.spin_node(Fake, args=[])
     return 0
 
 
