@@ -32,20 +32,17 @@ def share_tree(root: str) -> list[tuple[str, list[str]]]:
 setup(
     name=PACKAGE,
     version="0.1.0",
-    # namespace discovery: data-only folders (interface files, launch files) are package folders
+    # namespace discovery: data-only folders (launch files, assets) are package folders
     # too, so setuptools ships their package_data without "absent from packages" warnings
     packages=find_namespace_packages(include=["disco_core*", "disco_ros*", "sim_bridge*"],
                                      exclude=["*.__pycache__"]),
     include_package_data=True,
-    package_data={
-        "disco_ros": ["interfaces/**/*.msg", "interfaces/**/*.srv", "interfaces/**/*.action"],
-        "sim_bridge": ["assets/**/*"],
-    },
+    package_data={"sim_bridge": ["assets/**/*"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/launch", share("disco_ros/launch/*.launch.py")),
-        (f"share/{PACKAGE}/config", share("config/*.yaml")),
+        (f"share/{PACKAGE}/config", share("config/*.yaml") + share("config/*.xml")),
         (f"share/{PACKAGE}/config/cells", share("config/cells/*.yaml")),
         *share_tree("models"),
     ],

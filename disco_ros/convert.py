@@ -10,15 +10,22 @@ Nodes stay thin by calling these instead of touching message bytes:
 - ``matrix_to_pose`` / ``pose_to_matrix``, ``matrix_to_transform`` / ``transform_to_matrix``.
 - ``stamp_from_ns`` / ``ns_from_stamp`` for builtin_interfaces/Time.
 
-Numeric sequence fields come back as numpy arrays on the Zenoh backend and as array.array or bytes
-on rclpy; every reader here goes through ``np.asarray``/``np.frombuffer`` so both work.
+rclpy gives numeric sequences as ``array.array`` (fixed-size arrays as numpy arrays); readers go
+through ``np.frombuffer``/``np.asarray`` (no copy), and byte payloads are handed to the message as
+``array.array`` (a memcpy; assigning a numpy array makes rclpy convert element by element, ~90 ms
+for 1 MB).
 """
 from __future__ import annotations
 
+from array import array as _array
+
 import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Pose, Quaternion, Transform, Vector3
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2, PointField
+from std_msgs.msg import Header
 
 from disco_core.geometry import make_transform, matrix_to_quat, quat_to_matrix
-from disco_ros import runtime as rt
 
 # sensor_msgs/PointField datatypes -> numpy dtypes (little endian).
 _POINTFIELD_DTYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
@@ -41,12 +48,15 @@ class ConversionError(ValueError):
     """A message could not be converted; the text names the field at fault."""
 
 
-def _msg(name: str):
-    return rt.get_interface(name)
+def _byte_seq(a: np.ndarray) -> _array:
+    """A numpy array's bytes as the ``array.array('B')`` rclpy stores uint8[] fields in."""
+    seq = _array("B")
+    seq.frombytes(np.ascontiguousarray(a).tobytes())
+    return seq
 
 
 def _byte_array(data) -> np.ndarray:
-    """A uint8 view of a message's byte sequence, whatever container the backend used."""
+    """A uint8 view of a message's byte sequence (array.array, bytes or a list)."""
     if isinstance(data, (bytes, bytearray, memoryview)):
         return np.frombuffer(data, dtype=np.uint8)
     return np.asarray(data, dtype=np.uint8)
@@ -57,7 +67,7 @@ def _byte_array(data) -> np.ndarray:
 
 def stamp_from_ns(ns: int):
     """builtin_interfaces/Time from integer nanoseconds."""
-    return _msg("builtin_interfaces/msg/Time")(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
 
 
 def ns_from_stamp(stamp) -> int:
@@ -67,7 +77,7 @@ def ns_from_stamp(stamp) -> int:
 
 def make_header(frame_id: str, stamp_ns: int = 0):
     """std_msgs/Header with the given frame and stamp (nanoseconds)."""
-    return _msg("std_msgs/msg/Header")(stamp=stamp_from_ns(stamp_ns), frame_id=frame_id)
+    return Header(stamp=stamp_from_ns(stamp_ns), frame_id=frame_id)
 
 
 # --- point clouds ------------------------------------------------------------------------------
@@ -95,7 +105,6 @@ def cloud_to_msg(points: np.ndarray, colors: np.ndarray | None = None, frame_id:
     if points.size and (points.ndim == 0 or points.shape[-1] != 3):  # [] is an empty cloud
         raise ConversionError(f"points: need (N, 3) coordinates, got shape {points.shape}")
     points = points.reshape(-1, 3)
-    PointField = _msg("sensor_msgs/msg/PointField")
     names = ["x", "y", "z"] + (["rgb"] if colors is not None else [])
     fields = [PointField(name=n, offset=4 * i, datatype=_FLOAT32, count=1) for i, n in enumerate(names)]
     columns = [points]
@@ -109,9 +118,9 @@ def cloud_to_msg(points: np.ndarray, colors: np.ndarray | None = None, frame_id:
         columns.append(_pack_rgb(colors)[:, None])
     data = np.ascontiguousarray(np.hstack(columns).astype(np.float32)).view(np.uint8).reshape(-1)
     step = 4 * len(names)
-    return _msg("sensor_msgs/msg/PointCloud2")(
+    return PointCloud2(
         header=make_header(frame_id, stamp_ns), height=1, width=len(points), fields=fields,
-        is_bigendian=False, point_step=step, row_step=step * len(points), data=data, is_dense=True,
+        is_bigendian=False, point_step=step, row_step=step * len(points), data=_byte_seq(data), is_dense=True,
     )
 
 
@@ -168,9 +177,9 @@ def image_to_msg(array: np.ndarray, encoding: str, frame_id: str = "", stamp_ns:
     if a.ndim not in (2, 3) or a.ndim == 2 and ch != 1 or a.ndim == 3 and a.shape[2] != ch:
         raise ConversionError(f"Image array shape {a.shape} does not match encoding '{encoding}'")
     h, w = a.shape[:2]
-    return _msg("sensor_msgs/msg/Image")(
+    return Image(
         header=make_header(frame_id, stamp_ns), height=h, width=w, encoding=encoding,
-        is_bigendian=False, step=w * ch * a.dtype.itemsize, data=a.view(np.uint8).reshape(-1),
+        is_bigendian=False, step=w * ch * a.dtype.itemsize, data=_byte_seq(a),
     )
 
 
@@ -195,7 +204,7 @@ def camera_info_to_msg(K: np.ndarray, width: int, height: int, frame_id: str = "
     """sensor_msgs/CameraInfo of an undistorted pinhole camera with (3, 3) intrinsics K."""
     K = np.asarray(K, dtype=float).reshape(3, 3)
     P = np.hstack([K, np.zeros((3, 1))])
-    return _msg("sensor_msgs/msg/CameraInfo")(
+    return CameraInfo(
         header=make_header(frame_id, stamp_ns), height=int(height), width=int(width),
         distortion_model="plumb_bob", d=np.zeros(5), k=K.reshape(-1), r=np.eye(3).reshape(-1),
         p=P.reshape(-1),
@@ -217,9 +226,9 @@ def matrix_to_pose(T: np.ndarray):
     """geometry_msgs/Pose of a (4, 4) transform."""
     T = np.asarray(T, dtype=float)
     q = matrix_to_quat(T[:3, :3])
-    return _msg("geometry_msgs/msg/Pose")(
-        position=_msg("geometry_msgs/msg/Point")(x=T[0, 3], y=T[1, 3], z=T[2, 3]),
-        orientation=_msg("geometry_msgs/msg/Quaternion")(x=q[0], y=q[1], z=q[2], w=q[3]),
+    return Pose(
+        position=Point(x=T[0, 3], y=T[1, 3], z=T[2, 3]),
+        orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]),
     )
 
 
@@ -241,8 +250,8 @@ def pose_to_matrix(pose) -> np.ndarray:
 def matrix_to_transform(T: np.ndarray):
     """geometry_msgs/Transform of a (4, 4) transform."""
     pose = matrix_to_pose(T)
-    return _msg("geometry_msgs/msg/Transform")(
-        translation=_msg("geometry_msgs/msg/Vector3")(x=pose.position.x, y=pose.position.y, z=pose.position.z),
+    return Transform(
+        translation=Vector3(x=pose.position.x, y=pose.position.y, z=pose.position.z),
         rotation=pose.orientation,
     )
 
@@ -260,4 +269,4 @@ def point_to_array(p) -> np.ndarray:
 
 def array_to_point(a: np.ndarray):
     """geometry_msgs/Point of a (3,) array."""
-    return _msg("geometry_msgs/msg/Point")(x=float(a[0]), y=float(a[1]), z=float(a[2]))
+    return Point(x=float(a[0]), y=float(a[1]), z=float(a[2]))

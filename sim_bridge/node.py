@@ -21,6 +21,20 @@ import time
 import mujoco
 import numpy as np
 
+import rclpy
+from control_msgs.action import FollowJointTrajectory as FJT, GripperCommand
+from disco_msgs.msg import GroundTruthObject
+from disco_msgs.srv import GetGroundTruth, ResetScene, SetSimRate
+from geometry_msgs.msg import TransformStamped
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, Image, JointState
+from tf2_msgs.msg import TFMessage
+from trajectory_msgs.msg import JointTrajectoryPoint
+
 from disco_core.geometry import invert_transform
 from disco_ros import convert
 from disco_ros import runtime as rt
@@ -29,18 +43,6 @@ from .build import ARM_KP, ARM_KV, FINGER_SPEED, GRIP_FORCE, GRIP_FORCE_PEAK
 from .controller import validate_trajectory
 from .scene import SceneSpec, make_scene
 
-FJT = rt.get_interface("control_msgs/action/FollowJointTrajectory")
-GripperCommand = rt.get_interface("control_msgs/action/GripperCommand")
-Image = rt.get_interface("sensor_msgs/msg/Image")
-CameraInfo = rt.get_interface("sensor_msgs/msg/CameraInfo")
-JointState = rt.get_interface("sensor_msgs/msg/JointState")
-TFMessage = rt.get_interface("tf2_msgs/msg/TFMessage")
-TransformStamped = rt.get_interface("geometry_msgs/msg/TransformStamped")
-Clock = rt.get_interface("rosgraph_msgs/msg/Clock")
-ResetScene = rt.get_interface("disco_msgs/srv/ResetScene")
-GetGroundTruth = rt.get_interface("disco_msgs/srv/GetGroundTruth")
-SetSimRate = rt.get_interface("disco_msgs/srv/SetSimRate")
-GroundTruthObject = rt.get_interface("disco_msgs/msg/GroundTruthObject")
 
 SUBSTEPS = 5  # mj_step calls per loop: commands and /joint_states work at 10 ms of sim time
 KV_OVER_KP = np.divide(ARM_KV, ARM_KP)  # (7,) velocity feed-forward through the arm's position servos
@@ -53,9 +55,12 @@ def _dur(d) -> float:
     return float(d.sec) + 1e-9 * float(d.nanosec)
 
 
-class SimBridge(rt.Node):
+class SimBridge(Node):
     def __init__(self):
         super().__init__("sim_bridge")
+        # one reentrant group: callbacks may block on nested calls, and the
+        # MultiThreadedExecutor of rt.spin runs the responses meanwhile
+        self.group = ReentrantCallbackGroup()
         # read once at start: read-only for `ros2 param set`
         P = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731
         P("seed", 0)
@@ -83,10 +88,10 @@ class SimBridge(rt.Node):
         self._build(int(g("seed")), SceneSpec.from_json(str(g("scene_spec"))))
         self.traj_t0, self.traj_id = 0.0, 0
 
-        sensor = rt.qos_profile_sensor_data
+        sensor = qos_profile_sensor_data
         self.pub_js = self.create_publisher(JointState, "/joint_states", 10)
         self.pub_tf = self.create_publisher(TFMessage, "/tf", 10)
-        static_qos = rt.QoSProfile(depth=1, durability=rt.DurabilityPolicy.TRANSIENT_LOCAL)
+        static_qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pub_tf_static = self.create_publisher(TFMessage, "/tf_static", static_qos)
         self.pub_clock = self.create_publisher(Clock, "/clock", 10)
         self.cam_pubs = {}
@@ -98,15 +103,17 @@ class SimBridge(rt.Node):
                 info=self.create_publisher(CameraInfo, f"/{c}/color/camera_info", sensor),
                 depth=self.create_publisher(Image, f"/{c}/aligned_depth_to_color/image_raw", sensor),
                 dinfo=self.create_publisher(CameraInfo, f"/{c}/aligned_depth_to_color/camera_info", sensor))
-        self.create_service(ResetScene, "~/reset_scene", self.on_reset)
-        self.create_service(GetGroundTruth, "~/ground_truth", self.on_ground_truth)
-        self.create_service(SetSimRate, "~/set_rate", self.on_set_rate)
-        self.arm_server = rt.ActionServer(self, FJT, str(g("arm_action")), self.execute_trajectory,
-                                          goal_callback=self.on_trajectory_goal,
-                                          cancel_callback=lambda gh: rt.CancelResponse.ACCEPT)
-        self.grip_server = rt.ActionServer(self, GripperCommand, str(g("gripper_action")), self.execute_gripper,
-                                           goal_callback=self.on_gripper_goal,
-                                           cancel_callback=lambda gh: rt.CancelResponse.ACCEPT)
+        self.create_service(ResetScene, "~/reset_scene", self.on_reset, callback_group=self.group)
+        self.create_service(GetGroundTruth, "~/ground_truth", self.on_ground_truth, callback_group=self.group)
+        self.create_service(SetSimRate, "~/set_rate", self.on_set_rate, callback_group=self.group)
+        self.arm_server = ActionServer(self, FJT, str(g("arm_action")), self.execute_trajectory,
+                                       goal_callback=self.on_trajectory_goal,
+                                       cancel_callback=lambda gh: CancelResponse.ACCEPT,
+                                       callback_group=self.group)
+        self.grip_server = ActionServer(self, GripperCommand, str(g("gripper_action")), self.execute_gripper,
+                                        goal_callback=self.on_gripper_goal,
+                                        cancel_callback=lambda gh: CancelResponse.ACCEPT,
+                                        callback_group=self.group)
         self._publish_static()
         self.running = True
         self.physics = threading.Thread(target=self._physics_loop, name="sim_physics", daemon=True)
@@ -141,7 +148,7 @@ class SimBridge(rt.Node):
     def _physics_loop(self) -> None:
         next_js, wall0, sim0, gen, pace = 0.0, time.monotonic(), None, -1, -1
         gen_warn, seen, new = -1, [], []
-        while self.running and rt.ok():
+        while self.running and rclpy.ok():
             with self.lock:
                 if gen != self.generation or pace != self.pace_gen:
                     if gen != self.generation:
@@ -214,7 +221,7 @@ class SimBridge(rt.Node):
     # ------------------------------------------------------------------ camera thread
     def _camera_loop(self) -> None:
         next_t, gen, scene = 0.0, -1, None
-        while self.running and rt.ok():
+        while self.running and rclpy.ok():
             with self.lock:
                 t = self.data.time
                 if gen != self.generation:
@@ -256,8 +263,8 @@ class SimBridge(rt.Node):
         traj, err = self._validate(goal)
         if traj is None:
             self.get_logger().warning(f"FollowJointTrajectory goal rejected: {err}")
-            return rt.GoalResponse.REJECT
-        return rt.GoalResponse.ACCEPT
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
 
     def execute_trajectory(self, gh):
         res = FJT.Result()
@@ -298,9 +305,9 @@ class SimBridge(rt.Node):
                 return res
             if time.monotonic() - last_fb > 0.1:
                 last_fb = time.monotonic()
-                P = rt.get_interface("trajectory_msgs/msg/JointTrajectoryPoint")
-                gh.publish_feedback(FJT.Feedback(joint_names=names, desired=P(positions=q_des), actual=P(positions=q),
-                                                 error=P(positions=q_des - q)))
+                gh.publish_feedback(FJT.Feedback(joint_names=names, desired=JointTrajectoryPoint(positions=q_des),
+                                                 actual=JointTrajectoryPoint(positions=q),
+                                                 error=JointTrajectoryPoint(positions=q_des - q)))
             if t >= traj.duration:
                 err = np.abs(q - traj.q[-1])
                 if np.all(err <= tol):
@@ -321,8 +328,8 @@ class SimBridge(rt.Node):
         if not (np.isfinite(p) and 0.0 <= p <= p_max + 1e-6) or not np.isfinite(f) or f > GRIP_FORCE_PEAK:
             self.get_logger().warning(f"GripperCommand rejected: command.position {p} must be in [0, {p_max:g}] m "
                                       f"(per finger), command.max_effort {f} <= {GRIP_FORCE_PEAK:g} N")
-            return rt.GoalResponse.REJECT
-        return rt.GoalResponse.ACCEPT
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
 
     def execute_gripper(self, gh):
         p, f = float(gh.request.command.position), float(gh.request.command.max_effort)

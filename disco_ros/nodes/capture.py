@@ -17,25 +17,20 @@ import time
 
 import numpy as np
 
+from disco_msgs.msg import CameraView, ErrorCode, Object as ObjectMsg, ObjectArray, Snapshot
+from disco_msgs.srv import Capture
+from geometry_msgs.msg import PoseStamped, Vector3
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo, Image, PointCloud2, RegionOfInterest
+from tf2_msgs.msg import TFMessage
+
 from disco_core.perception.fusion import PerceptionError, SceneParams
 from disco_core.perception.pipeline import VIEW_BOX, Frame, capture
 from disco_core.perception.sync import ApproximateSync
 from disco_ros import convert
 from disco_ros import runtime as rt
-
-Capture = rt.get_interface("disco_msgs/srv/Capture")
-ErrorCode = rt.get_interface("disco_msgs/msg/ErrorCode")
-Snapshot = rt.get_interface("disco_msgs/msg/Snapshot")
-CameraView = rt.get_interface("disco_msgs/msg/CameraView")
-ObjectMsg = rt.get_interface("disco_msgs/msg/Object")
-ObjectArray = rt.get_interface("disco_msgs/msg/ObjectArray")
-Image = rt.get_interface("sensor_msgs/msg/Image")
-CameraInfo = rt.get_interface("sensor_msgs/msg/CameraInfo")
-PointCloud2 = rt.get_interface("sensor_msgs/msg/PointCloud2")
-RegionOfInterest = rt.get_interface("sensor_msgs/msg/RegionOfInterest")
-PoseStamped = rt.get_interface("geometry_msgs/msg/PoseStamped")
-TFMessage = rt.get_interface("tf2_msgs/msg/TFMessage")
-Vector3 = rt.get_interface("geometry_msgs/msg/Vector3")
 
 
 class CaptureError(Exception):
@@ -73,9 +68,12 @@ class TransformBuffer:
         return None
 
 
-class CaptureNode(rt.Node):
+class CaptureNode(Node):
     def __init__(self):
         super().__init__("capture")
+        # one reentrant group: callbacks may block on nested calls, and the
+        # MultiThreadedExecutor of rt.spin runs the responses meanwhile
+        self.group = ReentrantCallbackGroup()
         P = SceneParams()
         # read once at start: read-only for `ros2 param set`
         d = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731
@@ -123,18 +121,19 @@ class CaptureNode(rt.Node):
         self.sync = ApproximateSync(streams, slop=float(g("sync_slop")), queue_size=5)
         self._lock = threading.Lock()
         self.tf = TransformBuffer()
-        qos = rt.qos_profile_sensor_data
+        qos = qos_profile_sensor_data
         for c in self.cameras:
             for kind, typ, topic in (("color", Image, g("color_topic")), ("depth", Image, g("depth_topic")),
                                      ("info", CameraInfo, g("info_topic"))):
-                self.create_subscription(typ, topic.format(camera=c), self._on_stream(f"{c}/{kind}"), qos)
-        tf_static_qos = rt.QoSProfile(depth=100, durability=rt.DurabilityPolicy.TRANSIENT_LOCAL,
-                                      reliability=rt.ReliabilityPolicy.RELIABLE)
-        self.create_subscription(TFMessage, "/tf_static", self.tf.add, tf_static_qos)
-        self.create_subscription(TFMessage, "/tf", self.tf.add, 100)
+                self.create_subscription(typ, topic.format(camera=c), self._on_stream(f"{c}/{kind}"), qos,
+                                         callback_group=self.group)
+        tf_static_qos = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                                      reliability=ReliabilityPolicy.RELIABLE)
+        self.create_subscription(TFMessage, "/tf_static", self.tf.add, tf_static_qos, callback_group=self.group)
+        self.create_subscription(TFMessage, "/tf", self.tf.add, 100, callback_group=self.group)
         self.pub_cloud = self.create_publisher(PointCloud2, "~/scene_cloud", 1)
         self.pub_objects = self.create_publisher(ObjectArray, "~/objects", 1)
-        self.create_service(Capture, "~/capture", self.on_capture)
+        self.create_service(Capture, "~/capture", self.on_capture, callback_group=self.group)
         self.get_logger().info(f"capture ready: cameras {self.cameras}, base {self.base_frame}")
 
     def _on_stream(self, stream: str):

@@ -20,19 +20,21 @@ import time
 
 import numpy as np
 
+from action_msgs.msg import GoalStatus
+from builtin_interfaces.msg import Duration
+from control_msgs.action import FollowJointTrajectory as FJT, GripperCommand
+from control_msgs.msg import JointTolerance
+from disco_msgs.msg import ErrorCode, GraspCandidate
+from disco_msgs.srv import ExecuteGrasp
+from rclpy.action import ActionClient
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
 from disco_ros import convert
 from disco_ros import runtime as rt
 
-ExecuteGrasp = rt.get_interface("disco_msgs/srv/ExecuteGrasp")
-ErrorCode = rt.get_interface("disco_msgs/msg/ErrorCode")
-GraspCandidate = rt.get_interface("disco_msgs/msg/GraspCandidate")
-JointState = rt.get_interface("sensor_msgs/msg/JointState")
-JointTrajectory = rt.get_interface("trajectory_msgs/msg/JointTrajectory")
-JointTrajectoryPoint = rt.get_interface("trajectory_msgs/msg/JointTrajectoryPoint")
-Duration = rt.get_interface("builtin_interfaces/msg/Duration")
-FJT = rt.get_interface("control_msgs/action/FollowJointTrajectory")
-GripperCommand = rt.get_interface("control_msgs/action/GripperCommand")
-STATUS_SUCCEEDED = 4  # action_msgs/msg/GoalStatus.STATUS_SUCCEEDED
 
 PLAN_ERRORS = {"unreachable": "UNREACHABLE", "collision": "IN_COLLISION", "rejected": "TRAJECTORY_REJECTED",
                "invalid": "INVALID_ARGUMENT"}
@@ -64,9 +66,12 @@ def msg_to_arrays(msg):
     return t, q, qd, qdd
 
 
-class ExecutorNode(rt.Node):
+class ExecutorNode(Node):
     def __init__(self):
         super().__init__("executor")
+        # one reentrant group: callbacks may block on nested calls, and the
+        # MultiThreadedExecutor of rt.spin runs the responses meanwhile
+        self.group = ReentrantCallbackGroup()
         from disco_core.kinematics import (CollisionChecker, GraspPlanner, PandaKinematics,
                                            PlannerConfig, SafetyLimits)
         # read once at start (the safety limits among them): read-only for `ros2 param set`
@@ -115,10 +120,12 @@ class ExecutorNode(rt.Node):
         self._q = None
         self._width = None
         self._js_time = 0.0
-        self.create_subscription(JointState, g("joint_states_topic"), self.on_joint_state, 10)
-        self.arm = rt.ActionClient(self, FJT, g("arm_action"))
-        self.gripper = rt.ActionClient(self, GripperCommand, g("gripper_action"))
-        self.create_service(ExecuteGrasp, "~/execute_grasp", self.on_execute)
+        self.create_subscription(JointState, g("joint_states_topic"), self.on_joint_state, 10,
+                                 callback_group=self.group)
+        self.arm = ActionClient(self, FJT, g("arm_action"), callback_group=self.group)
+        self.gripper = ActionClient(self, GripperCommand, g("gripper_action"),
+                                    callback_group=self.group)
+        self.create_service(ExecuteGrasp, "~/execute_grasp", self.on_execute, callback_group=self.group)
         self.get_logger().info(f"ready: arm '{g('arm_action')}', gripper '{g('gripper_action')}'")
 
     # ------------------------------------------------------------------------------ state
@@ -262,15 +269,14 @@ class ExecutorNode(rt.Node):
         goal.trajectory = trajectory_to_msg(traj, self.kin.joint_names)
         tol = float(self.p["goal_tolerance"])
         if tol > 0:   # a held object sags the arm a little under the controller's tight default
-            JT = rt.get_interface("control_msgs/msg/JointTolerance")
-            goal.goal_tolerance = [JT(name=j, position=tol, velocity=0.0, acceleration=0.0) for j in self.kin.joint_names]
+            goal.goal_tolerance = [JointTolerance(name=j, position=tol, velocity=0.0, acceleration=0.0) for j in self.kin.joint_names]
         gtt = float(self.p["goal_time_tolerance"])
         if gtt > 0:
             ns = int(gtt * 1e9)
             goal.goal_time_tolerance = Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
         timeout = traj.duration + float(self.p["motion_timeout_margin"])
         status, result = rt.run_action(self.arm, goal, timeout_sec=timeout)
-        if status != STATUS_SUCCEEDED or (result is not None and result.error_code != 0):
+        if status != GoalStatus.STATUS_SUCCEEDED or (result is not None and result.error_code != 0):
             err = "" if result is None else f" error_code {result.error_code} '{result.error_string}'"
             raise RuntimeError(f"{what} trajectory not executed: status {status}{err}")
 
@@ -296,12 +302,12 @@ class ExecutorNode(rt.Node):
         moved = False
         try:
             status, _ = self._gripper(plan.open_width, effort)
-            if status != STATUS_SUCCEEDED:
+            if status != GoalStatus.STATUS_SUCCEEDED:
                 raise RuntimeError(f"gripper open failed: status {status}")
             moved = True
             self._send(plan.approach, "approach")
             status, gres = self._gripper(0.0, effort)
-            if status != STATUS_SUCCEEDED and status != 6:  # ABORTED when stalled on an object is normal for some drivers
+            if status not in (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_ABORTED):  # ABORTED when stalled on an object is normal for some drivers
                 raise RuntimeError(f"gripper close failed: status {status}")
             closed_w = float(gres.position) / float(self.p["gripper_position_per_width"]) if gres is not None else 0.0
             self._send(plan.lift, "lift")

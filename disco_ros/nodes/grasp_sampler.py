@@ -14,15 +14,15 @@ import time
 
 import numpy as np
 
+from disco_msgs.msg import ErrorCode, GraspArray, GraspCandidate
+from disco_msgs.srv import SampleGrasps
+from geometry_msgs.msg import PoseStamped
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+
 from disco_core import inpainting as ip
 from disco_ros import convert
 from disco_ros import runtime as rt
-
-SampleGrasps = rt.get_interface("disco_msgs/srv/SampleGrasps")
-ErrorCode = rt.get_interface("disco_msgs/msg/ErrorCode")
-GraspCandidate = rt.get_interface("disco_msgs/msg/GraspCandidate")
-GraspArray = rt.get_interface("disco_msgs/msg/GraspArray")
-PoseStamped = rt.get_interface("geometry_msgs/msg/PoseStamped")
 
 
 def default_model_path() -> str:
@@ -34,9 +34,12 @@ def default_model_path() -> str:
     return "models/grasp_diffusion"
 
 
-class GraspSamplerNode(rt.Node):
+class GraspSamplerNode(Node):
     def __init__(self):
         super().__init__("grasp_sampler")
+        # one reentrant group: callbacks may block on nested calls, and the
+        # MultiThreadedExecutor of rt.spin runs the responses meanwhile
+        self.group = ReentrantCallbackGroup()
         p = self.declare_parameter       # read per request: `ros2 param set` applies to the next one
         ro = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731  (read at start)
         ro("model_path", "")
@@ -82,7 +85,7 @@ class GraspSamplerNode(rt.Node):
             self.load_error = f"model_path: cannot load '{path}': {e}"
             self.get_logger().error(self.load_error)
         self.lock = threading.Lock()
-        self.create_service(SampleGrasps, "~/sample_grasps", self.on_sample)
+        self.create_service(SampleGrasps, "~/sample_grasps", self.on_sample, callback_group=self.group)
         self.get_logger().info("ready")
 
     # ------------------------------------------------------------------------------------

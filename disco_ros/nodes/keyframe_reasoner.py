@@ -11,14 +11,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from disco_msgs.msg import ErrorCode, Keyframe
+from disco_msgs.srv import ReasonKeyframes
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+
 from disco_core.perception.views import CalibratedView
 from disco_core.reasoning.types import ReasonError, SceneInput, SceneObject
 from disco_ros import convert
 from disco_ros import runtime as rt
-
-ReasonKeyframes = rt.get_interface("disco_msgs/srv/ReasonKeyframes")
-ErrorCode = rt.get_interface("disco_msgs/msg/ErrorCode")
-Keyframe = rt.get_interface("disco_msgs/msg/Keyframe")
 
 
 def snapshot_to_scene(snap, box_min=None, box_max=None) -> SceneInput:
@@ -56,9 +57,12 @@ def snapshot_to_scene(snap, box_min=None, box_max=None) -> SceneInput:
     return SceneInput(objs, views, float(snap.table_height), **kw)
 
 
-class KeyframeReasonerNode(rt.Node):
+class KeyframeReasonerNode(Node):
     def __init__(self):
         super().__init__("keyframe_reasoner")
+        # one reentrant group: callbacks may block on nested calls, and the
+        # MultiThreadedExecutor of rt.spin runs the responses meanwhile
+        self.group = ReentrantCallbackGroup()
         # read once at start: read-only for `ros2 param set`
         d = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731
         d("backend", "offline")
@@ -95,7 +99,7 @@ class KeyframeReasonerNode(rt.Node):
             self.backend = OpenAIReasoner(cfg)
         else:
             raise ValueError(f"parameter backend: {backend!r} is not 'offline' or 'openai'")
-        self.create_service(ReasonKeyframes, "~/reason", self.on_reason)
+        self.create_service(ReasonKeyframes, "~/reason", self.on_reason, callback_group=self.group)
         self.get_logger().info(f"keyframe_reasoner ready (backend {backend})")
 
     def on_reason(self, req, res):

@@ -15,25 +15,21 @@ import time
 
 import numpy as np
 
+from disco_msgs.action import LanguageGrasp as LanguageGraspAction
+from disco_msgs.msg import CellStatus, ErrorCode, GraspArray, StageTime
+from disco_msgs.srv import Capture, ExecuteGrasp, LanguageGrasp as LanguageGraspSrv, ReasonKeyframes, SampleGrasps
+from geometry_msgs.msg import Point
+from rclpy.action import ActionServer
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.node import Node
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
 from disco_core.markers import gripper_outline
 from disco_core.selection import ResamplePolicy, SelectionConfig, select_candidates
 from disco_ros import convert
 from disco_ros import runtime as rt
 
-LanguageGraspSrv = rt.get_interface("disco_msgs/srv/LanguageGrasp")
-LanguageGraspAction = rt.get_interface("disco_msgs/action/LanguageGrasp")
-Capture = rt.get_interface("disco_msgs/srv/Capture")
-ReasonKeyframes = rt.get_interface("disco_msgs/srv/ReasonKeyframes")
-SampleGrasps = rt.get_interface("disco_msgs/srv/SampleGrasps")
-ExecuteGrasp = rt.get_interface("disco_msgs/srv/ExecuteGrasp")
-ErrorCode = rt.get_interface("disco_msgs/msg/ErrorCode")
-CellStatus = rt.get_interface("disco_msgs/msg/CellStatus")
-StageTime = rt.get_interface("disco_msgs/msg/StageTime")
-GraspArray = rt.get_interface("disco_msgs/msg/GraspArray")
-MarkerArray = rt.get_interface("visualization_msgs/msg/MarkerArray")
-Marker = rt.get_interface("visualization_msgs/msg/Marker")
-Point = rt.get_interface("geometry_msgs/msg/Point")
-ColorRGBA = rt.get_interface("std_msgs/msg/ColorRGBA")
 
 MODES = ("none", "vanilla", "disco")
 STAGES = ("capture", "reason", "sample", "select", "execute")
@@ -99,9 +95,12 @@ def build_markers(keyframes, grasps, chosen_pose=None, chosen_width=0.0, target=
     return MarkerArray(markers=ms)
 
 
-class OrchestratorNode(rt.Node):
+class OrchestratorNode(Node):
     def __init__(self):
         super().__init__("orchestrator")
+        # one reentrant group: callbacks may block on nested calls, and the
+        # MultiThreadedExecutor of rt.spin runs the responses meanwhile
+        self.group = ReentrantCallbackGroup()
         P = self.declare_parameter       # re-read at every goal (_read_parameters)
         ro = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731  (read at start)
         ro("capture_service", "/capture/capture")
@@ -129,17 +128,18 @@ class OrchestratorNode(rt.Node):
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self._read_parameters()
         self.names = {s: g(f"{s}_service") for s in ("capture", "reason", "sample", "execute")}
-        self.clients = {
-            "capture": self.create_client(Capture, self.names["capture"]),
-            "reason": self.create_client(ReasonKeyframes, self.names["reason"]),
-            "sample": self.create_client(SampleGrasps, self.names["sample"]),
-            "execute": self.create_client(ExecuteGrasp, self.names["execute"]),
+        self.stage_clients = {
+            "capture": self.create_client(Capture, self.names["capture"], callback_group=self.group),
+            "reason": self.create_client(ReasonKeyframes, self.names["reason"], callback_group=self.group),
+            "sample": self.create_client(SampleGrasps, self.names["sample"], callback_group=self.group),
+            "execute": self.create_client(ExecuteGrasp, self.names["execute"], callback_group=self.group),
         }
         self._busy = threading.Lock()
         self.markers_pub = self.create_publisher(MarkerArray, "/disco/markers", 10)
         self.status_pub = self.create_publisher(CellStatus, "/disco/status", 10)
-        self.create_service(LanguageGraspSrv, "/disco/language_grasp", self.on_service)
-        self.action = rt.ActionServer(self, LanguageGraspAction, "/disco/language_grasp", self.on_action)
+        self.create_service(LanguageGraspSrv, "/disco/language_grasp", self.on_service, callback_group=self.group)
+        self.action = ActionServer(self, LanguageGraspAction, "/disco/language_grasp", self.on_action,
+                                   callback_group=self.group)
         self.publish_status("idle", "", 0, "ready")
         self.get_logger().info("ready: /disco/language_grasp (service + action)")
 
@@ -154,7 +154,7 @@ class OrchestratorNode(rt.Node):
         """One stage's service call within its timeout. No server at all -> SERVICE_UNAVAILABLE; a
         server that does not answer in time, or goes away mid-call (killed, crashed) -> TIMEOUT."""
         timeout = float(self.p[f"{stage}_timeout"])
-        client, name = self.clients[stage], self.names[stage]
+        client, name = self.stage_clients[stage], self.names[stage]
         t0 = time.monotonic()
         if not client.wait_for_service(timeout_sec=timeout):
             raise GoalError(ErrorCode.SERVICE_UNAVAILABLE, f"stage '{stage}': {name} not available "

@@ -1,37 +1,32 @@
-"""One import gives node code what rclpy gives it: ``from disco_ros import runtime as rt``.
+"""What our rclpy nodes need that rclpy itself lacks, and nothing else.
 
-Backend: rclpy when it imports (a Jazzy workstation), else Zenoh in rmw_zenoh_cpp's wire format.
-Force one with ``DISCO_RUNTIME=zenoh|rclpy``. ``rt.BACKEND`` says which is active.
+The nodes are ordinary rclpy nodes (``rclpy.node.Node``, rclpy executors, callback groups,
+parameters and ``rclpy.action``) on ROS 2 Jazzy's Fast DDS. This package adds:
+
+- ``call_service`` / ``run_action``: a blocking call with one timeout from a node that another
+  thread spins, raising a specific error for "no server", "no answer in time" and "rejected";
+- ``init`` / ``spin`` / ``spin_node``: ``rclpy.init`` with the cell's Fast DDS profile applied,
+  a MultiThreadedExecutor that returns normally on Ctrl-C / SIGTERM, and a node's whole ``main()``;
+- ``declare_read_only``: a parameter read only at start-up, refused by ``ros2 param set``;
+- ``get_interface``: ``"pkg/msg/Name"`` -> the generated class (rosidl_runtime_py is not on PyPI).
+
 See docs/runtime.md.
 """
-from __future__ import annotations
-
-import os as _os
-
-from ._common import (  # noqa: F401  (backend-independent exceptions, used by both backends)
+from .calls import (  # noqa: F401
     GoalRejectedError,
     RuntimeCallError,
     ServiceCallFailedError,
     ServiceTimeoutError,
     ServiceUnavailableError,
+    call_service,
+    run_action,
 )
-
-_choice = _os.environ.get("DISCO_RUNTIME", "").strip().lower()
-if _choice not in ("", "zenoh", "rclpy"):
-    raise ImportError(f"DISCO_RUNTIME must be 'zenoh' or 'rclpy', got {_choice!r}")
-if _choice == "":
-    try:
-        import rclpy as _rclpy  # noqa: F401
-
-        _choice = "rclpy"
-    except ImportError:
-        _choice = "zenoh"
-
-if _choice == "rclpy":
-    from ._rclpy import *  # noqa: F401,F403
-    from ._rclpy import BACKEND  # noqa: F401
-else:
-    from ._zenoh_api import *  # noqa: F401,F403
-    from ._zenoh_api import BACKEND  # noqa: F401
-
-from ._helpers import call_service, declare_read_only, run_action, spin_node  # noqa: E402,F401
+from .interfaces import get_interface, interface_name  # noqa: F401
+from .process import (  # noqa: F401
+    background_spin,
+    declare_read_only,
+    init,
+    shutdown,
+    spin,
+    spin_node,
+)

@@ -1,8 +1,13 @@
-"""Helpers shared by both backends: ``call_service``, ``run_action`` and ``spin_node``.
+"""Blocking service and action calls with one timeout, from a node that another thread spins.
 
-They only use the rclpy-compatible client API (wait_for_service / call_async / add_done_callback,
-wait_for_server / send_goal_async / get_result_async / cancel_goal_async), so they work on the
-rclpy backend too as long as an executor spins the node in another thread (rt.spin does).
+rclpy's ``Client.call()`` blocks forever when the server is gone and says nothing about why a call
+failed; a goal pipeline (the orchestrator, the CLI) needs to tell "no such server", "no answer in
+time" and "rejected" apart and put the right error code in its response. These helpers use only
+rclpy's public client API (``wait_for_service`` / ``call_async`` / ``remove_pending_request``,
+``wait_for_server`` / ``send_goal_async`` / ``get_result_async`` / ``cancel_goal_async``) and
+block on the future with a ``threading.Event``, so they need an executor spinning the node in
+another thread (``rt.spin``, ``rt.background_spin``, or a MultiThreadedExecutor with a reentrant
+callback group for the client when called from inside a callback).
 """
 from __future__ import annotations
 
@@ -10,43 +15,50 @@ import threading
 import time
 from typing import Any, Callable
 
-from ._common import GoalRejectedError, ServiceTimeoutError, ServiceUnavailableError
+
+class RuntimeCallError(RuntimeError):
+    """A service or action call failed (base class)."""
+
+
+class ServiceUnavailableError(RuntimeCallError, TimeoutError):
+    """No server for the service/action appeared within the timeout."""
+
+
+class ServiceTimeoutError(RuntimeCallError, TimeoutError):
+    """The server did not answer within the timeout."""
+
+
+class ServiceCallFailedError(RuntimeCallError):
+    """The call completed with an exception instead of a response."""
+
+
+class GoalRejectedError(RuntimeCallError):
+    """The action server rejected the goal."""
+
 
 DEFAULT_SERVER_WAIT_S = 10.0
 
 
 def _wait(future: Any, timeout: float | None) -> bool:
+    """Block until `future` is done or `timeout` seconds pass; True if done.
+
+    rclpy runs done-callbacks as executor tasks, so the event is only a fast wake-up: the loop
+    re-checks ``done()`` every 50 ms in case the spinning executor stopped before running it."""
     if future.done():
         return True
     ev = threading.Event()
     future.add_done_callback(lambda _f: ev.set())
-    return ev.wait(timeout)
+    deadline = None if timeout is None else time.monotonic() + timeout
+    while not future.done():
+        slice_s = 0.05 if deadline is None else min(0.05, deadline - time.monotonic())
+        if slice_s <= 0:
+            return future.done()
+        ev.wait(slice_s)
+    return True
 
 
 def _name(client: Any) -> str:
     return getattr(client, "srv_name", None) or getattr(client, "resolved_name", None) or "?"
-
-
-def spin_node(node_type: Callable[[], Any], args: list[str] | None = None) -> None:
-    """The whole ``main()`` of a node process, written once instead of in every node::
-
-        rt.init(args=args); node = node_type()
-        try: rt.spin(node)          # until Ctrl-C / SIGTERM
-        finally: node.destroy_node(); rt.shutdown()
-
-    rt.shutdown() also runs when the node's constructor raises (the error propagates).
-    """
-    from . import init, shutdown, spin  # the active backend's
-
-    init(args=args)
-    try:
-        node = node_type()
-        try:
-            spin(node)
-        finally:
-            node.destroy_node()
-    finally:
-        shutdown()
 
 
 def call_service(client: Any, request: Any, timeout_sec: float | None = 5.0) -> Any:
@@ -54,7 +66,7 @@ def call_service(client: Any, request: Any, timeout_sec: float | None = 5.0) -> 
 
     Raises ServiceUnavailableError if no server appears within `timeout_sec`,
     ServiceTimeoutError if the server does not answer within the rest of it, and
-    ServiceCallFailedError if the server answered with an error. All subclass RuntimeCallError.
+    ServiceCallFailedError if the call completed with an exception. All subclass RuntimeCallError.
     """
     t0 = time.monotonic()
     if not client.wait_for_service(timeout_sec=timeout_sec):
@@ -69,6 +81,8 @@ def call_service(client: Any, request: Any, timeout_sec: float | None = 5.0) -> 
             except Exception:  # noqa: BLE001
                 pass
         raise ServiceTimeoutError(f"service {_name(client)} did not answer within {timeout_sec} s")
+    if future.exception() is not None:
+        raise ServiceCallFailedError(f"service {_name(client)} failed: {future.exception()!r}")
     return future.result()
 
 
@@ -104,12 +118,3 @@ def run_action(client: Any, goal: Any, feedback_callback: Callable | None = None
         raise ServiceTimeoutError(f"action {name} did not finish within {timeout_sec} s (cancel sent)")
     resp = rfut.result()
     return int(resp.status), resp.result
-
-
-def declare_read_only(node: Any, name: str, value: Any) -> Any:
-    """declare_parameter for a parameter the node reads once, when it starts: declared with
-    ParameterDescriptor(read_only=True), so `ros2 param set` is refused with a reason instead of
-    storing a value the node would silently ignore. Overrides (params files, -p) still apply."""
-    from . import ParameterDescriptor
-
-    return node.declare_parameter(name, value, ParameterDescriptor(read_only=True))
