@@ -15,7 +15,6 @@ an error so that a typo such as ``respwan`` can't pass silently)::
     description: one line of text
     base_dir: ../..                 # relative paths below resolve against this, itself relative to
                                     # this file: config/cells/x.yaml -> the package (or share) root
-    router: auto                    # disco up: auto (start one if none answers) | always | never
     pythonpath: []                  # extra import paths for the node processes (relative: base_dir)
     env: {NAME: value}              # extra environment of every node; values may use ${VAR} and
                                     # ${VAR:-default} (expanded from the launcher's environment)
@@ -60,13 +59,12 @@ _ROS_NAME = re.compile(r"^(~|~/|/)?([A-Za-z_{][A-Za-z0-9_{}]*)(/[A-Za-z0-9_{}]+)
 _NAMESPACE = re.compile(r"^/([A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*)?$")
 _ENTRY = re.compile(r"^[A-Za-z_][\w.]*:[A-Za-z_]\w*$")
 
-_CELL_KEYS = {"cell", "description", "base_dir", "router", "pythonpath", "env", "defaults", "nodes"}
+_CELL_KEYS = {"cell", "description", "base_dir", "pythonpath", "env", "defaults", "nodes"}
 _DEFAULT_KEYS = {"respawn", "respawn_delay", "required", "parameters", "env"}
 _NODE_KEYS = {
     "name", "executable", "package", "entry", "namespace", "params", "parameters", "remaps",
     "respawn", "respawn_delay", "required", "args", "env",
 }
-ROUTER_MODES = ("auto", "always", "never")
 
 
 class CellError(ValueError):
@@ -104,7 +102,6 @@ class Cell:
     path: Path
     base_dir: Path
     description: str = ""
-    router: str = "auto"
     pythonpath: tuple[Path, ...] = ()
     env: dict[str, str] = field(default_factory=dict)
     nodes: tuple[NodeSpec, ...] = ()
@@ -178,9 +175,6 @@ def load_cell(name_or_path: str | os.PathLike, *, check_files: bool = True) -> C
     name = _get(doc, "cell", str, where, path.stem)
     description = _get(doc, "description", str, where, "")
     base_dir = (path.parent / _get(doc, "base_dir", str, where, "../..")).resolve()
-    router = _get(doc, "router", str, where, "auto")
-    if router not in ROUTER_MODES:
-        raise CellError(f"{where}: router: {router!r} is not one of {', '.join(ROUTER_MODES)}")
     pythonpath = tuple(
         _resolve(base_dir, p) for p in _get_list(doc, "pythonpath", str, where)
     )
@@ -205,7 +199,7 @@ def load_cell(name_or_path: str | os.PathLike, *, check_files: bool = True) -> C
             raise CellError(f"{ctx}: name: node {node.fqn!r} appears twice")
         seen.add(node.fqn)
         nodes.append(node)
-    return Cell(name=name, path=path, base_dir=base_dir, description=description, router=router,
+    return Cell(name=name, path=path, base_dir=base_dir, description=description,
                 pythonpath=pythonpath, env=env, nodes=tuple(nodes), warnings=tuple(warnings))
 
 

@@ -11,7 +11,9 @@ What it does, in the spirit of ``ros2 launch``:
   ``required`` node exits, and otherwise keeps the others running;
 - on Ctrl-C / SIGTERM sends SIGINT to every node, then SIGTERM and SIGKILL to those still alive
   after ``stop_timeout`` seconds (a second Ctrl-C kills at once);
-- optionally starts a Zenoh router (``disco router``) first when none answers.
+- passes every node this process's environment (``ROS_DOMAIN_ID``,
+  ``ROS_AUTOMATIC_DISCOVERY_RANGE``, ``ROS_STATIC_PEERS``, the Fast DDS profile, ...) plus the
+  description's ``env``, so DDS discovery works as it does under ``ros2 launch``.
 
 Each node runs in its own session (process group), so a Ctrl-C in the terminal reaches only the
 launcher, which then stops the nodes in order and reports how each one ended.
@@ -19,9 +21,7 @@ launcher, which then stops the nodes in order and reports how each one ended.
 from __future__ import annotations
 
 import os
-import re
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -39,7 +39,6 @@ BOOT = (
     "sys.argv = [sys.argv[2]] + sys.argv[3:]\n"
     "sys.exit(getattr(importlib.import_module(mod), fn)())\n"
 )
-DEFAULT_ROUTER = ("localhost", 7447)
 # Crash-loop guard: a respawn node that dies this soon after starting, this many times in a row,
 # is not restarted again (a missing dependency would otherwise flood the log forever).
 QUICK_EXIT_S = 5.0
@@ -53,67 +52,11 @@ def node_command(node: NodeSpec, python: str = sys.executable) -> list[str]:
     return [python, "-u", "-c", BOOT, entry, node.executable, *node.args, *ros_arguments(node)]
 
 
-def router_endpoint() -> tuple[str, int]:
-    """Host and port of the router the nodes connect to (rmw_zenoh's default tcp/localhost:7447).
-
-    ``DISCO_ROUTER_ENDPOINT=tcp/host:port``, else the first ``connect/endpoints`` entry of
-    ``ZENOH_CONFIG_OVERRIDE``, overrides it for the check and for the router ``disco up`` starts.
-    """
-    ep = os.environ.get("DISCO_ROUTER_ENDPOINT", "")
-    if not ep:  # the first endpoint the sessions are told to connect to (rmw_zenoh's override)
-        m = re.search(r'connect/endpoints\s*=\s*\[\s*"([^"]+)"',
-                      os.environ.get("ZENOH_CONFIG_OVERRIDE", ""))
-        if m and m.group(1).startswith("tcp/"):
-            ep = m.group(1)
-    if ep:
-        ep = ep.split("/", 1)[-1]
-        host, _, port = ep.rpartition(":")
-        try:
-            return host.strip("[]") or "localhost", int(port)
-        except ValueError:
-            raise CellError(f"DISCO_ROUTER_ENDPOINT={os.environ['DISCO_ROUTER_ENDPOINT']!r} is "
-                            f"not tcp/host:port") from None
-    return DEFAULT_ROUTER
-
-
-def nodes_use_zenoh() -> bool:
-    """Whether the node processes will talk Zenoh: our zenoh backend (no rclpy, or
-    DISCO_RUNTIME=zenoh) or rclpy on rmw_zenoh_cpp."""
-    import importlib.util
-
-    choice = os.environ.get("DISCO_RUNTIME", "").strip().lower()
-    if choice == "zenoh" or (choice != "rclpy" and importlib.util.find_spec("rclpy") is None):
-        return True
-    return os.environ.get("RMW_IMPLEMENTATION", "") == "rmw_zenoh_cpp"
-
-
-def router_reachable(endpoint: tuple[str, int] | None = None, timeout: float = 0.3) -> bool:
-    host, port = endpoint or router_endpoint()
-    try:
-        with socket.create_connection((host, port), timeout=timeout):
-            return True
-    except OSError:
-        return False
-
-
-def router_command(python: str = sys.executable) -> list[str] | None:
-    """``disco router`` if the runtime provides it (disco_ros/cli/router.py), else None."""
-    import importlib.util
-
-    if importlib.util.find_spec("disco_ros.cli.router") is None:
-        return None
-    cmd = [python, "-u", "-m", "disco_ros", "router"]
-    if router_endpoint() != DEFAULT_ROUTER:
-        host, port = router_endpoint()
-        cmd += ["--listen", f"tcp/{host}:{port}"]
-    return cmd
-
-
 @dataclass
 class _Proc:
     name: str
     cmd: list[str]
-    spec: NodeSpec | None = None  # None for the router
+    spec: NodeSpec | None = None
     popen: subprocess.Popen | None = None
     reader: threading.Thread | None = None
     starts: int = 0
@@ -129,13 +72,12 @@ class _Proc:
 class Launcher:
     """Runs a cell; ``run()`` blocks until every node has ended or a stop was requested."""
 
-    def __init__(self, cell: Cell, *, out: IO[str] | None = None, router: str | None = None,
+    def __init__(self, cell: Cell, *, out: IO[str] | None = None,
                  color: bool | None = None, stop_timeout: float = 5.0,
                  python: str = sys.executable, only: list[str] | None = None,
                  skip: list[str] | None = None):
         self.cell = cell
         self.out = out or sys.stdout
-        self.router_mode = router or cell.router
         self.stop_timeout = stop_timeout
         self.python = python
         self.color = self.out.isatty() if color is None else color
@@ -153,7 +95,6 @@ class Launcher:
             nodes = [n for n in nodes if n.name not in skip]
         self.procs = [_Proc(n.name, node_command(n, python), spec=n,
                             color=_COLORS[i % len(_COLORS)]) for i, n in enumerate(nodes)]
-        self.router: _Proc | None = None
         self.width = max([len(p.name) for p in self.procs] + [len("disco up")])
 
     # -- output ----------------------------------------------------------------------------------
@@ -190,6 +131,7 @@ class Launcher:
         proc.popen = subprocess.Popen(
             proc.cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
             env=self._env(proc.spec), start_new_session=True, cwd=str(self.cell.base_dir),
+            preexec_fn=_die_with_launcher,
         )
         proc.starts += 1
         proc.started_at = time.monotonic()
@@ -208,41 +150,13 @@ class Launcher:
         except (ProcessLookupError, PermissionError):
             pass
 
-    def _start_router(self) -> None:
-        mode = self.router_mode
-        if mode == "never":
-            return
-        if mode == "auto" and not nodes_use_zenoh():
-            self.say("nodes run on rclpy with a non-Zenoh RMW: no router needed")
-            return
-        if mode == "auto" and router_reachable():
-            host, port = router_endpoint()
-            self.say(f"using the Zenoh router already listening on tcp/{host}:{port}")
-            return
-        cmd = router_command(self.python)
-        if cmd is None:
-            raise CellError("no Zenoh router answers and this install has no `disco router` "
-                            "command; start one (e.g. `ros2 run rmw_zenoh_cpp rmw_zenohd`) or "
-                            "pass --router never")
-        self.router = _Proc("router", cmd, color="90")
-        self.width = max(self.width, len("router"))
-        self._spawn(self.router)
-        deadline = time.monotonic() + 10.0
-        while not router_reachable():
-            if self.router.popen.poll() is not None:
-                raise CellError(f"the Zenoh router exited with code {self.router.popen.returncode} "
-                                f"before listening (see its [router] log above)")
-            if time.monotonic() > deadline:
-                raise CellError("the Zenoh router did not start listening within 10 s")
-            time.sleep(0.05)
-
     def request_stop(self, *_args) -> None:
         if self._stop.is_set():
             self._kill_now = True
         self._stop.set()
 
     def stop(self) -> None:
-        """Stop every node (SIGINT, then SIGTERM, then SIGKILL), the router last."""
+        """Stop every node (SIGINT, then SIGTERM, then SIGKILL)."""
         alive = [p for p in self.procs if p.popen is not None and p.popen.poll() is None]
         if alive:
             self.say(f"stopping {', '.join(p.name for p in alive)}")
@@ -267,18 +181,6 @@ class Launcher:
                 self.say(f"{p.name} stopped ({_describe(p.returncode)})")
             if p.reader is not None:
                 p.reader.join(timeout=1.0)
-        if self.router is not None and self.router.popen is not None:
-            for sig in (signal.SIGINT, signal.SIGKILL):
-                self._signal(self.router, sig)
-                try:
-                    self.router.popen.wait(timeout=3.0)
-                    break
-                except subprocess.TimeoutExpired:
-                    continue
-            if self.router.reader is not None:
-                self.router.reader.join(timeout=1.0)
-            self.say("router stopped")
-
     def _check(self, proc: _Proc) -> int | None:
         """Handle one node's exit; returns an exit code when the whole cell must stop."""
         if proc.done or proc.popen is None or proc.restart_at is not None:
@@ -319,12 +221,9 @@ class Launcher:
             self.say(f"warning: {w}")
         rc = 0
         try:
-            self._start_router()
             names = ", ".join(p.name for p in self.procs)
-            host, port = router_endpoint()
             self.say(f"cell {self.cell.name!r}: starting {len(self.procs)} node(s): {names} "
-                     f"(ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0') or '0'}, "
-                     f"router tcp/{host}:{port})")
+                     f"({discovery_summary()})")
             for p in self.procs:
                 if self._stop.is_set():
                     break
@@ -339,11 +238,6 @@ class Launcher:
                         break
                     if p.restart_at is not None and now >= p.restart_at and not self._stop.is_set():
                         self._spawn(p)
-                if self.router is not None and self.router.popen.poll() is not None:
-                    self.say(f"the Zenoh router exited ({_describe(self.router.popen.returncode)}); "
-                             f"stopping the cell")
-                    rc = 1
-                    break
                 if all(p.done for p in self.procs):
                     codes = [p.returncode for p in self.procs]
                     self.say("all nodes have exited")
@@ -353,6 +247,28 @@ class Launcher:
         finally:
             self.stop()
         return rc
+
+
+def _die_with_launcher() -> None:
+    """In the child, before exec: SIGTERM it when `disco up` dies, even by SIGKILL (Linux
+    PR_SET_PDEATHSIG). Each node has its own session, so nothing else would stop an orphaned
+    node from holding its DDS participant and answering goals after its launcher is gone."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # not Linux: the launcher's own stop() still applies
+        pass
+
+
+def discovery_summary(env: dict | None = None) -> str:
+    """How the nodes will find each other, from the ROS 2 discovery variables."""
+    env = os.environ if env is None else env
+    parts = [f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '') or '0'}",
+             f"discovery {env.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '') or 'SUBNET'}"]
+    if env.get("ROS_STATIC_PEERS"):
+        parts.append(f"static peers {env['ROS_STATIC_PEERS']}")
+    return ", ".join(parts)
 
 
 def _describe(code: int | None) -> str:

@@ -1,5 +1,5 @@
-"""Process helpers for the cell's tests (executor, e2e, bags): a private Zenoh router on a free
-port, node processes with the right environment, and a fake arm/gripper controller.
+"""Process helpers for the cell's tests (executor, e2e, bags): a private ROS domain, node
+processes with the right environment, and a fake arm/gripper controller.
 
 Run as a script it is the fake controller node:
     python test/_cell_procs.py fake_controller LOG.jsonl [--object-width W] [--arm-fail]
@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -21,43 +20,28 @@ ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+_DOMAIN_IDS = iter(range(1, 1_000_000))
+_DOMAIN_BASE = os.getpid() % 97
 
 
-ROUTER_SRC = (
-    "import sys, time, zenoh\n"
-    "from disco_ros.runtime._zenoh import make_config\n"
-    "cfg = make_config('router')\n"
-    "cfg.insert_json5('listen/endpoints', '[\"tcp/127.0.0.1:%s\"]' % sys.argv[1])\n"
-    "s = zenoh.open(cfg)\n"
-    "print('router up', flush=True)\n"
-    "while True: time.sleep(1)\n"
-)
+def allocate_domain_id() -> int:
+    """A ROS_DOMAIN_ID no earlier caller in this process got (1..200, offset by the pid so two test
+    runs on one machine rarely share one). Fast DDS allows domain ids up to 232."""
+    return 1 + (_DOMAIN_BASE + next(_DOMAIN_IDS)) % 200
 
 
 class Cell:
-    """A private router and the processes started against it; stop() ends them all."""
+    """Node processes on a private ROS_DOMAIN_ID (localhost discovery); stop() ends them all."""
 
     def __init__(self, tmp: Path):
         self.tmp = Path(tmp)
-        self.port = free_port()
+        self.domain_id = allocate_domain_id()
         self.env = dict(os.environ)
-        self.env["ZENOH_CONFIG_OVERRIDE"] = f'connect/endpoints=["tcp/127.0.0.1:{self.port}"]'
+        self.env["ROS_DOMAIN_ID"] = str(self.domain_id)
+        self.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         self.env.setdefault("OMP_NUM_THREADS", "1")
         self.env["PYTHONUNBUFFERED"] = "1"
-        self.env["DISCO_ROUTER_ENDPOINT"] = f"tcp/127.0.0.1:{self.port}"
         self.procs: dict = {}
-        self.start("router", [PY, "-c", ROUTER_SRC, str(self.port)])
-        deadline = time.time() + 20
-        while time.time() < deadline:
-            try:
-                socket.create_connection(("127.0.0.1", self.port), 0.2).close()
-                break
-            except OSError:
-                time.sleep(0.1)
 
     def start(self, name: str, cmd: list, extra_env: dict | None = None):
         log = open(self.tmp / f"{name}.log", "ab")
@@ -112,23 +96,28 @@ def fake_controller(log_path: str, object_width: float, arm_fail: bool) -> int:
 
     import numpy as np
 
-    from disco_ros import runtime as rt
+    from control_msgs.action import FollowJointTrajectory as FJT
+    from control_msgs.action import GripperCommand as GC
+    from rclpy.action import ActionServer
+    from rclpy.callback_groups import ReentrantCallbackGroup
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState as JS
 
-    FJT = rt.get_interface("control_msgs/action/FollowJointTrajectory")
-    GC = rt.get_interface("control_msgs/action/GripperCommand")
-    JS = rt.get_interface("sensor_msgs/msg/JointState")
+    from disco_ros import runtime as rt
     home = [0.0, -0.785398, 0.0, -2.356194, 0.0, 1.570796, 0.785398]
     names = [f"panda_joint{i}" for i in range(1, 8)] + ["panda_finger_joint1", "panda_finger_joint2"]
 
-    class Fake(rt.Node):
+    class Fake(Node):
         def __init__(self):
             super().__init__("fake_controller")
+            group = ReentrantCallbackGroup()
             self.q = list(home)
             self.w = 0.08
             self.lock = threading.Lock()
             self.pub = self.create_publisher(JS, "/joint_states", 10)
-            rt.ActionServer(self, FJT, "/panda_arm_controller/follow_joint_trajectory", self.on_fjt)
-            rt.ActionServer(self, GC, "/panda_gripper/gripper_action", self.on_grip)
+            ActionServer(self, FJT, "/panda_arm_controller/follow_joint_trajectory", self.on_fjt,
+                         callback_group=group)
+            ActionServer(self, GC, "/panda_gripper/gripper_action", self.on_grip, callback_group=group)
             self.create_timer(0.02, self.tick)
 
         def record(self, d):
@@ -138,7 +127,7 @@ def fake_controller(log_path: str, object_width: float, arm_fail: bool) -> int:
         def tick(self):
             with self.lock:
                 q, w = list(self.q), self.w
-            self.pub.publish(JS(name=names, position=np.array(q + [w / 2, w / 2]), velocity=np.zeros(0), effort=np.zeros(0)))
+            self.pub.publish(JS(name=names, position=[float(v) for v in q] + [w / 2, w / 2]))
 
         def on_fjt(self, gh):
             tr = gh.request.trajectory

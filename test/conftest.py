@@ -18,10 +18,10 @@ except ImportError:  # pragma: no cover
 
 
 # ------------------------------------------------------------------------------------------------
-# Runtime fixtures (runtime engineer): a real Zenoh router and node processes.
+# DDS fixtures: every test module runs on its own ROS_DOMAIN_ID with localhost-only discovery, so
+# nodes left by one module (or by another test run on this machine) never reach the next.
 
 import signal as _signal
-import socket as _socket
 import subprocess as _subprocess
 import sys as _sys
 import tempfile as _tempfile
@@ -30,88 +30,31 @@ from pathlib import Path as _Path
 
 import pytest as _pytest
 
+from _cell_procs import allocate_domain_id
+
 REPO_ROOT = _Path(__file__).resolve().parents[1]
 
 
-def free_port() -> int:
-    with _socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _wait_port(port: int, timeout: float, proc: "_subprocess.Popen | None" = None) -> bool:
-    deadline = _time.monotonic() + timeout
-    while _time.monotonic() < deadline:
-        if proc is not None and proc.poll() is not None:
-            return False
-        try:
-            with _socket.create_connection(("127.0.0.1", port), timeout=0.2):
-                return True
-        except OSError:
-            _time.sleep(0.05)
-    return False
-
-
-class RouterProcess:
-    """A `disco router` process on 127.0.0.1:<port>; `env` connects sessions to it."""
-
-    def __init__(self, port: int | None = None):
-        self.port = port or free_port()
-        self.endpoint = f"tcp/127.0.0.1:{self.port}"
-        self.log = _tempfile.NamedTemporaryFile(prefix="disco-router-", suffix=".log", delete=False)
-        self.proc = _subprocess.Popen(
-            [_sys.executable, "-m", "disco_ros", "router", "--listen", self.endpoint],
-            stdout=self.log, stderr=_subprocess.STDOUT, cwd=REPO_ROOT)
-        if not _wait_port(self.port, 20.0, self.proc):
-            self.stop()
-            raise RuntimeError(f"zenoh router did not start: {_Path(self.log.name).read_text()}")
-
-    @property
-    def env(self) -> dict[str, str]:
-        return {"ZENOH_CONFIG_OVERRIDE": f'connect/endpoints=["{self.endpoint}"];'
-                                         f'listen/endpoints=["tcp/127.0.0.1:0"]'}
-
-    def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.send_signal(_signal.SIGINT)
-            try:
-                self.proc.wait(5)
-            except _subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-
-
-@_pytest.fixture(scope="session")
-def _session_router():
-    """One `disco router` process for the whole session (started by the first module needing it)."""
-    router = RouterProcess()
-    try:
-        yield router
-    finally:
-        router.stop()
-
-
 @_pytest.fixture(scope="module", autouse=True)
-def _isolated_environ():
-    """Restore os.environ after each test module.
-
-    Several modules point the test process at a private router through ZENOH_CONFIG_OVERRIDE;
-    without this a later module would inherit an override naming a router that is gone."""
+def ros_domain():
+    """This module's ROS_DOMAIN_ID (also ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST), set in
+    os.environ for this process and every child it starts; os.environ is restored afterwards."""
     saved = dict(os.environ)
+    domain = allocate_domain_id()
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.pop("ROS_STATIC_PEERS", None)
     try:
-        yield
+        yield domain
     finally:
+        try:  # a module that initialised rclpy in this process must not leak it into the next
+            import rclpy
+
+            rclpy.try_shutdown()
+        except ImportError:  # pragma: no cover
+            pass
         os.environ.clear()
         os.environ.update(saved)
-
-
-@_pytest.fixture(scope="module")
-def zenoh_router(_session_router):
-    """The session-wide router on a free port; for this module os.environ is set so this process
-    and every child process connects to it (ZENOH_CONFIG_OVERRIDE). Yields the RouterProcess."""
-    os.environ.update(_session_router.env)
-    os.environ.setdefault("DISCO_RUNTIME", "zenoh")
-    yield _session_router
 
 
 class NodeProcess:
@@ -167,7 +110,7 @@ def start_node_process(module_or_script: str, *ros_args: str, env: dict | None =
 
 
 @_pytest.fixture
-def start_node(zenoh_router):
+def start_node(ros_domain):
     """Factory fixture: ``start_node("disco_ros.nodes.capture", "-p", "x:=1")`` -> NodeProcess;
     every process it started is stopped (SIGINT, then kill) at teardown."""
     procs: list[NodeProcess] = []

@@ -1,4 +1,4 @@
-"""The whole simulated cell, every node its own process over a private Zenoh router, started by
+"""The whole simulated cell, every node its own rclpy process on a private ROS domain (Fast DDS), started by
 `disco up` from the sim cell description: language goals end to end.
 
 - "pick up the bottle" lifts the bottle >= 5 cm (simulator ground truth);
@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 import pytest
+import rclpy.action
 
 sys.path.insert(0, os.path.dirname(__file__))
 from _cell_procs import PY, Cell, wait_for  # noqa: E402
@@ -31,12 +32,12 @@ HAS_MODEL = os.path.isdir(os.path.join(os.path.dirname(__file__), "..", "models"
 def cell(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("cell")
     c = Cell(tmp)
-    os.environ["ZENOH_CONFIG_OVERRIDE"] = c.env["ZENOH_CONFIG_OVERRIDE"]
+    os.environ["ROS_DOMAIN_ID"] = c.env["ROS_DOMAIN_ID"]
     from disco_ros.cli._cell import CellClient, derived_cell
 
     desc = derived_cell(tmp / "sim.yaml", parameters={"use_sim_time": True},
                         node_parameters={"orchestrator": {"sample_timeout": 25.0}}, respawn=True)
-    c.start("up", [PY, "-m", "disco_ros", "up", desc, "--router", "never", "--no-color"])
+    c.start("up", [PY, "-m", "disco_ros", "up", desc, "--no-color"])
     c.client = CellClient("test_cell_e2e")
     assert c.client.wait_ready(240), c.log("up")[-3000:]
     assert wait_for(lambda: "grasp_sampler" in c.log("up") and "ready" in c.log("up"), 120)
@@ -165,7 +166,7 @@ def test_sampler_killed_mid_goal_times_out_busy_meanwhile_and_recovers(cell):
 def test_action_feedback_per_stage_and_markers(cell):
     rt = cell.client.rt
     Act = rt.get_interface("disco_msgs/action/LanguageGrasp")
-    client = rt.ActionClient(cell.client.node, Act, "/disco/language_grasp")
+    client = rclpy.action.ActionClient(cell.client.node, Act, "/disco/language_grasp")
     scene(cell, "mug", 9)
     stages = []
     goal = Act.Goal(instruction="grasp the mug rim", execute=False, seed=0)
@@ -202,3 +203,28 @@ def test_ros2_param_style_access_to_the_cell_nodes(cell):
     assert r.returncode == 0, r.stderr
     assert disco("get", "/grasp_sampler", "gamma_position").stdout.strip() == "Double value is: 0.2"
     assert disco("set", "/grasp_sampler", "gamma_position", "0.1").returncode == 0
+
+
+@pytest.mark.skipif(not HAS_MODEL, reason="models/grasp_diffusion checkpoint not committed yet")
+def test_a_foreign_rclpy_peer_drives_the_cell(cell):
+    """A plain rclpy script that imports only ROS packages and the generated disco_msgs
+    (test/fixtures/foreign_peer.py) sees the camera, sets a sampler parameter through rclpy's
+    parameter client and gets the bottle lifted through /disco/language_grasp."""
+    import json
+    import subprocess
+
+    obj = scene(cell, "bottle", 5)
+    z0 = obj.pose.position.z
+    script = os.path.join(os.path.dirname(__file__), "fixtures", "foreign_peer.py")
+    # run it from /tmp with PYTHONPATH cleared: nothing of this repository is importable by path
+    env = {k: v for k, v in cell.env.items() if k != "PYTHONPATH"}
+    r = subprocess.run([PY, script, "pick up the bottle", "0.15"], env=env, cwd="/tmp",
+                       capture_output=True, text=True, timeout=420)
+    line = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")]
+    assert r.returncode == 0 and line, r.stdout[-2000:] + r.stderr[-3000:]
+    out = json.loads(line[0][len("RESULT "):])
+    assert out["imported_ours"] == [], out
+    assert out["image"] == [640, 480, "rgb8"], out
+    assert out["set_ok"] == [True] and out["gamma_read_back"] == pytest.approx(0.15), out
+    assert out["success"], out["message"]
+    assert max(out["object_z"]) - z0 >= 0.05, (z0, out["object_z"])

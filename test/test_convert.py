@@ -1,6 +1,7 @@
 """disco_ros.convert: numpy <-> message round trips through real CDR bytes of the active backend."""
 import numpy as np
 import pytest
+import rclpy.serialization
 
 from disco_core.geometry import make_transform, quat_to_matrix
 from disco_ros import convert
@@ -9,7 +10,7 @@ from disco_ros import runtime as rt
 
 def _cdr_round_trip(msg, type_name):
     """Serialise and parse back, so the test sees what a subscriber in another process sees."""
-    return rt.deserialize_message(rt.serialize_message(msg), rt.get_interface(type_name))
+    return rclpy.serialization.deserialize_message(rclpy.serialization.serialize_message(msg), rt.get_interface(type_name))
 
 
 def test_cloud_round_trip_keeps_points_and_colours():

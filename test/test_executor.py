@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+import rclpy.node
 
 sys.path.insert(0, os.path.dirname(__file__))
 from _cell_procs import PY, Cell, wait_for  # noqa: E402
@@ -19,7 +20,7 @@ pytestmark = pytest.mark.slow
 def cell(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("executor")
     c = Cell(tmp)
-    os.environ["ZENOH_CONFIG_OVERRIDE"] = c.env["ZENOH_CONFIG_OVERRIDE"]
+    os.environ["ROS_DOMAIN_ID"] = c.env["ROS_DOMAIN_ID"]
     c.fake_log = tmp / "fake.jsonl"
     c.start_fake = lambda *flags: c.start("fake", [PY, "test/_cell_procs.py", "fake_controller", str(c.fake_log), *flags])
     c.start_fake("--object-width", "0.03")
@@ -28,7 +29,7 @@ def cell(tmp_path_factory):
 
     rt.init(args=[])
     c.rt = rt
-    c.client_node = rt.Node("test_executor_client")
+    c.client_node = rclpy.node.Node("test_executor_client")
     import threading
 
     threading.Thread(target=rt.spin, args=(c.client_node,), daemon=True).start()

@@ -94,7 +94,7 @@ def test_ros_arguments_order_and_values(tmp_path):
     ({"nodes": [_node(entry="not an entry")]}, r"entry: 'not an entry' is not of the form"),
     ({"nodes": [_node(namespace="ns")]}, r"namespace: 'ns' is not an absolute"),
     ({"nodes": []}, r"nodes: expected a non-empty list"),
-    ({"router": "sometimes", "nodes": [_node()]}, r"router: 'sometimes' is not one of"),
+    ({"router": "auto", "nodes": [_node()]}, r"unknown key\(s\) router"),
     ({"nodes": [_node(params="a.yaml")]}, r"params: expected a list"),
     ({"nodse": []}, r"unknown key\(s\) nodse"),
     ("nodes: [unclosed", r"cell.yaml: not valid YAML"),

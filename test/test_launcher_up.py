@@ -109,7 +109,6 @@ def _write_cell(tmp_path: Path, nodes: str) -> Path:
     cell.write_text(textwrap.dedent(f"""\
         cell: testcell
         base_dir: .
-        router: never
         pythonpath: [{FIXTURES}]
         nodes:
         """) + textwrap.indent(textwrap.dedent(nodes), "  "))
@@ -182,6 +181,22 @@ def test_killing_a_non_respawn_node_leaves_the_others_and_sigterm_stops_all(tmp_
         assert not _alive(a["pid"])
         assert not any(re.match(r"^\[beta\]\s+READY", ln) for ln in up.lines[up.lines.index(
             next(ln for ln in up.lines if "beta exited" in ln)):])
+    finally:
+        up.kill()
+
+
+def test_nodes_do_not_outlive_a_killed_launcher(tmp_path):
+    """SIGKILL gives `disco up` no chance to stop its nodes; they must still go (PDEATHSIG), or
+    they would keep serving goals on the domain with nobody to stop them."""
+    up = Up(_write_cell(tmp_path, TWO_NODES))
+    try:
+        pids = [up.ready("alpha")["pid"], up.ready("beta")["pid"]]
+        up.proc.kill()
+        up.proc.wait(10)
+        deadline = time.monotonic() + 10
+        while any(_alive(p) for p in pids) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not any(_alive(p) for p in pids), [p for p in pids if _alive(p)]
     finally:
         up.kill()
 
@@ -259,53 +274,14 @@ def test_dry_run_of_the_sim_cell_names_every_node_entry_point():
                             "executor", "orchestrator"}
 
 
-def test_router_auto_starts_one_when_none_answers_and_reuses_a_running_one(tmp_path):
-    import socket
-
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
-    env = {"ZENOH_CONFIG_OVERRIDE": f'connect/endpoints=["tcp/127.0.0.1:{port}"]',
-           "DISCO_ROUTER_ENDPOINT": ""}
-    cell = _write_cell(tmp_path, TWO_NODES)
-    cell.write_text(cell.read_text().replace("router: never", "router: auto"))
-    first = Up(cell, "--only", "beta", env=env)
-    second = None
-    try:
-        first.expect(r"^\[disco up\]\s+router started, pid \d+$")
-        first.expect(rf"^\[router\]\s+disco router \w+ listening on tcp/127.0.0.1:{port}$")
-        first.ready("beta")
-        second = Up(cell, "--only", "alpha", env=env)
-        second.expect(rf"^\[disco up\]\s+using the Zenoh router already listening on "
-                      rf"tcp/127.0.0.1:{port}$")
-        second.ready("alpha")
-        assert not any("READY" in ln and "[beta]" in ln for ln in second.lines)  # --only
-        second.proc.send_signal(signal.SIGINT)
-        assert second.wait() == 0
-        assert not any("router stopped" in ln for ln in second.lines)  # not ours to stop
-        first.proc.send_signal(signal.SIGINT)
-        assert first.wait() == 0
-        assert any(re.match(r"^\[disco up\]\s+router stopped$", ln) for ln in first.lines)
-    finally:
-        first.kill()
-        if second is not None:
-            second.kill()
-
-
 def test_runtime_node_gets_name_params_and_remaps_from_disco_up(tmp_path):
-    """The argument contract between disco up and the runtime: a real rt node started from a cell
-    description sees its name, params file values, -p overrides and remaps (router auto-started)."""
-    import socket
-
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
+    """The argument contract between disco up and rclpy: a real rclpy node started from a cell
+    description sees its name, params file values, -p overrides, remaps and the domain id."""
     (tmp_path / "probe.yaml").write_text(
         "probe:\n  ros__parameters:\n    rate: 2.5\n    label: from-file\n    ids: [1, 2, 3]\n")
     cell = tmp_path / "cell.yaml"
     cell.write_text(textwrap.dedent(f"""\
         base_dir: .
-        router: auto
         pythonpath: [{FIXTURES}]
         nodes:
           - name: probe
@@ -315,11 +291,8 @@ def test_runtime_node_gets_name_params_and_remaps_from_disco_up(tmp_path):
             parameters: {{label: from-cell, arm: {{action: /fr3_arm_controller/follow_joint_trajectory}}}}
             remaps: {{chatter: /remapped/chatter, ~/ping: /probe_ping}}
         """))
-    env = {"ZENOH_CONFIG_OVERRIDE": f'connect/endpoints=["tcp/127.0.0.1:{port}"];'
-                                    f'listen/endpoints=["tcp/127.0.0.1:0"]',
-           "DISCO_ROUTER_ENDPOINT": "", "DISCO_RUNTIME": "zenoh",
-           "ROS_DOMAIN_ID": str(os.getpid() % 100 + 100)}
-    up = Up(cell, env=env)
+    domain = os.environ["ROS_DOMAIN_ID"]
+    up = Up(cell)
     try:
         m = up.expect(r"^\[probe\]\s+READY (\{.*\})$", timeout=40)
         got = json.loads(m.group(1))
@@ -327,6 +300,8 @@ def test_runtime_node_gets_name_params_and_remaps_from_disco_up(tmp_path):
         assert got["params"] == {"rate": 2.5, "label": "from-cell", "ids": [1, 2, 3],
                                  "arm.action": "/fr3_arm_controller/follow_joint_trajectory"}
         assert got["topic"] == "/remapped/chatter" and got["service"] == "/probe_ping"
+        assert got["domain"] == int(domain) and got["env_domain"] == domain
+        assert any(f"ROS_DOMAIN_ID={domain}, discovery LOCALHOST" in ln for ln in up.lines)
         up.proc.send_signal(signal.SIGINT)
         assert up.wait(30) == 0, "\n".join(up.lines)
         assert any(re.match(r"^\[probe\]\s+BYE$", ln) for ln in up.lines), "\n".join(up.lines)
@@ -334,18 +309,3 @@ def test_runtime_node_gets_name_params_and_remaps_from_disco_up(tmp_path):
         up.kill()
 
 
-def test_router_is_only_needed_when_nodes_talk_zenoh(monkeypatch):
-    from disco_ros import launcher
-
-    monkeypatch.delenv("RMW_IMPLEMENTATION", raising=False)
-    monkeypatch.setenv("DISCO_RUNTIME", "zenoh")
-    assert launcher.nodes_use_zenoh()
-    monkeypatch.setenv("DISCO_RUNTIME", "rclpy")
-    assert not launcher.nodes_use_zenoh()  # rclpy on the default RMW (DDS)
-    monkeypatch.setenv("RMW_IMPLEMENTATION", "rmw_zenoh_cpp")
-    assert launcher.nodes_use_zenoh()
-    monkeypatch.setenv("DISCO_ROUTER_ENDPOINT", "tcp/10.0.0.5:7448")
-    assert launcher.router_endpoint() == ("10.0.0.5", 7448)
-    monkeypatch.setenv("DISCO_ROUTER_ENDPOINT", "")
-    monkeypatch.setenv("ZENOH_CONFIG_OVERRIDE", 'mode="peer";connect/endpoints=["tcp/127.0.0.1:1234"]')
-    assert launcher.router_endpoint() == ("127.0.0.1", 1234)

@@ -1,5 +1,6 @@
 """Packaging checks: the two ROS 2 package manifests, setup.py's entry points and data files, and
-the import rule of disco_core (no rclpy, zenoh or disco_ros anywhere in it)."""
+the import rule of disco_core (no rclpy, ROS message packages or disco_ros anywhere in it), and
+that the home-made middleware is gone for good."""
 from __future__ import annotations
 
 import ast
@@ -12,7 +13,7 @@ from catkin_pkg.package import parse_package
 from disco_ros.cell import load_cell
 
 ROOT = Path(__file__).resolve().parents[1]
-FORBIDDEN_IN_CORE = ("rclpy", "zenoh", "disco_ros")
+FORBIDDEN_IN_CORE = ("rclpy", "disco_ros", "sim_bridge", "disco_msgs", "sensor_msgs", "geometry_msgs")
 
 
 def _setup_kwargs() -> dict:
@@ -50,7 +51,8 @@ def test_manifests_declare_what_the_code_needs():
     ros = parse_package(str(ROOT / "package.xml"))
     exec_deps = {d.name for d in ros.exec_depends}
     # the interfaces package, the client library, launch, and the Zenoh RMW for interop
-    for dep in ("disco_msgs", "rclpy", "launch", "launch_ros", "rmw_zenoh_cpp", "python3-yaml"):
+    for dep in ("disco_msgs", "rclpy", "launch", "launch_ros", "rmw_fastrtps_cpp", "control_msgs",
+                "tf2_msgs", "python3-yaml"):
         assert dep in exec_deps, f"package.xml: missing <exec_depend>{dep}</exec_depend>"
     assert ros.name == "disco_ros"
     msgs = parse_package(str(ROOT / "disco_msgs" / "package.xml"))
@@ -123,7 +125,7 @@ def _imports(path: Path) -> list[tuple[int, str]]:
     return found
 
 
-def test_disco_core_imports_nothing_of_rclpy_zenoh_or_disco_ros():
+def test_disco_core_imports_nothing_of_rclpy_ros_messages_or_disco_ros():
     files = sorted((ROOT / "disco_core").rglob("*.py"))
     assert files, "disco_core has no Python files"
     bad = []
@@ -131,17 +133,32 @@ def test_disco_core_imports_nothing_of_rclpy_zenoh_or_disco_ros():
         for lineno, mod in _imports(f):
             if mod.split(".")[0] in FORBIDDEN_IN_CORE:
                 bad.append(f"{f.relative_to(ROOT)}:{lineno}: import {mod}")
-    assert not bad, "disco_core must not import rclpy/zenoh/disco_ros:\n" + "\n".join(bad)
+    assert not bad, "disco_core must not import rclpy/ROS messages/disco_ros:\n" + "\n".join(bad)
 
 
 def test_the_import_check_catches_each_form(tmp_path):
     """The checker itself: plain, from, dotted and importlib imports are all seen."""
     f = tmp_path / "x.py"
-    f.write_text("import os, zenoh\nfrom disco_ros.runtime import Node\nimport rclpy.node\n"
-                 "def f():\n    import importlib\n    importlib.import_module('zenoh.ext')\n"
+    f.write_text("import os, sensor_msgs.msg\nfrom disco_ros.runtime import spin\nimport rclpy.node\n"
+                 "def f():\n    import importlib\n    importlib.import_module('disco_msgs.srv')\n"
                  "from . import sibling\n")
     mods = [m.split(".")[0] for _, m in _imports(f)]
-    assert [m for m in mods if m in FORBIDDEN_IN_CORE] == ["zenoh", "disco_ros", "rclpy", "zenoh"]
+    assert [m for m in mods if m in FORBIDDEN_IN_CORE] == ["sensor_msgs", "disco_ros", "rclpy", "disco_msgs"]
+
+
+def test_no_trace_of_the_old_zenoh_middleware_in_the_product():
+    """The issue's own check: `grep -rn zenoh disco_ros disco_core sim_bridge requirements*.txt`
+    finds nothing (the nodes run on rclpy + Fast DDS only)."""
+    hits = []
+    for top in ("disco_ros", "disco_core", "sim_bridge"):
+        for f in (ROOT / top).rglob("*"):
+            if f.is_file() and "__pycache__" not in f.parts and f.suffix not in (".pt", ".npz", ".png"):
+                for i, line in enumerate(f.read_text(errors="replace").splitlines(), 1):
+                    if "zenoh" in line.lower():
+                        hits.append(f"{f.relative_to(ROOT)}:{i}: {line.strip()}")
+    for f in ROOT.glob("requirements*.txt"):
+        hits += [f"{f.name}: {ln}" for ln in f.read_text().splitlines() if "zenoh" in ln.lower()]
+    assert not hits, "\n".join(hits)
 
 
 def test_model_files_install_under_their_own_relative_path():

@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 import pytest
+import rclpy.node
 
 from conftest import start_node_process
 
@@ -25,7 +26,7 @@ SIM_PARAMS = """sim_bridge:
 
 
 @pytest.fixture(scope="module")
-def cell(tmp_path_factory, zenoh_router):
+def cell(tmp_path_factory, ros_domain):
     env = {"MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1"}
     params = tmp_path_factory.mktemp("cell") / "sim.yaml"
     params.write_text(SIM_PARAMS)
@@ -40,10 +41,10 @@ def cell(tmp_path_factory, zenoh_router):
     ]
     from disco_ros import runtime as rt
 
-    if rt.ok():  # a context another module left open: start clean on the session router
+    if rclpy.ok():  # a context another module left open: start clean on the session router
         rt.shutdown()
     rt.init(args=[])
-    client = rt.Node("reasoner_node_test")
+    client = rclpy.node.Node("reasoner_node_test")
     threading.Thread(target=rt.spin, args=(client,), daemon=True).start()
     try:
         yield rt, client

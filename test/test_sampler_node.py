@@ -1,9 +1,10 @@
-"""grasp_sampler node as a separate process over a real Zenoh router: results and error codes."""
+"""grasp_sampler node as a separate process over Fast DDS: results and error codes."""
 import os
 import threading
 
 import numpy as np
 import pytest
+import rclpy.node
 
 from conftest import start_node_process
 
@@ -11,7 +12,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 @pytest.fixture(scope="module")
-def cell(tmp_path_factory, zenoh_router):
+def cell(tmp_path_factory, ros_domain):
     import torch
 
     from disco_core.diffusion.model import GraspDiffusionModel
@@ -28,10 +29,10 @@ def cell(tmp_path_factory, zenoh_router):
                               env={"OMP_NUM_THREADS": "1"}, name="grasp_sampler")
     from disco_ros import runtime as rt
 
-    if rt.ok():  # a context another module left open: start clean on the session router
+    if rclpy.ok():  # a context another module left open: start clean on the session router
         rt.shutdown()
     rt.init(args=[])
-    client = rt.Node("grasp_sampler_test")
+    client = rclpy.node.Node("grasp_sampler_test")
     threading.Thread(target=rt.spin, args=(client,), daemon=True).start()
     try:
         yield rt, client, node

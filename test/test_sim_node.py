@@ -8,12 +8,16 @@ import time
 
 import numpy as np
 import pytest
+import rclpy.action
+import rclpy.node
+import rclpy.qos
+from action_msgs.msg import GoalStatus
 
 from conftest import NodeProcess
 
 
 @pytest.fixture(scope="module")
-def cell(zenoh_router):
+def cell(ros_domain):
     node = NodeProcess([sys.executable, "-m", "sim_bridge.node"],
                        ["-p", "seed:=4", "-p", "camera_rate:=1.0", "-p", "cameras:=[top]",
                         "-p", "depth_noise:=false", "-p", "realtime:=false"],
@@ -21,7 +25,7 @@ def cell(zenoh_router):
     from disco_ros import runtime as rt
 
     rt.init(args=[])
-    client = rt.Node("sim_node_test")
+    client = rclpy.node.Node("sim_node_test")
     threading.Thread(target=rt.spin, args=(client,), daemon=True).start()
     try:
         assert node.wait_for_output("ready", timeout=60), node.output()
@@ -73,9 +77,9 @@ def test_arm_tracks_a_trajectory_goal_from_another_process_to_1mm(cell):
                               P(positions=target, time_from_start=Dur(sec=2, nanosec=0))]
     JT = rt.get_interface("control_msgs/msg/JointTolerance")
     goal.goal_tolerance = [JT(name=n, position=2e-4) for n in names]   # rad
-    client = rt.ActionClient(node, FJT, "/panda_arm_controller/follow_joint_trajectory")
+    client = rclpy.action.ActionClient(node, FJT, "/panda_arm_controller/follow_joint_trajectory")
     status, result = rt.run_action(client, goal, timeout_sec=120)
-    assert status == rt.GoalStatus.STATUS_SUCCEEDED and result.error_code == 0, result.error_string
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.error_code == 0, result.error_string
     js.ev.clear()
     assert js.ev.wait(10)
     q = np.asarray(js.msg.position, float)[:7]
@@ -102,8 +106,8 @@ def test_gripper_services_and_camera_topics(cell):
     GC = rt.get_interface("control_msgs/action/GripperCommand")
     g = GC.Goal()
     g.command.position, g.command.max_effort = 0.01, 30.0
-    status, res = rt.run_action(rt.ActionClient(node, GC, "/panda_gripper/gripper_action"), g, timeout_sec=60)
-    assert status == rt.GoalStatus.STATUS_SUCCEEDED and res.reached_goal and abs(res.position - 0.01) < 2e-3
+    status, res = rt.run_action(rclpy.action.ActionClient(node, GC, "/panda_gripper/gripper_action"), g, timeout_sec=60)
+    assert status == GoalStatus.STATUS_SUCCEEDED and res.reached_goal and abs(res.position - 0.01) < 2e-3
 
     Reset = rt.get_interface("disco_msgs/srv/ResetScene")
     GT = rt.get_interface("disco_msgs/srv/GetGroundTruth")
@@ -129,10 +133,10 @@ def test_gripper_services_and_camera_topics(cell):
     TF = rt.get_interface("tf2_msgs/msg/TFMessage")
     img, info, depth, tfs, tf = Latest(), Latest(), Latest(), Latest(), Latest()
     node.create_subscription(TF, "/tf", tf, 10)
-    node.create_subscription(Image, "/top/color/image_raw", img, rt.qos_profile_sensor_data)
-    node.create_subscription(Image, "/top/aligned_depth_to_color/image_raw", depth, rt.qos_profile_sensor_data)
-    node.create_subscription(Info, "/top/color/camera_info", info, rt.qos_profile_sensor_data)
-    node.create_subscription(TF, "/tf_static", tfs, rt.QoSProfile(depth=1, durability=rt.DurabilityPolicy.TRANSIENT_LOCAL))
+    node.create_subscription(Image, "/top/color/image_raw", img, rclpy.qos.qos_profile_sensor_data)
+    node.create_subscription(Image, "/top/aligned_depth_to_color/image_raw", depth, rclpy.qos.qos_profile_sensor_data)
+    node.create_subscription(Info, "/top/color/camera_info", info, rclpy.qos.qos_profile_sensor_data)
+    node.create_subscription(TF, "/tf_static", tfs, rclpy.qos.QoSProfile(depth=1, durability=rclpy.qos.DurabilityPolicy.TRANSIENT_LOCAL))
     for e in (img, info, depth, tfs, tf):
         assert e.ev.wait(60)
     assert (img.msg.width, img.msg.height, img.msg.encoding) == (640, 480, "rgb8")
@@ -162,7 +166,7 @@ def test_a_canceled_trajectory_stops_the_arm_short_of_its_goal(cell):
     goal = FJT.Goal()
     goal.trajectory.joint_names = [f"panda_joint{i}" for i in range(1, 8)]
     goal.trajectory.points = [P(positions=target, time_from_start=Dur(sec=60, nanosec=0))]
-    client = rt.ActionClient(node, FJT, "/panda_arm_controller/follow_joint_trajectory")
+    client = rclpy.action.ActionClient(node, FJT, "/panda_arm_controller/follow_joint_trajectory")
     assert client.wait_for_server(timeout_sec=30)
     fut = client.send_goal_async(goal)
     deadline = time.monotonic() + 30
@@ -176,7 +180,7 @@ def test_a_canceled_trajectory_stops_the_arm_short_of_its_goal(cell):
     deadline = time.monotonic() + 30
     while not res.done() and time.monotonic() < deadline:
         time.sleep(0.02)
-    assert res.done() and int(res.result().status) == rt.GoalStatus.STATUS_CANCELED
+    assert res.done() and int(res.result().status) == GoalStatus.STATUS_CANCELED
     time.sleep(0.3)
     js.ev.clear()
     assert js.ev.wait(10)

@@ -21,7 +21,6 @@
 # Read by `disco up real` and `ros2 launch disco_ros cell.launch.py`; format in disco_ros/cell.py.
 cell: real
 description: Franka Panda (franka_ros2, arm_id panda) with three RealSense D4xx cameras
-router: auto
 
 defaults:
   respawn: true

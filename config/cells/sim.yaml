@@ -1,10 +1,9 @@
 # The simulated DISCO cell: MuJoCo sim bridge + the five DISCO nodes.
-# Read by `disco up sim` (each node its own process over Zenoh) and by
+# Read by `disco up sim` (each node its own rclpy process on Fast DDS) and by
 # `ros2 launch disco_ros sim.launch.py` (launch_ros Node actions); format in disco_ros/cell.py.
 # Parameter files config/<node>.yaml belong to each node's author; this file only names them.
 cell: sim
 description: MuJoCo Panda cell with three simulated RGB-D cameras, offline reasoner, committed checkpoint
-router: auto            # disco up: start a Zenoh router unless one already answers
 env:
   MUJOCO_GL: ${MUJOCO_GL:-egl}              # headless rendering for the simulated cameras
   PYOPENGL_PLATFORM: ${PYOPENGL_PLATFORM:-egl}

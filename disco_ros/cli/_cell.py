@@ -1,7 +1,7 @@
 """Client side of a running cell, shared by `disco demo`, `disco bench cell` and the e2e tests:
 reset the sim scene, ask for ground truth, send a language goal, and describe the result.
 
-    c = CellClient()                       # rt.init() + a spinning client node
+    c = CellClient()                       # rt.init() + an rclpy node spun in a thread
     c.reset_scene(seed=3, families=["bottle"])
     res = c.language_grasp("pick up the bottle", execute=True, seed=0)
     print(describe(res)); c.close()
@@ -9,21 +9,21 @@ reset the sim scene, ask for ground truth, send a language goal, and describe th
 from __future__ import annotations
 
 import json
-import threading
 import time
 
 
 class CellClient:
     def __init__(self, name: str = "disco_cell_client", init: bool = True):
+        from rclpy.node import Node
+
         from disco_ros import runtime as rt
 
         self.rt = rt
         if init:
             rt.init(args=[])
         self._owns = init
-        self.node = rt.Node(name)
-        self._spin = threading.Thread(target=rt.spin, args=(self.node,), daemon=True)
-        self._spin.start()
+        self.node = Node(name)
+        self._spin = rt.background_spin(self.node)
         self.LG = rt.get_interface("disco_msgs/srv/LanguageGrasp")
         self.Reset = rt.get_interface("disco_msgs/srv/ResetScene")
         self.GT = rt.get_interface("disco_msgs/srv/GetGroundTruth")
@@ -186,27 +186,27 @@ def derived_cell(out_path, base: str = "sim", parameters: dict | None = None, no
 
 
 class RunningCell:
-    """`disco up` of the sim cell on a private Zenoh router, as child processes (demo, bench).
+    """`disco up` of the sim cell as child processes (demo, bench).
 
-        with RunningCell(out_dir) as cell:      # sets ZENOH_CONFIG_OVERRIDE for this process
+        with RunningCell(out_dir) as cell:      # sets ROS_DOMAIN_ID for this process
             client = CellClient()
+
+    The cell runs on the caller's ROS_DOMAIN_ID if one is set, else on a private one (printed in
+    the log) with localhost-only discovery, so a demo never talks to another cell on the network.
     """
 
     def __init__(self, out_dir, node_parameters: dict | None = None, quiet: bool = True):
         import os
-        import socket
         import subprocess
         import sys
         from pathlib import Path
 
         self.out = Path(out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            self.port = s.getsockname()[1]
-        endpoint = f"tcp/127.0.0.1:{self.port}"
-        os.environ["ZENOH_CONFIG_OVERRIDE"] = f'connect/endpoints=["{endpoint}"]'
-        os.environ["DISCO_ROUTER_ENDPOINT"] = endpoint
+        if not os.environ.get("ROS_DOMAIN_ID"):
+            os.environ["ROS_DOMAIN_ID"] = str(100 + os.getpid() % 100)
+            os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        self.domain_id = int(os.environ["ROS_DOMAIN_ID"])
         os.environ.setdefault("MUJOCO_GL", "egl")
         os.environ.setdefault("OMP_NUM_THREADS", "1")
         os.environ.setdefault("HF_HUB_OFFLINE", "1")
@@ -214,16 +214,7 @@ class RunningCell:
         self._log = open(self.log_path, "w")
         desc = derived_cell(self.out / "sim_cell.yaml", parameters={"use_sim_time": True},
                             node_parameters=node_parameters)
-        self.router = subprocess.Popen([sys.executable, "-m", "disco_ros", "router", "--listen", endpoint],
-                                       stdout=self._log, stderr=subprocess.STDOUT)
-        t0 = time.time()
-        while time.time() - t0 < 20:
-            try:
-                socket.create_connection(("127.0.0.1", self.port), 0.2).close()
-                break
-            except OSError:
-                time.sleep(0.1)
-        self.up = subprocess.Popen([sys.executable, "-m", "disco_ros", "up", desc, "--router", "never", "--no-color"],
+        self.up = subprocess.Popen([sys.executable, "-m", "disco_ros", "up", desc, "--no-color"],
                                    stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
 
     def log(self) -> str:
@@ -241,7 +232,7 @@ class RunningCell:
         import signal
         import subprocess
 
-        for p in (self.up, self.router):
+        for p in (self.up,):
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
                 try:

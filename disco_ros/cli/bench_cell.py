@@ -1,6 +1,6 @@
 """`disco bench cell`: time per stage of a language goal on the simulated cell.
 
-Starts the sim cell (private router + `disco up`) unless --use-running, then runs N goals and prints
+Starts the sim cell (`disco up` on a private ROS domain) unless --use-running, then runs N goals and prints
 median / p90 seconds of capture, reason, sample, select (IK + collision checks of the ranked
 candidates, in the executor) and the total to the first commanded motion (capture + reason +
 sample + select: the executor sends the gripper and arm goals right after), plus execute when
@@ -16,7 +16,7 @@ def add_arguments(p) -> None:
     p.add_argument("--instruction", default="pick up the bottle")
     p.add_argument("--family", default="bottle", help="object family of the bench scene")
     p.add_argument("--execute", action="store_true", help="also execute (moves the sim robot; reset between runs)")
-    p.add_argument("--use-running", action="store_true", help="use the cell already running (ZENOH_CONFIG_OVERRIDE)")
+    p.add_argument("--use-running", action="store_true", help="use the cell already running on this ROS_DOMAIN_ID")
     p.add_argument("--out", default="out/bench_cell")
     p.add_argument("--json", action="store_true")
 

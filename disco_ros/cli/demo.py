@@ -1,7 +1,7 @@
 """`disco demo` (what `make demo` runs): the simulated cell end to end.
 
-Starts the sim cell as separate processes over Zenoh (a private `disco router` and `disco up` of
-config/cells/sim.yaml: sim_bridge, capture, keyframe_reasoner (offline), grasp_sampler (committed
+Starts the sim cell as separate rclpy processes on Fast DDS (`disco up` of config/cells/sim.yaml,
+on a private ROS_DOMAIN_ID with localhost discovery unless ROS_DOMAIN_ID is set: sim_bridge, capture, keyframe_reasoner (offline), grasp_sampler (committed
 checkpoint), executor, orchestrator), then asks the language-goal service for
 
   1. "grasp the mug by the handle"      (a task of the paper)

@@ -6,9 +6,6 @@ HELP = "start every node of a cell description as its own process (Ctrl-C stops 
 
 def add_arguments(p) -> None:
     p.add_argument("cell", help="cell name (config/cells/<cell>.yaml, e.g. sim, real) or a path")
-    p.add_argument("--router", choices=("auto", "always", "never"), default=None,
-                   help="start a Zenoh router first: auto = only if none answers on "
-                        "tcp/localhost:7447 (default: the cell's 'router' key)")
     p.add_argument("--only", default="", help="comma-separated node names to start (default: all)")
     p.add_argument("--skip", default="", help="comma-separated node names not to start")
     p.add_argument("--stop-timeout", type=float, default=5.0,
@@ -34,7 +31,7 @@ def main(args) -> int:
             for line in format_commands(cell):
                 print(line)
             return 0
-        launcher = Launcher(cell, router=args.router, stop_timeout=args.stop_timeout,
+        launcher = Launcher(cell, stop_timeout=args.stop_timeout,
                             color=False if args.no_color else None,
                             only=split(args.only), skip=split(args.skip))
         return launcher.run()

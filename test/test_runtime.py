@@ -1,0 +1,305 @@
+"""disco_ros.runtime over rclpy + Fast DDS, with real node processes.
+
+The runtime only adds what rclpy lacks (blocking calls with one timeout and specific errors, a
+node's main(), read-only parameters, type lookup by name); these tests check those additions and
+that our nodes' patterns (nested calls from a callback, 1 MB clouds, domain isolation) hold on DDS.
+
+This file is also the node program the tests start: ``python test/test_runtime.py <role>
+--ros-args ...`` (roles at the bottom).
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+HERE = os.path.abspath(__file__)
+
+
+@pytest.fixture(scope="module")
+def node(ros_domain):
+    import rclpy.node
+
+    from disco_ros import runtime as rt
+
+    rt.init(args=[])
+    n = rclpy.node.Node("rt_test")
+    rt.background_spin(n)
+    yield n
+    n.destroy_node()
+    rt.shutdown()
+
+
+def _child(start_node, role: str, *ros_args: str, env: dict | None = None):
+    p = start_node(HERE, *ros_args, args=[role], env=env, name=role)
+    assert p.wait_for_output("READY", 30), f"{role} did not start:\n{p.output()}"
+    return p
+
+
+def _cloud_msg(seed: int, n_bytes: int = 1 << 20):
+    from disco_ros import convert
+
+    pts = np.random.default_rng(seed).standard_normal((n_bytes // 12, 3)).astype(np.float32)
+    msg = convert.cloud_to_msg(pts, frame_id="panda_link0")
+    msg.header.frame_id = hashlib.sha256(bytes(msg.data)).hexdigest()
+    return msg
+
+
+# ------------------------------------------------------------------------------------------------
+# type lookup
+
+
+def test_get_interface_finds_generated_classes_and_names_what_is_missing():
+    from disco_ros import runtime as rt
+
+    from disco_msgs.srv import SampleGrasps
+    from control_msgs.action import FollowJointTrajectory
+
+    assert rt.get_interface("disco_msgs/srv/SampleGrasps") is SampleGrasps
+    assert rt.get_interface("control_msgs/action/FollowJointTrajectory") is FollowJointTrajectory
+    assert rt.get_interface("std_msgs/String").__name__ == "String"
+    assert rt.interface_name(SampleGrasps) == "disco_msgs/srv/SampleGrasps"
+    assert rt.interface_name(FollowJointTrajectory.Goal()) == "control_msgs/action/FollowJointTrajectory_Goal"
+    with pytest.raises(LookupError, match="has no NoSuchThing"):
+        rt.get_interface("disco_msgs/srv/NoSuchThing")
+    with pytest.raises(LookupError, match="no Python package nopkg.msg"):
+        rt.get_interface("nopkg/msg/X")
+    with pytest.raises(LookupError, match="expected 'pkg/msg/Name'"):
+        rt.get_interface("just_a_name")
+
+
+# ------------------------------------------------------------------------------------------------
+# process life
+
+
+def test_spin_node_is_a_whole_main_and_shuts_down_when_the_constructor_raises():
+    code = ("import sys\nfrom rclpy.node import Node\nimport rclpy\nfrom disco_ros import runtime as rt\n"
+            "class Boom(Node):\n    def __init__(self):\n        super().__init__('boom')\n"
+            "        raise ValueError('bad parameter x')\n"
+            "try:\n    rt.spin_node(Boom, [])\nexcept ValueError as e:\n"
+            "    print('RAISED', e, 'ok' if not rclpy.ok() else 'still-initialised')\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert "RAISED bad parameter x ok" in r.stdout, r.stdout + r.stderr
+
+
+def test_sigint_ends_a_spinning_node_with_exit_code_0(start_node):
+    p = _child(start_node, "server")
+    p.stop()
+    assert p.proc.returncode == 0, p.output()
+    assert "Traceback" not in p.output()
+
+
+# ------------------------------------------------------------------------------------------------
+# services
+
+
+def test_service_round_trip_and_nested_call_from_a_callback(node, start_node):
+    """The orchestrator's pattern: a service callback that blocks on another service while a
+    second request arrives; needs the reentrant group + enough executor threads."""
+    from std_srvs.srv import SetBool, Trigger
+
+    from disco_ros import runtime as rt
+
+    _child(start_node, "server")
+    _child(start_node, "relay")
+    direct = node.create_client(Trigger, "/rt_server/ping")
+    assert rt.call_service(direct, Trigger.Request(), timeout_sec=20).message == "pong"
+    relay = node.create_client(SetBool, "/rt_relay/relay")
+    results = []
+    threads = [threading.Thread(target=lambda: results.append(
+        rt.call_service(relay, SetBool.Request(data=True), timeout_sec=20))) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(30)
+    assert [r.message for r in results] == ["relayed: pong"] * 3
+
+
+def test_missing_service_and_slow_server_give_specific_errors(node, start_node):
+    from std_srvs.srv import Trigger
+
+    from disco_ros import runtime as rt
+
+    missing = node.create_client(Trigger, "/nobody/here")
+    t0 = time.monotonic()
+    with pytest.raises(rt.ServiceUnavailableError, match="/nobody/here is not available"):
+        rt.call_service(missing, Trigger.Request(), timeout_sec=0.5)
+    assert time.monotonic() - t0 < 5
+    _child(start_node, "server")
+    slow = node.create_client(Trigger, "/rt_server/slow")
+    assert slow.wait_for_service(timeout_sec=20)  # discovered, so the 1 s below is all answer time
+    with pytest.raises(rt.ServiceTimeoutError, match="did not answer within 1.0 s"):
+        rt.call_service(slow, Trigger.Request(), timeout_sec=1.0)
+    # the client still works after a timed-out call (its pending request was removed)
+    ping = node.create_client(Trigger, "/rt_server/ping")
+    assert rt.call_service(ping, Trigger.Request(), timeout_sec=10).success
+
+
+# ------------------------------------------------------------------------------------------------
+# actions
+
+
+def test_run_action_feedback_result_reject_and_timeout_with_cancel(node, start_node):
+    from action_msgs.msg import GoalStatus
+    from control_msgs.action import GripperCommand
+    from control_msgs.msg import GripperCommand as Command
+    from rclpy.action import ActionClient
+
+    from disco_ros import runtime as rt
+
+    def goal(position, max_effort=5.0):
+        return GripperCommand.Goal(command=Command(position=position, max_effort=max_effort))
+
+    server = _child(start_node, "action_server")
+    client = ActionClient(node, GripperCommand, "/rt_gripper")
+    feedback = []
+    status, result = rt.run_action(client, goal(0.02),
+                                   feedback_callback=lambda m: feedback.append(m.feedback.position),
+                                   timeout_sec=20)
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.reached_goal
+    assert result.position == pytest.approx(0.02) and feedback, feedback
+    with pytest.raises(rt.GoalRejectedError, match="rejected"):
+        rt.run_action(client, goal(-1.0), timeout_sec=10)
+    with pytest.raises(rt.ServiceTimeoutError, match="cancel sent"):
+        rt.run_action(client, goal(0.5), timeout_sec=1.0)
+    assert server.wait_for_output("CANCELED", 10), server.output()
+
+
+# ------------------------------------------------------------------------------------------------
+# topics
+
+
+def test_pointcloud_1mb_arrives_intact_between_processes(node, start_node):
+    from sensor_msgs.msg import PointCloud2
+    from std_msgs.msg import String
+
+    got = []
+    node.create_subscription(String, "/rt_cloud_echo/digest", lambda m: got.append(m.data), 10)
+    _child(start_node, "cloud_echo")
+    pub = node.create_publisher(PointCloud2, "/rt_cloud_echo/cloud", 10)
+    msg = _cloud_msg(3)
+    deadline = time.monotonic() + 20
+    while not got and time.monotonic() < deadline:
+        pub.publish(msg)
+        time.sleep(0.2)
+    assert got and got[-1] == msg.header.frame_id  # the sha256 of the payload, recomputed there
+
+
+def test_domains_do_not_see_each_other(node, start_node):
+    from std_msgs.msg import String
+
+    other = str((int(os.environ["ROS_DOMAIN_ID"]) + 101) % 200 + 1)
+    seen = []
+    node.create_subscription(String, "/rt_talk", lambda m: seen.append(m.data), 10)
+    _child(start_node, "talker", env={"ROS_DOMAIN_ID": other})
+    time.sleep(3.0)
+    assert seen == [] and "/rt_talker" not in node.get_node_names()
+    _child(start_node, "talker")
+    deadline = time.monotonic() + 20
+    while not seen and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert seen and seen[0] == "hello"
+
+
+# ------------------------------------------------------------------------------------------------
+# parameters
+
+
+def test_read_only_parameters_refuse_a_set_with_a_reason(node):
+    import rclpy.node
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    from disco_ros import runtime as rt
+
+    target = rclpy.node.Node("rt_params")
+    rt.declare_read_only(target, "model_path", "a")
+    target.declare_parameter("gamma", 0.1)
+    rt.background_spin(target)
+    try:
+        cli = node.create_client(SetParameters, "/rt_params/set_parameters")
+        req = SetParameters.Request(parameters=[
+            ParameterMsg(name="model_path", value=ParameterValue(type=ParameterType.PARAMETER_STRING, string_value="b")),
+            ParameterMsg(name="gamma", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.5))])
+        res = rt.call_service(cli, req, timeout_sec=20)
+        assert [r.successful for r in res.results] == [False, True]
+        assert "read-only" in res.results[0].reason
+        assert target.get_parameter("model_path").value == "a"
+        assert target.get_parameter("gamma").value == 0.5
+    finally:
+        target.destroy_node()
+
+
+# ------------------------------------------------------------------------------------------------
+# node programs started by the tests
+
+
+def _role(role: str) -> None:
+    import rclpy
+    from rclpy.action import ActionServer, CancelResponse, GoalResponse
+    from rclpy.callback_groups import ReentrantCallbackGroup
+    from rclpy.node import Node
+    from sensor_msgs.msg import PointCloud2
+    from std_msgs.msg import String
+    from std_srvs.srv import SetBool, Trigger
+
+    from disco_ros import runtime as rt
+
+    class Role(Node):
+        def __init__(self):
+            super().__init__(f"rt_{role}")
+            g = ReentrantCallbackGroup()
+            if role == "server":
+                self.create_service(Trigger, "~/ping", lambda q, r: Trigger.Response(success=True, message="pong"),
+                                    callback_group=g)
+                self.create_service(Trigger, "~/slow", lambda q, r: (time.sleep(3.0), r)[1], callback_group=g)
+            elif role == "relay":
+                ping = self.create_client(Trigger, "/rt_server/ping", callback_group=g)
+
+                def relay(req, res):
+                    time.sleep(0.2)  # overlap the three concurrent requests
+                    res.message = "relayed: " + rt.call_service(ping, Trigger.Request(), timeout_sec=10).message
+                    return res
+
+                self.create_service(SetBool, "~/relay", relay, callback_group=g)
+            elif role == "cloud_echo":
+                pub = self.create_publisher(String, "~/digest", 10)
+                self.create_subscription(PointCloud2, "~/cloud", lambda m: pub.publish(
+                    String(data=hashlib.sha256(bytes(m.data)).hexdigest())), 10, callback_group=g)
+            elif role == "talker":
+                pub = self.create_publisher(String, "/rt_talk", 10)
+                self.create_timer(0.1, lambda: pub.publish(String(data="hello")), callback_group=g)
+            elif role == "action_server":
+                from control_msgs.action import GripperCommand
+
+                def execute(gh):
+                    target = gh.request.command.position
+                    for k in range(1, 40):
+                        if gh.is_cancel_requested:
+                            gh.canceled()
+                            print("CANCELED", flush=True)
+                            return GripperCommand.Result()
+                        gh.publish_feedback(GripperCommand.Feedback(position=target * k / 39))
+                        time.sleep(0.005 if target < 0.1 else 0.1)
+                    gh.succeed()
+                    return GripperCommand.Result(position=target, reached_goal=True)
+
+                ActionServer(self, GripperCommand, "/rt_gripper", execute, callback_group=g,
+                             goal_callback=lambda goal: GoalResponse.REJECT if goal.command.position < 0
+                             else GoalResponse.ACCEPT,
+                             cancel_callback=lambda gh: CancelResponse.ACCEPT)
+            print("READY", flush=True)
+
+    rt.spin_node(Role, sys.argv)
+    assert not rclpy.ok()
+
+
+if __name__ == "__main__":
+    _role(sys.argv[1])
