@@ -1,12 +1,17 @@
 """rosbag2 (MCAP) reading and writing for `disco record`, `disco replay` and `disco play`.
 
-Writing goes through rosbags (`Writer(..., version=9, storage_plugin=MCAP)`) with the runtime's
-typestore, so our own types (disco_msgs, control_msgs) carry their definitions in the bag.
+Writing goes through rosbags (`Writer(..., version=9, storage_plugin=MCAP)`). Each connection
+carries the type hash rosidl generated for the interface (RIHS01, read from the installed type
+description ``share/<pkg>/<kind>/<Name>.json``, the same hash rclpy/Fast DDS announce for the
+topic) and its message definition in ros2msg form (the installed ``.msg`` files of the type and of
+every type it references; ros2idl from the ``.idl`` files where a ``.msg`` is missing).
+Messages are CDR bytes as rclpy serialises them (``rclpy.serialization``).
 
 Reading is a small streaming MCAP scanner of our own rather than rosbags' Reader, because a
 truncated or corrupt bag must still yield every message before the damage and then a clear error
 naming the byte offset and the message count (rosbags only says "File end magic is invalid").
-It checks record lengths, chunk CRCs (when written) and decompresses zstd/lz4 chunks.
+It checks record lengths, chunk CRCs (when written) and decompresses zstd/lz4 chunks. It reads any
+rosbag2 MCAP bag, including those written before the move to rclpy (same layout, same CDR).
 
     for m in read_messages("run.mcap"):        # or the rosbag2 directory
         m.topic, m.typename, m.log_time, m.data (CDR bytes), m.offset
@@ -14,8 +19,11 @@ It checks record lengths, chunk CRCs (when written) and decompresses zstd/lz4 ch
 """
 from __future__ import annotations
 
+import functools
+import json
 import os
 import struct
+import sys
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -185,8 +193,77 @@ def bag_topics(path) -> dict:
     return out
 
 
+# ------------------------------------------------------------------------------------------ types
+def _share_dir(pkg: str) -> Path:
+    """share/<pkg> in the ament prefixes (AMENT_PREFIX_PATH, else this interpreter's prefix, where
+    the ros-jazzy wheels and our CMake-built interface packages install)."""
+    prefixes = [x for x in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if x]
+    prefixes += [sys.prefix, sys.base_prefix]
+    for prefix in prefixes:
+        d = Path(prefix) / "share" / pkg
+        if d.is_dir():
+            return d
+    raise BagError(f"interface package {pkg!r} is not installed (no share/{pkg} in {prefixes})")
+
+
+def _split_type(typename: str) -> tuple[str, str, str]:
+    parts = typename.strip("/").split("/")
+    if len(parts) == 2:
+        parts = [parts[0], "msg", parts[1]]
+    if len(parts) != 3:
+        raise BagError(f"type name {typename!r}: expected 'pkg/msg/Name'")
+    return parts[0], parts[1], parts[2]
+
+
+@functools.lru_cache(maxsize=None)
+def type_description(typename: str) -> dict:
+    """The type description rosidl generated for `typename` (share/<pkg>/<kind>/<Name>.json)."""
+    pkg, kind, name = _split_type(typename)
+    f = _share_dir(pkg) / kind / f"{name}.json"
+    if not f.exists():
+        raise BagError(f"{typename}: no type description {f} (is {pkg} built with rosidl for Jazzy?)")
+    return json.loads(f.read_text())
+
+
+@functools.lru_cache(maxsize=None)
+def type_hash(typename: str) -> str:
+    """The RIHS01 type hash rosidl generated for `typename` ("RIHS01_<64 hex>")."""
+    full = "/".join(_split_type(typename))
+    for h in type_description(full).get("type_hashes", []):
+        if h.get("type_name") == full:
+            return h["hash_string"]
+    raise BagError(f"{full}: its type description names no hash for it")
+
+
+def _referenced_types(typename: str) -> list[str]:
+    desc = type_description("/".join(_split_type(typename)))["type_description_msg"]
+    return [d["type_name"] for d in desc.get("referenced_type_descriptions", [])]
+
+
+@functools.lru_cache(maxsize=None)
+def message_definition(typename: str) -> str:
+    """The rosbag2 message definition of `typename`: its .msg text, then every referenced type's
+    after a ``====...`` + ``MSG: pkg/Name`` line (as rosbag2 writes it); ros2idl when a .msg
+    file is missing."""
+    full = "/".join(_split_type(typename))
+    types = [full] + _referenced_types(full)
+    files = []
+    for t in types:
+        pkg, kind, name = _split_type(t)
+        files.append((t, pkg, name, _share_dir(pkg) / kind / f"{name}.msg", _share_dir(pkg) / kind / f"{name}.idl"))
+    if all(f[3].exists() for f in files):
+        parts = [files[0][3].read_text().rstrip("\n")]
+        for t, pkg, name, msg, _idl in files[1:]:
+            parts.append(f"{'=' * 80}\nMSG: {pkg}/{name}\n{msg.read_text().rstrip(chr(10))}")
+        return "\n".join(parts) + "\n"
+    missing = [str(f[4]) for f in files if not f[4].exists()]
+    if missing:
+        raise BagError(f"{full}: no .msg or .idl definition for {missing}")
+    return "\n".join(f"{'=' * 80}\nIDL: {t}\n{idl.read_text()}" for t, _p, _n, _m, idl in files)
+
+
 class BagWriter:
-    """rosbag2 MCAP writer over rosbags with the runtime's typestore.
+    """rosbag2 MCAP writer over rosbags; connections carry rosidl's type hash and definition.
 
         with BagWriter("out_dir") as w:
             w.write("/topic", "pkg/msg/Type", t_ns, cdr_bytes)      # or w.write_msg(topic, msg, t_ns)
@@ -213,23 +290,25 @@ class BagWriter:
         self._w.close()
         return False
 
-    def _conn(self, topic: str, typename: str, latched: bool = False):
+    def add_topic(self, topic: str, typename: str, latched: bool = False):
+        """Register a connection (type hash + definition); write() does it on first use."""
         key = (topic, typename)
         if key not in self._conns:
-            from disco_ros.runtime import _types  # noqa: PLC0415
-
+            typename = "/".join(_split_type(typename))
             kw = {"offered_qos_profiles": _latched_qos()} if latched else {}
-            self._conns[key] = self._w.add_connection(topic, typename, typestore=_types.typestore(), **kw)
+            self._conns[key] = self._w.add_connection(topic, typename, msgdef=message_definition(typename),
+                                                      rihs01=type_hash(typename), **kw)
         return self._conns[key]
 
     def write(self, topic: str, typename: str, t_ns: int, data: bytes, latched: bool = False) -> None:
-        self._w.write(self._conn(topic, typename, latched), int(t_ns), bytes(data))
+        self._w.write(self.add_topic(topic, typename, latched), int(t_ns), bytes(data))
 
     def write_msg(self, topic: str, msg, t_ns: int, latched: bool = False) -> None:
-        from disco_ros.runtime import _types  # noqa: PLC0415
+        from rclpy.serialization import serialize_message  # noqa: PLC0415
 
-        typ = _types.type_name_of(msg)
-        self.write(topic, typ, t_ns, _types.serialize(msg, typ), latched)
+        from disco_ros.runtime import interface_name  # noqa: PLC0415
+
+        self.write(topic, interface_name(msg), t_ns, serialize_message(msg), latched)
 
 
 def _latched_qos():
@@ -240,11 +319,33 @@ def _latched_qos():
                 QosLiveliness.AUTOMATIC, inf, False)]
 
 
+def bag_connections(path: str | os.PathLike) -> dict:
+    """{topic: {"type", "type_description_hash", "message_count", "qos"}} from the bag's
+    metadata.yaml (a rosbag2 directory; what rosbag2 and rosbags check a bag's types against)."""
+    import yaml  # noqa: PLC0415
+
+    p = Path(path)
+    meta = (p if p.is_dir() else p.parent) / "metadata.yaml"
+    if not meta.exists():
+        raise BagError(f"{p}: no metadata.yaml")
+    info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+    out = {}
+    for t in info.get("topics_with_message_count", []):
+        md = t["topic_metadata"]
+        out[md["name"]] = {"type": md["type"], "type_description_hash": md.get("type_description_hash", ""),
+                           "message_count": t.get("message_count", 0),
+                           "qos": md.get("offered_qos_profiles", "")}
+    return out
+
+
 def deserialize(m: BagMessage):
-    from disco_ros.runtime import _types  # noqa: PLC0415
+    """The bag message as an instance of the generated rosidl class of its type."""
+    from rclpy.serialization import deserialize_message  # noqa: PLC0415
+
+    from disco_ros.runtime import get_interface  # noqa: PLC0415
 
     try:
-        return _types.deserialize(m.data, m.typename)
+        return deserialize_message(bytes(m.data), get_interface(m.typename))
     except Exception as e:  # noqa: BLE001
         raise BagError(f"message {m.index} on {m.topic} ({m.typename}) at byte {m.offset} does not "
                        f"deserialize: {e}") from e

@@ -1,7 +1,9 @@
 """`disco play BAG`: publish a bag onto live topics with its original timing (like `ros2 bag play`).
 
-Messages go out as the CDR bytes stored in the bag (no deserialisation), at the bag's log-time
-spacing scaled by --rate; /tf_static is published latched. A damaged bag plays up to the damage
+An rclpy node publishes each message as the CDR bytes stored in the bag (rclpy's
+``Publisher.publish(bytes)``: no deserialisation) through a publisher of the bag's type, at the
+bag's log-time spacing scaled by --rate; /tf_static is published latched. Any rosbag2 MCAP bag
+plays, including those recorded before the move to rclpy. A damaged bag plays up to the damage
 and then reports where it is.
 """
 from __future__ import annotations
@@ -20,6 +22,9 @@ def add_arguments(p) -> None:
 def main(args) -> int:
     import time
 
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
     from disco_ros import runtime as rt
     from disco_ros.bags import BagError, bag_topics, read_messages
 
@@ -32,8 +37,14 @@ def main(args) -> int:
     except BagError as e:
         topics = {}  # play what comes before the damage; the loop below reports where it is
         print(f"warning: {e}")
+    for t, ty in topics.items():
+        try:
+            rt.get_interface(ty)
+        except LookupError as e:
+            print(f"error: {t}: {e}")
+            return 2
     rt.init(args=[])
-    node = rt.Node("disco_play")
+    node = Node("disco_play")
     pubs = {}
     n = 0
     code = 0
@@ -41,7 +52,8 @@ def main(args) -> int:
     def publisher(topic: str, typename: str):
         if topic not in pubs:
             latched = topic == "/tf_static"
-            qos = rt.QoSProfile(depth=10, durability=rt.DurabilityPolicy.TRANSIENT_LOCAL) if latched else 50
+            qos = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                             reliability=ReliabilityPolicy.RELIABLE) if latched else 50
             pubs[topic] = node.create_publisher(rt.get_interface(typename), topic, qos)
         return pubs[topic]
 
@@ -61,9 +73,9 @@ def main(args) -> int:
                     delay = due - time.monotonic()
                     if delay > 0:
                         time.sleep(delay)
-                    pubs[m.topic].publish(m.data)
+                    pubs[m.topic].publish(bytes(m.data))
                     n += 1
-            except BagError as e:
+            except (BagError, LookupError) as e:
                 print(f"error: {e}")
                 code = 1
                 break

@@ -1,8 +1,12 @@
 """`disco replay BAG --instruction "..."`: capture, reasoning and sampling offline on a bag's frames.
 
-No robot, no ROS and no router: the capture, keyframe_reasoner and grasp_sampler nodes are built
-in this process on an isolated Zenoh session (nothing is sent anywhere) with their params files,
-and their service callbacks are called directly, so replay runs exactly the code of the live cell.
+No robot and no running cell: the capture, keyframe_reasoner and grasp_sampler nodes (plain rclpy
+nodes) are built in this process with their params files, on an rclpy context with DDS discovery
+switched off (``ROS_AUTOMATIC_DISCOVERY_RANGE=OFF``: nothing is sent to or received from another
+process, even with a live cell on the same domain), and their service callbacks are called
+directly, so replay runs exactly the code of the live cell. The bag's messages are deserialised
+with ``rclpy.serialization`` into the generated classes; bags recorded before the move to rclpy
+replay the same way.
 
 Snapshots: the bag's camera streams go through the same approximate synchroniser as the capture
 node (same slop); every complete synchronised set with a new stamp is one input snapshot. For each
@@ -42,8 +46,9 @@ class Replayer:
         import os
         from pathlib import Path
 
-        os.environ["ZENOH_CONFIG_OVERRIDE"] = 'connect/endpoints=[];listen/endpoints=["tcp/127.0.0.1:0"]'
-        os.environ.setdefault("DISCO_RUNTIME", "zenoh")
+        # isolated: no discovery, so the nodes neither see nor are seen by any other process
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
+        os.environ.pop("ROS_STATIC_PEERS", None)
         from disco_ros import runtime as rt
 
         cfg = Path(config_dir)
