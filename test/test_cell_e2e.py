@@ -228,3 +228,21 @@ def test_a_foreign_rclpy_peer_drives_the_cell(cell):
     assert out["set_ok"] == [True] and out["gamma_read_back"] == pytest.approx(0.15), out
     assert out["success"], out["message"]
     assert max(out["object_z"]) - z0 >= 0.05, (z0, out["object_z"])
+
+
+def test_soak_reports_success_latency_and_rss_of_every_node(cell, tmp_path):
+    """`disco soak` on the running cell: two goals on random scenes, every node's RSS sampled."""
+    import json
+    import subprocess
+
+    r = subprocess.run([PY, "-m", "disco_ros", "soak", "--use-running", "--goals", "2", "--rss-every", "1",
+                        "--warmup", "0", "--max-rss-growth-mb", "500", "--out", str(tmp_path), "--json"],
+                       env=cell.env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    rep = json.loads((tmp_path / "soak.json").read_text())
+    assert rep["goals"] == 2 and 0.0 <= rep["success_rate"] <= 1.0
+    assert len(rep["rss_samples"]) == 3
+    assert set(rep["rss_samples"][-1]["rss"]) == {"sim_bridge", "capture", "keyframe_reasoner", "grasp_sampler",
+                                                  "executor", "orchestrator"}
+    assert all(v > 10 for v in rep["rss_samples"][-1]["rss"].values())   # MB: real processes, not zeros
+    assert rep["latency_first_decile_s"] > 0 and (tmp_path / "soak.png").stat().st_size > 1000

@@ -71,10 +71,12 @@ class CellClient:
             raise RuntimeError(f"reset_scene: the capture node still shows the old scene after {wait_fresh:.0f} s")
         return r
 
-    def wait_fresh_capture(self, timeout: float = 60.0, tol: float = 0.06) -> bool:
+    def wait_fresh_capture(self, timeout: float = 60.0, tol: float = 0.06, max_age: float = 10.0) -> bool:
         """Poll the capture node until its snapshot shows the ground-truth objects (every object
         centroid within `tol` of a true object position in x, y): the camera streams take a few
-        frames to show the new scene after a reset."""
+        frames to show the new scene after a reset. `max_age` (s) is passed to each capture: the
+        object check already proves the frames are new, and on a loaded machine the simulated
+        cameras deliver a set only every few seconds, beyond the capture node's default."""
         import numpy as np
 
         gt = self.ground_truth()
@@ -82,7 +84,8 @@ class CellClient:
         t0 = time.time()
         while time.time() - t0 < timeout:
             try:
-                snap = self.rt.call_service(self.capture, self.Capture.Request(include_images=False), timeout_sec=30)
+                snap = self.rt.call_service(self.capture, self.Capture.Request(include_images=False, max_age=max_age),
+                                             timeout_sec=30)
             except self.rt.RuntimeCallError:
                 time.sleep(1.0)
                 continue

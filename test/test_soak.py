@@ -1,0 +1,23 @@
+"""The arithmetic of `disco soak`: RSS growth after warm-up, per node, across a respawn."""
+from disco_ros.cli.soak import growth_after_warmup, node_pids, rss_mb
+
+
+def test_growth_is_measured_from_the_first_sample_after_warmup():
+    s = [{"goal": g, "pid": {"capture": 10}, "rss": {"capture": mb}} for g, mb in ((0, 100), (20, 150), (40, 160))]
+    assert growth_after_warmup(s, 20) == {"capture": 10}
+
+
+def test_a_respawned_node_is_measured_under_its_new_pid_only():
+    s = [{"goal": 0, "pid": {"executor": 1}, "rss": {"executor": 300}},
+         {"goal": 20, "pid": {"executor": 1}, "rss": {"executor": 400}},
+         {"goal": 30, "pid": {"executor": 2}, "rss": {"executor": 120}},
+         {"goal": 40, "pid": {"executor": 2}, "rss": {"executor": 125}}]
+    assert growth_after_warmup(s, 20) == {"executor": 5}
+
+
+def test_rss_of_this_process_and_no_cell_nodes_here():
+    import os
+
+    assert rss_mb(os.getpid()) > 1
+    assert rss_mb(10 ** 9) is None
+    assert isinstance(node_pids(), dict)
