@@ -1,57 +1,147 @@
-"""Shared by the `disco topic|service|node` commands: a short-lived hidden node, message <-> plain
-data (YAML) conversion that works for both runtime backends, and name filters like ros2cli's.
+"""Shared by the `disco topic|service|node|param` commands: a short-lived hidden rclpy node that
+waits for DDS discovery, message <-> plain data (YAML) conversion for rclpy messages (what
+rosidl_runtime_py's message_to_ordereddict / set_message_fields do; that package is not on PyPI),
+and name filters like ros2cli's.
 
-Imports the runtime only inside functions (every CLI module is imported to build the parser).
+Imports rclpy only inside functions (every CLI module is imported to build the parser).
 """
 from __future__ import annotations
 
 import contextlib
 import os
+import threading
 import time
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 HIDDEN_PREFIX = "_"
+POLL_S = 0.05
+# How long the graph must stay unchanged before a list command trusts it (DDS discovery of
+# endpoints trails the discovery of their participant by a few ms to a few 100 ms under load).
+QUIET_S = 0.5
+DEFAULT_SPIN_TIME = 5.0
 
 
 def is_hidden(name: str) -> bool:
-    """ros2cli's rule: a name with any token starting with '_' is hidden."""
+    """ros2cli's rule: a name with any token starting with '_' is hidden (also /x/_action/...)."""
     return any(tok.startswith(HIDDEN_PREFIX) for tok in name.strip("/").split("/") if tok)
 
 
+def add_spin_time_argument(p, what: str = "the graph") -> None:
+    p.add_argument("--spin-time", type=float, default=DEFAULT_SPIN_TIME,
+                   help=f"at most this many seconds to wait for DDS discovery of {what} "
+                        f"(default {DEFAULT_SPIN_TIME:g}; returns as soon as it is there)")
+
+
 @contextlib.contextmanager
-def cli_node(kind: str, spin_time: float = 0.3) -> Iterator[Any]:
-    """A hidden node ``_disco_<kind>_<pid>`` on the current domain; waits `spin_time` seconds for
-    graph discovery before handing it out."""
+def cli_node(kind: str) -> Iterator[Any]:
+    """A hidden rclpy node ``_disco_cli_<kind>_<pid>`` on the current ROS_DOMAIN_ID, spun by an
+    executor in a background thread (service responses, subscriptions). rclpy is initialised
+    (with the cell's Fast DDS profile) and shut down here unless it already was initialised."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
     from disco_ros import runtime as rt
 
+    owns_context = not rclpy.ok()
     rt.init(args=[])
-    node = rt.Node(f"_disco_{kind}_{os.getpid()}", start_parameter_services=False)
     try:
-        deadline = time.monotonic() + spin_time
-        while time.monotonic() < deadline:
-            rt.spin_once(node, timeout_sec=min(0.05, max(deadline - time.monotonic(), 0.0)))
-        yield node
-    finally:
+        node = Node(f"_disco_cli_{kind}_{os.getpid()}", start_parameter_services=False,
+                    enable_rosout=False, parameter_overrides=[
+                        Parameter("start_type_description_service", value=False)])
+        executor = SingleThreadedExecutor()
+        thread = threading.Thread(target=rt.spin, args=(node, executor), daemon=True,
+                                  name=f"spin-{node.get_name()}")
+        thread.start()
         try:
-            node.destroy_node()
+            yield node
         finally:
-            rt.try_shutdown()
+            executor.shutdown(timeout_sec=1.0)
+            thread.join(2.0)
+            node.destroy_node()
+    finally:
+        if owns_context:
+            rt.shutdown()
+
+
+# ------------------------------------------------------------------------------------------------
+# waiting for discovery
+
+
+def interrupted() -> bool:
+    """True once rclpy was shut down: rclpy's SIGINT/SIGTERM handler does that on Ctrl-C (it
+    does not always reach the main thread as a KeyboardInterrupt), so every CLI loop checks it."""
+    import rclpy
+
+    return not rclpy.ok()
+
+
+def _check_interrupt() -> None:
+    if interrupted():
+        raise KeyboardInterrupt
+
+
+def wait_for(probe: Callable[[], Any], timeout: float) -> Any:
+    """Poll ``probe()`` every 50 ms until it returns something truthy (returned) or `timeout`
+    seconds pass (the last falsy result is returned)."""
+    deadline = time.monotonic() + max(timeout, 0.0)
+    while True:
+        got = probe()
+        if got or time.monotonic() >= deadline:
+            return got
+        _check_interrupt()
+        time.sleep(POLL_S)
+
+
+def settle(snapshot: Callable[[], Any], timeout: float, quiet: float = QUIET_S,
+           ready: Callable[[Any], bool] = bool) -> Any:
+    """Poll ``snapshot()`` until it is `ready` and has not changed for `quiet` seconds, or until
+    `timeout` seconds pass; the last snapshot. Fast when the graph is complete, patient under load."""
+    start = time.monotonic()
+    last = snapshot()
+    since = start
+    while True:
+        now = time.monotonic()
+        if now - start >= timeout or (ready(last) and now - since >= quiet):
+            return last
+        _check_interrupt()
+        time.sleep(POLL_S)
+        cur = snapshot()
+        if cur != last:
+            last, since = cur, time.monotonic()
+
+
+def node_fqns(node: Any) -> set[str]:
+    """Fully qualified names of the nodes in the graph, this CLI node excluded."""
+    me = node.get_fully_qualified_name()
+    return {f"{ns.rstrip('/')}/{n}" for n, ns in node.get_node_names_and_namespaces()} - {me}
+
+
+def graph_snapshot(node: Any) -> tuple:
+    """Everything a list command prints, for `settle`: nodes, topics, services (with types)."""
+    def norm(items):
+        return tuple(sorted((n, tuple(sorted(t))) for n, t in items))
+
+    return (tuple(sorted(node_fqns(node))), norm(node.get_topic_names_and_types()),
+            norm(node.get_service_names_and_types()))
+
+
+def settled_graph(node: Any, spin_time: float) -> tuple:
+    """The graph once some other node is seen and nothing changed for QUIET_S (or spin_time)."""
+    return settle(lambda: graph_snapshot(node), spin_time, ready=lambda s: bool(s[0]))
 
 
 def names_and_types(node: Any, what: str, include_hidden: bool = False) -> list[tuple[str, list[str]]]:
-    """Topics (``what='topic'``) or services of the graph, minus this CLI node's own entities."""
-    if what == "topic":
-        items = node.get_topic_names_and_types()
-    else:
-        items = node.get_service_names_and_types()
-    own = _own_names(node, what)
-    return [(n, list(t)) for n, t in items
-            if n not in own and (include_hidden or not is_hidden(n))]
+    """Topics (``what='topic'``) or services of the graph."""
+    items = node.get_topic_names_and_types() if what == "topic" else node.get_service_names_and_types()
+    return sorted((n, list(t)) for n, t in items if include_hidden or not is_hidden(n))
 
 
 def print_names_and_types(what: str, args: Any, include_hidden: bool, count_only: bool) -> int:
     """Body of `disco topic list` / `disco service list`: names (with -t their types) or a count."""
-    with cli_node(f"{what}_list", args.spin_time) as node:
+    with cli_node(f"{what}_list") as node:
+        settled_graph(node, args.spin_time)
         items = names_and_types(node, what, include_hidden)
     if count_only:
         print(len(items))
@@ -59,6 +149,62 @@ def print_names_and_types(what: str, args: Any, include_hidden: bool, count_only
     for name, types in items:
         print(f"{name} [{', '.join(types)}]" if args.show_types else name)
     return 0
+
+
+def wait_for_type(node: Any, name: str, what: str, timeout: float) -> str | None:
+    """The (first) type the graph announces for a topic/service, waiting up to `timeout` s."""
+    def probe():
+        items = node.get_topic_names_and_types() if what == "topic" else node.get_service_names_and_types()
+        return next((types[0] for n, types in items if n == name and types), None)
+
+    return wait_for(probe, timeout)
+
+
+def resolve(name: str) -> str:
+    """CLI names are absolute: ``chatter`` -> ``/chatter``."""
+    return name if name.startswith("/") else f"/{name}"
+
+
+def split_fqn(fqn: str) -> tuple[str, str]:
+    """``/ns/name`` -> (``name``, ``/ns``); ``/name`` -> (``name``, ``/``)."""
+    ns, _, name = resolve(fqn).rpartition("/")
+    return name, ns or "/"
+
+
+def node_endpoints(node: Any, fqn: str) -> dict[str, list[tuple[str, list[str]]]]:
+    """What ``ros2 node info`` shows of node ``fqn``, in its order: Subscribers, Publishers,
+    Service Servers, Service Clients, Action Servers, Action Clients (each sorted (name, types))."""
+    from rclpy.action import graph as action_graph
+    from rclpy.node import NodeNameNonExistentError
+
+    name, ns = split_fqn(fqn)
+    calls = {
+        "Subscribers": node.get_subscriber_names_and_types_by_node,
+        "Publishers": node.get_publisher_names_and_types_by_node,
+        "Service Servers": node.get_service_names_and_types_by_node,
+        "Service Clients": node.get_client_names_and_types_by_node,
+        "Action Servers": lambda n, s: action_graph.get_action_server_names_and_types_by_node(node, n, s),
+        "Action Clients": lambda n, s: action_graph.get_action_client_names_and_types_by_node(node, n, s),
+    }
+    out = {}
+    for title, call in calls.items():
+        try:
+            items = call(name, ns)
+        except (NodeNameNonExistentError, RuntimeError):  # gone (or not yet) in the graph cache
+            items = []
+        out[title] = sorted((n, sorted(t)) for n, t in items)
+    return out
+
+
+def topic_endpoints(node: Any, topic: str) -> tuple[list[Any], list[Any]]:
+    """(publishers, subscriptions) of a topic as rclpy TopicEndpointInfo, this CLI node's excluded."""
+    me = split_fqn(node.get_fully_qualified_name())
+
+    def others(infos):
+        return [e for e in infos if (e.node_name, e.node_namespace) != me]
+
+    return (others(node.get_publishers_info_by_topic(topic)),
+            others(node.get_subscriptions_info_by_topic(topic)))
 
 
 def message_from_yaml(command: str, what: str, type_name: str, values: str,
@@ -73,92 +219,71 @@ def message_from_yaml(command: str, what: str, type_name: str, values: str,
 
     try:
         interface = rt.get_interface(type_name)
+    except LookupError as e:
+        print(f"{command}: {e}", file=sys.stderr)
+        return None
+    try:
         data = yaml.safe_load(values)
         return interface, fill(make(interface), data if data is not None else {})
     except yaml.YAMLError as e:
         print(f"{command}: the values are not valid YAML: {e}", file=sys.stderr)
     except FieldError as e:
         print(f"{command}: bad {what} field: {e}", file=sys.stderr)
-    except Exception as e:  # noqa: BLE001 - unknown type (InterfaceError) etc.
-        print(f"{command}: {e}", file=sys.stderr)
+    except (AttributeError, TypeError) as e:  # e.g. a service type given where a message is due
+        print(f"{command}: {type_name} cannot be built: {e}", file=sys.stderr)
     return None
 
 
-def _own_names(node: Any, what: str) -> set[str]:
-    """Names only this CLI node uses (our echo subscription, our client) - not shown."""
-    get = getattr(node, "get_graph_entities", None)
-    if get is None:  # rclpy: its own entities are listed like ros2cli's are; nothing to remove
-        return set()
-    me = node.get_name()
-    kinds = ("MP", "MS") if what == "topic" else ("SS",)
-    mine = {e.name for e in get() if e.kind in kinds and e.node == me}
-    others = {e.name for e in get() if e.kind in kinds and e.node != me}
-    return mine - others
-
-
-def wait_for_type(node: Any, name: str, what: str, timeout: float) -> str | None:
-    """The (first) type the graph announces for a topic/service, waiting up to `timeout` s."""
-    from disco_ros import runtime as rt
-
-    deadline = time.monotonic() + timeout
-    while True:
-        for n, types in (node.get_topic_names_and_types() if what == "topic"
-                         else node.get_service_names_and_types()):
-            if n == name and types:
-                return types[0]
-        if time.monotonic() >= deadline:
-            return None
-        rt.spin_once(node, timeout_sec=0.05)
-
-
-def resolve(name: str) -> str:
-    """CLI names are absolute: ``chatter`` -> ``/chatter``."""
-    return name if name.startswith("/") else f"/{name}"
-
-
 # ------------------------------------------------------------------------------------------------
-# messages <-> plain data
+# messages <-> plain data (rclpy generated messages: get_fields_and_field_types() + SLOT_TYPES)
 
 
 def _is_msg(obj: Any) -> bool:
-    return hasattr(obj, "__msgtype__") or hasattr(obj, "get_fields_and_field_types")
+    return hasattr(obj, "get_fields_and_field_types") and hasattr(obj, "SLOT_TYPES")
 
 
-def _fields(msg: Any) -> list[str]:
-    if hasattr(msg, "get_fields_and_field_types"):  # rclpy
-        return list(msg.get_fields_and_field_types())
-    import dataclasses
+def _slots(msg: Any) -> dict[str, Any]:
+    """field name -> rosidl_parser.definition type (both lists follow __slots__ order)."""
+    return dict(zip(msg.get_fields_and_field_types(), msg.SLOT_TYPES))
 
-    if dataclasses.is_dataclass(msg):
-        return [f.name for f in dataclasses.fields(msg)]
-    return [k for k in vars(msg) if not k.startswith("_")]
+
+def _plain_scalar(x: Any) -> Any:
+    import numpy as np
+
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, (bytes, bytearray)) and len(x) == 1:  # an octet element
+        return x[0]
+    return x
 
 
 def to_plain(msg: Any, *, truncate: int | None = 128, no_arr: bool = False) -> Any:
     """Message -> nested dicts/lists/scalars, as ``ros2 topic echo`` shows it.
 
-    ``truncate``: sequences and strings longer than this are cut, with ``'...'`` appended;
-    ``no_arr``: sequences are replaced by ``'<sequence type: N elements>'``-like text.
+    Numeric sequences (array.array), fixed arrays (numpy) and octet sequences (lists of bytes)
+    become lists of Python numbers. ``truncate``: sequences and strings longer than this are cut,
+    with ``'...'`` appended; ``no_arr``: sequences are replaced by ``'<sequence: N elements>'``.
     """
+    import array
+
     import numpy as np
 
     if _is_msg(msg):
-        return {f: to_plain(getattr(msg, f), truncate=truncate, no_arr=no_arr) for f in _fields(msg)}
-    if isinstance(msg, (bytes, bytearray, memoryview)):
-        msg = np.frombuffer(bytes(msg), dtype=np.uint8)
-    if isinstance(msg, np.ndarray) or isinstance(msg, (list, tuple)) or type(msg).__name__ == "array":
-        seq = msg.tolist() if hasattr(msg, "tolist") else list(msg)
+        return {f: to_plain(getattr(msg, f), truncate=truncate, no_arr=no_arr)
+                for f in msg.get_fields_and_field_types()}
+    if isinstance(msg, (bytes, bytearray, memoryview)) and len(msg) != 1:
+        msg = list(bytes(msg))
+    if isinstance(msg, (np.ndarray, array.array, list, tuple)):
+        seq = msg.tolist() if isinstance(msg, (np.ndarray, array.array)) else list(msg)
         if no_arr:
             return f"<sequence: {len(seq)} elements>"
         cut = truncate is not None and len(seq) > truncate
         seq = seq[:truncate] if cut else seq
         out = [to_plain(x, truncate=truncate, no_arr=no_arr) for x in seq]
         return out + ["..."] if cut else out
-    if isinstance(msg, np.generic):
-        return msg.item()
     if isinstance(msg, str) and truncate is not None and len(msg) > truncate:
         return msg[:truncate] + "..."
-    return msg
+    return _plain_scalar(msg)
 
 
 def to_yaml(msg: Any, **kw: Any) -> str:
@@ -172,120 +297,100 @@ class FieldError(ValueError):
     """A request/message value that doesn't fit the type; names the field path."""
 
 
+_INT_BITS = {"int8": 8, "int16": 16, "int32": 32, "int64": 64, "short": 16, "long": 32,
+             "long long": 64}
+
+
+def _int_range(typename: str) -> tuple[int, int] | None:
+    t = typename.replace("unsigned ", "u") if typename.startswith("unsigned ") else typename
+    if t in ("octet", "char", "uint8"):  # ROS 2 'char' and 'byte' are 8-bit unsigned
+        return 0, 255
+    if t.startswith("u") and t[1:] in _INT_BITS:
+        return 0, 2 ** _INT_BITS[t[1:]] - 1
+    if t in _INT_BITS:
+        bits = _INT_BITS[t]
+        return -(2 ** (bits - 1)), 2 ** (bits - 1) - 1
+    return None
+
+
+def _coerce_basic(typ: Any, val: Any, path: str) -> Any:
+    """A YAML scalar -> the Python value rclpy accepts for a field of rosidl type `typ`."""
+    from rosidl_parser import definition as d
+
+    if isinstance(typ, d.AbstractGenericString):
+        if not isinstance(val, str):
+            raise FieldError(f"{path}: expected a string, got {val!r}")
+        return val
+    name = getattr(typ, "typename", "")
+    if name == "boolean":
+        if not isinstance(val, bool):
+            raise FieldError(f"{path}: expected true/false, got {val!r}")
+        return val
+    if name in d.FLOATING_POINT_TYPES:
+        if isinstance(val, bool) or not isinstance(val, (int, float)):
+            raise FieldError(f"{path}: expected a number, got {val!r}")
+        return float(val)
+    if name == "wchar":
+        if not isinstance(val, str) or len(val) != 1:
+            raise FieldError(f"{path}: expected one character, got {val!r}")
+        return val
+    rng = _int_range(name)
+    if rng is not None:
+        if isinstance(val, bool) or not isinstance(val, int):
+            raise FieldError(f"{path}: expected an integer, got {val!r}")
+        if not rng[0] <= val <= rng[1]:
+            raise FieldError(f"{path}: {val} is out of range for {name} [{rng[0]}, {rng[1]}]")
+        return bytes([val]) if name == "octet" else val
+    return val
+
+
+def _element_class(typ: Any) -> type | None:
+    """Generated class of a NamespacedType (``geometry_msgs/msg/Pose``), else None."""
+    from rosidl_parser import definition as d
+
+    from disco_ros import runtime as rt
+
+    if isinstance(typ, d.NamespacedType):
+        return rt.get_interface("/".join([*typ.namespaces, typ.name]))
+    return None
+
+
 def fill(msg: Any, data: Any, path: str = "") -> Any:
-    """Set the fields of message instance `msg` from a YAML mapping (like ros2's
-    set_message_fields); nested messages and sequences of messages included."""
-    import numpy as np
+    """Set the fields of message instance `msg` from a YAML mapping (like rosidl_runtime_py's
+    set_message_fields): nested messages, sequences / fixed arrays of messages and of numbers.
+    Raises FieldError naming the field path (``poses[0].position.x: expected a number``)."""
+    from rosidl_parser import definition as d
 
     where = path or type(msg).__name__
     if data is None:
         return msg
     if not isinstance(data, dict):
         raise FieldError(f"{where}: expected a mapping of field values, got {data!r}")
-    fields = _fields(msg)
+    slots = _slots(msg)
     for key, val in data.items():
-        if key not in fields:
-            raise FieldError(f"{where}: no field {key!r}; fields: {', '.join(fields) or 'none'}")
+        if key not in slots:
+            raise FieldError(f"{where}: no field {key!r}; fields: {', '.join(slots) or 'none'}")
         fpath = f"{path}.{key}" if path else key
-        cur = getattr(msg, key)
-        if _is_msg(cur):
-            fill(cur, val, fpath)
+        typ = slots[key]
+        if isinstance(typ, d.NamespacedType):
+            fill(getattr(msg, key), val, fpath)
             continue
-        if isinstance(cur, np.ndarray):
-            try:
-                setattr(msg, key, np.asarray(val, dtype=cur.dtype).reshape(-1))
-            except (TypeError, ValueError) as e:
-                raise FieldError(f"{fpath}: {val!r} is not a sequence of {cur.dtype}: {e}") from None
-            continue
-        if isinstance(cur, list) or type(cur).__name__ == "array":
+        if isinstance(typ, d.AbstractNestedType):
             if not isinstance(val, list):
                 raise FieldError(f"{fpath}: expected a list, got {val!r}")
-            elem = _element_class(msg, key)
+            if isinstance(typ, d.Array) and len(val) != typ.size:
+                raise FieldError(f"{fpath}: expected {typ.size} elements, got {len(val)}")
+            if isinstance(typ, d.BoundedSequence) and len(val) > typ.maximum_size:
+                raise FieldError(f"{fpath}: at most {typ.maximum_size} elements, got {len(val)}")
+            elem = _element_class(typ.value_type)
             if elem is not None:
-                items = []
-                for i, v in enumerate(val):
-                    items.append(fill(elem(), v, f"{fpath}[{i}]"))
-                setattr(msg, key, items)
+                value = [fill(elem(), v, f"{fpath}[{i}]") for i, v in enumerate(val)]
             else:
-                setattr(msg, key, list(val))
-            continue
-        setattr(msg, key, _coerce(cur, val, fpath))
+                value = [_coerce_basic(typ.value_type, v, f"{fpath}[{i}]") for i, v in enumerate(val)]
+        else:
+            value = _coerce_basic(typ, val, fpath)
+        try:
+            setattr(msg, key, value)
+        except (AssertionError, TypeError, ValueError) as e:  # rclpy's own checks (string bounds...)
+            raise FieldError(f"{fpath}: {e}") from None
     return msg
-
-
-def _coerce(cur: Any, val: Any, path: str) -> Any:
-    if isinstance(cur, bool):
-        if not isinstance(val, bool):
-            raise FieldError(f"{path}: expected true/false, got {val!r}")
-        return val
-    if isinstance(cur, int):
-        if isinstance(val, bool) or not isinstance(val, int):
-            raise FieldError(f"{path}: expected an integer, got {val!r}")
-        return val
-    if isinstance(cur, float):
-        if isinstance(val, bool) or not isinstance(val, (int, float)):
-            raise FieldError(f"{path}: expected a number, got {val!r}")
-        return float(val)
-    if isinstance(cur, str):
-        if not isinstance(val, str):
-            raise FieldError(f"{path}: expected a string, got {val!r}")
-        return val
-    return val
-
-
-def _element_class(msg: Any, key: str) -> type | None:
-    """Class of the elements of a sequence-of-messages field, or None for primitive sequences."""
-    from disco_ros import runtime as rt
-
-    if hasattr(msg, "get_fields_and_field_types"):  # 'sequence<pkg/Name>' or 'pkg/Name[3]'
-        t = msg.get_fields_and_field_types()[key]
-        inner = t[len("sequence<"):-1].split(",")[0] if t.startswith("sequence<") else t.split("[")[0]
-        parts = inner.strip().split("/")
-        if len(parts) == 2:  # rclpy: pkg/Name
-            return rt.get_interface(f"{parts[0]}/msg/{parts[1]}")
-        if len(parts) == 3:  # the zenoh backend: pkg/msg/Name
-            return rt.get_interface(inner.strip())
-        return None
-    import dataclasses
-    import re
-
-    for f in dataclasses.fields(msg):
-        if f.name == key:
-            m = re.match(r"^list\[(\w+?)__(msg|srv|action)__(\w+)\]$", str(f.type))
-            if m:
-                return rt.get_interface(f"{m.group(1)}/{m.group(2)}/{m.group(3)}")
-    return None
-
-
-def node_endpoints(node: Any, fqn: str) -> dict[str, list[tuple[str, list[str]]]]:
-    """Publishers, subscribers, service servers and clients of the node ``fqn`` (``/ns/name``)."""
-    ns, _, name = fqn.rpartition("/")
-    ns = ns or "/"
-    if hasattr(node, "get_publisher_names_and_types_by_node"):  # rclpy
-        return {
-            "Publishers": node.get_publisher_names_and_types_by_node(name, ns),
-            "Subscribers": node.get_subscriber_names_and_types_by_node(name, ns),
-            "Service Servers": node.get_service_names_and_types_by_node(name, ns),
-            "Service Clients": node.get_client_names_and_types_by_node(name, ns),
-        }
-    kinds = {"MP": "Publishers", "MS": "Subscribers", "SS": "Service Servers", "SC": "Service Clients"}
-    out: dict[str, dict[str, set[str]]] = {v: {} for v in kinds.values()}
-    for e in node.get_graph_entities():
-        if e.kind in kinds and e.node == name and (e.namespace or "/") == ns:
-            out[kinds[e.kind]].setdefault(e.name, set()).add(e.type)
-    return {k: sorted((n, sorted(t)) for n, t in v.items()) for k, v in out.items()}
-
-
-def topic_endpoints(node: Any, topic: str) -> tuple[list[Any], list[Any]]:
-    """(publishers, subscriptions) of a topic as (node fqn, type) pairs."""
-    def fqn(e) -> str:
-        n = getattr(e, "node_name", None) or getattr(e, "node", "")
-        ns = getattr(e, "node_namespace", None) or getattr(e, "namespace", "/") or "/"
-        return f"{ns.rstrip('/')}/{n}"
-
-    def typ(e) -> str:
-        return getattr(e, "topic_type", None) or getattr(e, "type", "")
-
-    pubs = [(fqn(e), typ(e)) for e in node.get_publishers_info_by_topic(topic)]
-    subs = [(fqn(e), typ(e)) for e in node.get_subscriptions_info_by_topic(topic)]
-    return pubs, subs

@@ -5,19 +5,19 @@ HELP = "list the nodes of the running cell"
 
 
 def add_arguments(p) -> None:
+    from disco_ros.cli._introspect import add_spin_time_argument
+
     p.add_argument("-a", "--all", action="store_true", help="also hidden nodes (names starting _)")
     p.add_argument("-c", "--count-nodes", action="store_true", help="only print how many")
-    p.add_argument("--spin-time", type=float, default=0.5,
-                   help="seconds to wait for graph discovery (default 0.5)")
+    add_spin_time_argument(p, "the nodes")
 
 
 def main(args) -> int:
-    from disco_ros.cli._introspect import cli_node, is_hidden
+    from disco_ros.cli._introspect import cli_node, is_hidden, node_fqns, settled_graph
 
-    with cli_node("node_list", args.spin_time) as node:
-        me = node.get_fully_qualified_name()
-        names = sorted({f"{ns.rstrip('/')}/{n}" for n, ns in node.get_node_names_and_namespaces()})
-    names = [n for n in names if n != me and (args.all or not is_hidden(n))]
+    with cli_node("node_list") as node:
+        settled_graph(node, args.spin_time)
+        names = sorted(n for n in node_fqns(node) if args.all or not is_hidden(n))
     if args.count_nodes:
         print(len(names))
         return 0

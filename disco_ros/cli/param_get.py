@@ -15,21 +15,20 @@ def main(args) -> int:
     import sys
 
     from disco_ros.cli._introspect import cli_node
-    from disco_ros.cli._params import call_param_service
-    from disco_ros.runtime._common import ParameterType
-    from disco_ros.runtime._param_services import msg_to_value
+    from disco_ros.cli._params import call_param_service, get_line
 
     def fill(req):
         req.names = [args.parameter_name]
 
-    with cli_node("param_get", 0.0) as node:
+    with cli_node("param_get") as node:
         res = call_param_service(node, args.node_name, "get_parameters", fill, args.timeout, "disco param get")
     if res is None:
         return 1
-    v = res.values[0]
-    if int(v.type) == ParameterType.PARAMETER_NOT_SET:
-        print(f"disco param get: parameter {args.parameter_name!r} is not set on {args.node_name}", file=sys.stderr)
+    # an undeclared name: rclpy answers no values at all, rclcpp a NOT_SET value
+    line = get_line(res.values[0]) if res.values else None
+    if line is None:
+        print(f"disco param get: parameter {args.parameter_name!r} is not set on {args.node_name}",
+              file=sys.stderr)
         return 1
-    kind = ParameterType(int(v.type)).name.replace("PARAMETER_", "").replace("_", " ").lower()
-    print(f"{kind[0].upper()}{kind[1:]} value is: {msg_to_value(v)}")
+    print(line)
     return 0

@@ -28,7 +28,7 @@ def main(args) -> int:
     if built is None:
         return 2
     srv, request = built
-    with cli_node("service_call", 0.0) as node:
+    with cli_node("service_call") as node:
         client = node.create_client(srv, name)
         print(f"requester: making request: {to_yaml(request, truncate=64).strip()}")
         start = time.monotonic()

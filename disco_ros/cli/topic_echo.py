@@ -3,6 +3,8 @@ from __future__ import annotations
 
 HELP = "print the messages published on a topic"
 
+DEFAULT_TYPE_WAIT_S = 10.0
+
 
 def add_arguments(p) -> None:
     p.add_argument("topic", help="topic name, e.g. /capture/objects")
@@ -11,7 +13,8 @@ def add_arguments(p) -> None:
     p.add_argument("--once", action="store_true", help="print one message and exit")
     p.add_argument("-n", "--count", type=int, default=0, help="exit after N messages")
     p.add_argument("--timeout", type=float, default=0.0,
-                   help="exit with code 1 if nothing arrives within this many seconds (0: wait)")
+                   help="exit with code 1 if nothing arrives within this many seconds (0: wait; "
+                        f"without TYPE the graph is asked for the type for {DEFAULT_TYPE_WAIT_S:g} s)")
     p.add_argument("--no-arr", action="store_true", help="don't print array contents")
     p.add_argument("--truncate-length", type=int, default=128,
                    help="cut sequences and strings longer than this (default 128; 0: never)")
@@ -25,32 +28,41 @@ def main(args) -> int:
     import threading
     import time
 
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
     from disco_ros import runtime as rt
-    from disco_ros.cli._introspect import cli_node, resolve, to_yaml, wait_for_type
+    from disco_ros.cli._introspect import cli_node, interrupted, resolve, to_yaml, wait_for_type
 
     topic = resolve(args.topic)
     limit = 1 if args.once else max(args.count, 0)
     wait = args.timeout if args.timeout > 0 else None
-    with cli_node("topic_echo", 0.2) as node:
-        typename = args.type
-        if typename is None:
-            typename = wait_for_type(node, topic, "topic", wait if wait is not None else 5.0)
-            if typename is None:
-                print(f"disco topic echo: topic {topic} has no publisher to tell its type; pass "
-                      f"the type, e.g. disco topic echo {topic} std_msgs/msg/String",
-                      file=sys.stderr)
-                return 1
+    if args.type is not None:  # a bad type fails before joining the graph
         try:
-            msg_type = rt.get_interface(typename)
-        except Exception as e:  # noqa: BLE001 - InterfaceError on either backend
+            msg_type = rt.get_interface(args.type)
+        except LookupError as e:
             print(f"disco topic echo: {e}", file=sys.stderr)
             return 2
-        qos = rt.QoSProfile(
+    with cli_node("topic_echo") as node:
+        start = time.monotonic()
+        typename = args.type
+        if typename is None:
+            typename = wait_for_type(node, topic, "topic", wait if wait is not None else DEFAULT_TYPE_WAIT_S)
+            if typename is None:
+                print(f"disco topic echo: could not determine the type of {topic} (no publisher "
+                      f"in the graph); pass the type, e.g. disco topic echo {topic} std_msgs/msg/String",
+                      file=sys.stderr)
+                return 1
+            try:
+                msg_type = rt.get_interface(typename)
+            except LookupError as e:
+                print(f"disco topic echo: {e}", file=sys.stderr)
+                return 2
+        qos = QoSProfile(
             depth=args.qos_depth,
-            reliability=(rt.ReliabilityPolicy.RELIABLE if args.qos_reliability == "reliable"
-                         else rt.ReliabilityPolicy.BEST_EFFORT),
-            durability=(rt.DurabilityPolicy.TRANSIENT_LOCAL if args.qos_durability == "transient_local"
-                        else rt.DurabilityPolicy.VOLATILE))
+            reliability=(ReliabilityPolicy.RELIABLE if args.qos_reliability == "reliable"
+                         else ReliabilityPolicy.BEST_EFFORT),
+            durability=(DurabilityPolicy.TRANSIENT_LOCAL if args.qos_durability == "transient_local"
+                        else DurabilityPolicy.VOLATILE))
         lock = threading.Lock()
         done = threading.Event()
         seen = [0]
@@ -67,10 +79,8 @@ def main(args) -> int:
                     done.set()
 
         node.create_subscription(msg_type, topic, on_msg, qos)
-        start = time.monotonic()
         try:
-            while not done.is_set():
-                rt.spin_once(node, timeout_sec=0.1)
+            while not done.wait(0.05) and not interrupted():
                 if wait is not None and seen[0] == 0 and time.monotonic() - start > wait:
                     print(f"disco topic echo: no message on {topic} within {wait:g} s",
                           file=sys.stderr)

@@ -32,11 +32,13 @@ def main(args) -> int:
     import threading
     import time
 
+    from rclpy.qos import qos_profile_sensor_data
+
     from disco_ros import runtime as rt
-    from disco_ros.cli._introspect import cli_node, resolve, wait_for_type
+    from disco_ros.cli._introspect import cli_node, interrupted, resolve, wait_for_type
 
     topic = resolve(args.topic)
-    with cli_node("topic_hz", 0.2) as node:
+    with cli_node("topic_hz") as node:
         typename = args.type or wait_for_type(node, topic, "topic", 5.0)
         if typename is None:
             print(f"disco topic hz: topic {topic} has no publisher to tell its type; pass the type",
@@ -44,7 +46,7 @@ def main(args) -> int:
             return 1
         try:
             msg_type = rt.get_interface(typename)
-        except Exception as e:  # noqa: BLE001
+        except LookupError as e:
             print(f"disco topic hz: {e}", file=sys.stderr)
             return 2
         stamps: list[float] = []
@@ -56,14 +58,13 @@ def main(args) -> int:
                 if len(stamps) > args.window + 1:
                     del stamps[0]
 
-        try:  # the zenoh backend can skip deserialising: only arrival times matter here
-            node.create_subscription(msg_type, topic, on_msg, rt.qos_profile_sensor_data, raw=True)
-        except TypeError:
-            node.create_subscription(msg_type, topic, on_msg, rt.qos_profile_sensor_data)
+        # raw=True: only arrival times matter, the CDR bytes are never deserialised;
+        # best effort matches reliable publishers too
+        node.create_subscription(msg_type, topic, on_msg, qos_profile_sensor_data, raw=True)
         start = last = time.monotonic()
         try:
-            while args.duration <= 0 or time.monotonic() - start < args.duration:
-                rt.spin_once(node, timeout_sec=0.1)
+            while (args.duration <= 0 or time.monotonic() - start < args.duration) and not interrupted():
+                time.sleep(0.05)
                 if not args.json and time.monotonic() - last >= 1.0:
                     last = time.monotonic()
                     with lock:
@@ -78,6 +79,7 @@ def main(args) -> int:
             pass
         with lock:
             s = stats(stamps)
+            n = len(stamps)
     if args.json:
-        print(json.dumps({"topic": topic, "type": typename, "messages": len(stamps), **(s or {})}))
+        print(json.dumps({"topic": topic, "type": typename, "messages": n, **(s or {})}))
     return 0 if s is not None else 1

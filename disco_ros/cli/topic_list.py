@@ -5,11 +5,12 @@ HELP = "list the topics of the running cell"
 
 
 def add_arguments(p) -> None:
+    from disco_ros.cli._introspect import add_spin_time_argument
+
     p.add_argument("-t", "--show-types", action="store_true", help="also print each topic's type")
     p.add_argument("-c", "--count-topics", action="store_true", help="only print how many")
     p.add_argument("--include-hidden-topics", action="store_true", help="also hidden (_...) topics")
-    p.add_argument("--spin-time", type=float, default=0.5,
-                   help="seconds to wait for graph discovery (default 0.5)")
+    add_spin_time_argument(p, "the topics")
 
 
 def main(args) -> int:

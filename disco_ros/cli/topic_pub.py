@@ -23,8 +23,10 @@ def main(args) -> int:
     import sys
     import time
 
-    from disco_ros import runtime as rt
-    from disco_ros.cli._introspect import cli_node, message_from_yaml, resolve, to_yaml
+    from rclpy.duration import Duration
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    from disco_ros.cli._introspect import cli_node, interrupted, message_from_yaml, resolve, to_yaml
 
     topic = resolve(args.topic)
     count = 1 if args.once else max(args.times, 0)
@@ -35,34 +37,43 @@ def main(args) -> int:
     wait_for = args.wait_matching_subscriptions
     if wait_for is None:
         wait_for = 1 if count else 0
-    qos = rt.QoSProfile(depth=10, durability=(
-        rt.DurabilityPolicy.TRANSIENT_LOCAL if args.qos_durability == "transient_local"
-        else rt.DurabilityPolicy.VOLATILE))
-    with cli_node("topic_pub", 0.0) as node:
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=(
+        DurabilityPolicy.TRANSIENT_LOCAL if args.qos_durability == "transient_local"
+        else DurabilityPolicy.VOLATILE))
+    with cli_node("topic_pub") as node:
         pub = node.create_publisher(msg_type, topic, qos)
         deadline = time.monotonic() + args.timeout
-        while pub.get_subscription_count() < wait_for:
+
+        def matched() -> int | None:  # matched readers (DDS discovery); None after Ctrl-C
+            try:
+                return None if interrupted() else pub.get_subscription_count()
+            except Exception:  # noqa: BLE001 - RCLError: the context was shut down meanwhile
+                if interrupted():
+                    return None
+                raise
+
+        while (n := matched()) is None or n < wait_for:
+            if n is None:
+                return 130
             if time.monotonic() > deadline:
-                print(f"disco topic pub: {pub.get_subscription_count()} of {wait_for} "
-                      f"subscription(s) on {topic} after {args.timeout:g} s", file=sys.stderr)
+                print(f"disco topic pub: {n} of {wait_for} subscription(s) on {topic} after "
+                      f"{args.timeout:g} s", file=sys.stderr)
                 return 1
-            rt.spin_once(node, timeout_sec=0.05)
-        if wait_for:
-            time.sleep(0.3)  # the graph can show a subscription a moment before samples reach it
+            time.sleep(0.05)
         sent = 0
         period = 1.0 / args.rate if args.rate > 0 else 0.0
         next_t = time.monotonic()
         try:
-            while not count or sent < count:
+            while (not count or sent < count) and not interrupted():
                 pub.publish(msg)
                 sent += 1
                 print(f"publishing #{sent}: {to_yaml(msg, truncate=16).strip()}", flush=True)
                 if count and sent >= count:
                     break
                 next_t += period
-                while time.monotonic() < next_t:
-                    rt.spin_once(node, timeout_sec=min(0.05, max(next_t - time.monotonic(), 0.0)))
-            time.sleep(0.2)  # let the last sample leave before the session closes
+                time.sleep(max(next_t - time.monotonic(), 0.0))
+            if not interrupted():  # reliable: wait until the matched subscriptions acknowledged it
+                pub.wait_for_all_acked(Duration(seconds=min(args.timeout, 5.0)))
         except KeyboardInterrupt:
             pass
     return 0

@@ -15,6 +15,8 @@ import threading
 import time
 from typing import Any, Callable
 
+import rclpy
+
 
 class RuntimeCallError(RuntimeError):
     """A service or action call failed (base class)."""
@@ -43,13 +45,16 @@ def _wait(future: Any, timeout: float | None) -> bool:
     """Block until `future` is done or `timeout` seconds pass; True if done.
 
     rclpy runs done-callbacks as executor tasks, so the event is only a fast wake-up: the loop
-    re-checks ``done()`` every 50 ms in case the spinning executor stopped before running it."""
+    re-checks ``done()`` every 50 ms in case the spinning executor stopped before running it, and
+    gives up once rclpy is shut down (Ctrl-C), when no answer can arrive any more."""
     if future.done():
         return True
     ev = threading.Event()
     future.add_done_callback(lambda _f: ev.set())
     deadline = None if timeout is None else time.monotonic() + timeout
     while not future.done():
+        if not rclpy.ok():
+            return future.done()
         slice_s = 0.05 if deadline is None else min(0.05, deadline - time.monotonic())
         if slice_s <= 0:
             return future.done()
