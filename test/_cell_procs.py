@@ -20,14 +20,30 @@ ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
 
 
-_DOMAIN_IDS = iter(range(1, 1_000_000))
-_DOMAIN_BASE = os.getpid() % 97
+_DOMAIN_LOCKS: dict[int, object] = {}   # domain id -> open lock file, held while this process lives
+_DOMAIN_START = os.getpid() % 200
 
 
 def allocate_domain_id() -> int:
-    """A ROS_DOMAIN_ID no earlier caller in this process got (1..200, offset by the pid so two test
-    runs on one machine rarely share one). Fast DDS allows domain ids up to 232."""
-    return 1 + (_DOMAIN_BASE + next(_DOMAIN_IDS)) % 200
+    """A ROS_DOMAIN_ID (1..200) that no other caller, in this process or another one on this
+    machine (a second test run, a developer's own), holds: each id is claimed with an exclusive
+    flock on /tmp/disco-ros-domain-<id>.lock, released when this process exits. Fast DDS allows
+    domain ids up to 232."""
+    import fcntl
+
+    for k in range(200):
+        domain = 1 + (_DOMAIN_START + len(_DOMAIN_LOCKS) + k) % 200
+        if domain in _DOMAIN_LOCKS:
+            continue
+        f = open(f"/tmp/disco-ros-domain-{domain}.lock", "w")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        _DOMAIN_LOCKS[domain] = f
+        return domain
+    raise RuntimeError("no free ROS_DOMAIN_ID in 1..200 on this machine")
 
 
 class Cell:

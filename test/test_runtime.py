@@ -194,7 +194,9 @@ def test_pointcloud_1mb_arrives_intact_between_processes(node, start_node):
 def test_domains_do_not_see_each_other(node, start_node):
     from std_msgs.msg import String
 
-    other = str((int(os.environ["ROS_DOMAIN_ID"]) + 101) % 200 + 1)
+    from _cell_procs import allocate_domain_id
+
+    other = str(allocate_domain_id())
     seen = []
     node.create_subscription(String, "/rt_talk", lambda m: seen.append(m.data), 10)
     _child(start_node, "talker", env={"ROS_DOMAIN_ID": other})
