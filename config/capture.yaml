@@ -9,6 +9,9 @@ capture:
     sync_slop: 0.05          # s: max spread of the stamps of one synchronised set
     max_age: 2.0             # s: frames older than this are stale (Capture.max_age overrides)
     age_from: receipt        # receipt: wall time since arrival (no shared clock needed); stamp: header vs node clock
+    clock_jump_threshold: 1.0  # s: node clock or a stream's stamps this far back (sim restart, bag loop) empties the buffers
+    max_future_stamp: 1.0    # s: frames stamped further ahead of the node clock are dropped and counted (0: off, e.g. unsynced camera clocks)
+    scene_reset_topic: /sim_bridge/scene_reset  # std_msgs/Header: frames stamped before it are stale ("" = none)
     depth_scale: 0.001       # m per depth unit (16UC1 mm)
     stride: 2                # back-project every 2nd pixel (the voxel grid is coarser anyway)
     voxel_size: 0.004

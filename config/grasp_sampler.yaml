@@ -8,6 +8,8 @@ grasp_sampler:
     default_mode: disco            # none | vanilla | disco (request mode "" uses this)
     default_num_samples: 64
     max_num_samples: 512
+    max_gamma: 1.0e+6                # request gamma above this is INVALID_ARGUMENT (< 0 too; 0 = per-type default)
+    max_cloud_points: 1000000      # object_cloud width*height above this is BAD_OBJECT_CLOUD
     bound: excess                  # excess (NLL above its minimum, default) | nll (Eq. 12 literally)
     center: sample                 # excess bound centred on the model's sample a~ (sample) or on mu (mean)
     gamma_position: 0.1            # knee of our gamma sweep (docs/diffusion.md); the paper uses 1e-2

@@ -95,6 +95,10 @@ def test_sample_grasps_over_the_wire(cell):
          "axis_mask"),
         (dict(cloud=_cloud(), mode="bogus"), EC.INVALID_ARGUMENT, "mode"),
         (dict(cloud=_cloud(), num_samples=100000), EC.INVALID_ARGUMENT, "num_samples"),
+        (dict(cloud=_cloud(), gamma=-1.0), EC.INVALID_ARGUMENT, "gamma"),
+        (dict(cloud=_cloud(), gamma=float("nan")), EC.INVALID_ARGUMENT, "gamma"),
+        (dict(cloud=_cloud(), keyframes=[_kf(rt, (float("nan"), 0.1, 0.05))]), EC.INVALID_KEYFRAME,
+         "keyframes[0].position"),
     ]
     for kw, code, field in cases:
         cloud = kw.pop("cloud")

@@ -162,6 +162,8 @@ class GraspSampler:
             raise SamplerInputError("INVALID_ARGUMENT", f"mode: {mode!r} is not one of {ip.MODES}")
         if n <= 0 or n > 4096:
             raise SamplerInputError("INVALID_ARGUMENT", f"num_samples: {n} out of 1..4096")
+        if gamma is not None and not np.isfinite(float(gamma)):
+            raise SamplerInputError("INVALID_ARGUMENT", f"gamma: not finite ({gamma})")
         seed = int(np.random.SeedSequence().entropy % (2**31)) if seed is None or seed < 0 else int(seed)
         g = torch.Generator(device="cpu").manual_seed(seed)
         frame = norm_frame(cloud)

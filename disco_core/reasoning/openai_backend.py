@@ -14,24 +14,35 @@ views (mark + aligned depth, or triangulation of two or more marks, or the paper
 (x, y, z)). Every answer is validated before it becomes a keyframe: finite, in range, inside the
 workspace, consistent across views, on or near the chosen object. Timeouts, connection errors,
 HTTP 429 and 5xx are retried a bounded number of times with exponential backoff; a text-only model's
-"image input not supported" is reported at once (retrying cannot help). The raw reply is logged.
+"image input not supported" is reported at once (retrying cannot help). The raw reply is logged
+(escaped and bounded, ``disco_core.text.log_safe``).
+
+Deadlines hold for the whole request, not per socket read (docs/faults.md): ``connect_timeout``
+bounds the TCP/TLS connect, ``timeout`` one whole HTTP exchange (connect, send, status line,
+headers, body: a server that trickles its reply byte by byte is cut off when it expires), and
+``deadline`` one ``reason()`` call over all its tries, backoffs and structured-output fallbacks.
+A reply larger than ``max_reply_bytes`` is refused.
 """
 from __future__ import annotations
 
 import base64
+import http.client
 import json
 import logging
 import os
 import re
 import socket
+import ssl
+import threading
 import time
-import urllib.error
+import urllib.parse
 import urllib.request
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..perception.views import PaperFrame, triangulate
+from ..text import log_safe
 from .types import (INVALID_KEYFRAME, NO_SUCH_OBJECT, REASONER_BACKEND_FAILURE, SUCCESS, TIMEOUT,
                     KeyframeOut, ReasonError, ReasonResult, SceneInput)
 
@@ -114,7 +125,10 @@ class OpenAIConfig:
     model: str = "gpt-4o"
     api_key: str = ""
     api_key_env: str = "OPENAI_API_KEY"
-    timeout: float = 60.0
+    timeout: float = 60.0                # s: one whole HTTP exchange (connect + send + the whole reply)
+    connect_timeout: float = 10.0        # s: TCP (+TLS) connect, within timeout
+    deadline: float = 55.0               # s: one reason() call, all tries and fallbacks (<= 0: no bound)
+    max_reply_bytes: int = 4_000_000     # a longer reply body is refused
     max_retries: int = 2
     backoff: float = 0.5
     coord_convention: str = "auto"
@@ -126,11 +140,19 @@ class OpenAIConfig:
     workspace_margin: float = 0.05
 
 
+MAX_PART_CHARS = 64        # keyframe part name from the VLM
+MAX_STEP_CHARS = 500       # key step / description from the VLM
+
+
 class _HTTPError(Exception):
     def __init__(self, status: int, body: str):
-        super().__init__(f"HTTP {status}: {body[:300]}")
+        super().__init__(f"HTTP {status}: {log_safe(body, 300)}")
         self.status = status
         self.body = body
+
+
+class _DeadlineError(TimeoutError):
+    """The whole-request deadline (or the reason() call's deadline) expired."""
 
 
 def encode_png(rgb: np.ndarray) -> str:
@@ -148,9 +170,16 @@ class OpenAIReasoner:
 
     def __init__(self, config: OpenAIConfig | None = None, sleep=time.sleep):
         self.cfg = config or OpenAIConfig()
+        for name in ("timeout", "connect_timeout"):
+            v = float(getattr(self.cfg, name))
+            if not (v > 0 and np.isfinite(v)):
+                raise ValueError(f"openai.{name}: must be a finite number of seconds > 0, got {v}")
+        if not np.isfinite(float(self.cfg.deadline)):
+            raise ValueError(f"openai.deadline: must be finite (<= 0: no bound), got {self.cfg.deadline}")
         self.convention = convention_for(self.cfg.model, self.cfg.coord_convention)
         self._sleep = sleep
         self.last_request: dict | None = None
+        self._call_deadline: float | None = None   # monotonic end of the current reason() call
 
     # ------------------------------------------------------------------ request building
     def build_messages(self, instruction: str, scene: SceneInput) -> tuple[list, dict]:
@@ -178,19 +207,116 @@ class OpenAIReasoner:
     def _api_key(self) -> str:
         return self.cfg.api_key or os.environ.get(self.cfg.api_key_env, "")
 
+    def _remaining_call(self) -> float:
+        return float("inf") if self._call_deadline is None else self._call_deadline - time.monotonic()
+
     def _post(self, body: dict) -> dict:
+        """One POST with a whole-request deadline: min(timeout, what is left of the call's deadline).
+
+        http.client on a socket whose timeout is re-armed to the time left before every read, and a
+        watchdog timer that shuts the socket down at the deadline (a header trickled byte by byte
+        is read in many small reads inside http.client). Raises _DeadlineError, _HTTPError, OSError.
+        """
         url = self.cfg.base_url.rstrip("/") + "/chat/completions"
+        u = urllib.parse.urlsplit(url)
+        if u.scheme not in ("http", "https") or not u.hostname:
+            raise ReasonError(REASONER_BACKEND_FAILURE, f"openai.base_url: {log_safe(self.cfg.base_url, 100)} is not "
+                              "an http(s) URL")
         data = json.dumps(body).encode()
-        headers = {"Content-Type": "application/json"}
+        headers = {"Content-Type": "application/json", "Accept": "application/json"}
         key = self._api_key()
         if key:
             headers["Authorization"] = f"Bearer {key}"
-        req = urllib.request.Request(url, data=data, headers=headers, method="POST")
+        budget = min(float(self.cfg.timeout), self._remaining_call())
+        if budget <= 0:
+            raise _DeadlineError(f"no time left of the {self.cfg.deadline:g} s deadline")
+        start = time.monotonic()
+        deadline = start + budget
+        connect = min(float(self.cfg.connect_timeout), budget)
+        path = (u.path or "/") + (f"?{u.query}" if u.query else "")
+        # the environment's proxy (http_proxy / https_proxy / no_proxy), as urllib honoured it
+        proxy = urllib.request.getproxies().get(u.scheme)
+        if proxy and urllib.request.proxy_bypass(u.hostname):
+            proxy = None
+        host, port = u.hostname, u.port
+        if proxy:
+            pu = urllib.parse.urlsplit(proxy if "://" in proxy else f"http://{proxy}")
+            host, port = pu.hostname, pu.port or 8080
+            if pu.username:
+                cred = base64.b64encode(f"{urllib.parse.unquote(pu.username)}:"
+                                        f"{urllib.parse.unquote(pu.password or '')}".encode()).decode()
+                headers["Proxy-Authorization"] = f"Basic {cred}"
+        if u.scheme == "https":
+            conn = http.client.HTTPSConnection(host, port, timeout=connect, context=ssl.create_default_context())
+            if proxy:
+                conn.set_tunnel(u.hostname, u.port, headers={k: v for k, v in headers.items()
+                                                              if k == "Proxy-Authorization"})
+                headers.pop("Proxy-Authorization", None)
+        else:
+            conn = http.client.HTTPConnection(host, port, timeout=connect)
+            if proxy:
+                path = url   # absolute form through an HTTP proxy
+        expired = threading.Event()
+        sock = None    # kept here: http.client drops conn.sock once the response owns the socket
+
+        def expire():
+            expired.set()
+            s = sock if sock is not None else conn.sock   # conn.sock: the TCP socket during a TLS handshake
+            if s is not None:
+                try:
+                    s.shutdown(socket.SHUT_RDWR)
+                except OSError:
+                    pass
+
+        timer = threading.Timer(budget, expire)
+        timer.daemon = True
+
+        def left() -> float:
+            r = deadline - time.monotonic()
+            if r <= 0 or expired.is_set():
+                raise _DeadlineError(f"no complete reply within {budget:.2f} s")
+            return r
+
         try:
-            with urllib.request.urlopen(req, timeout=self.cfg.timeout) as r:
-                return json.loads(r.read().decode("utf-8", "replace"))
-        except urllib.error.HTTPError as e:
-            raise _HTTPError(e.code, e.read().decode("utf-8", "replace")) from None
+            timer.start()
+            try:
+                conn.connect()
+            except (socket.timeout, TimeoutError):
+                raise _DeadlineError(f"connect to {host}:{port or ''} took more than {connect:.2f} s") from None
+            sock = conn.sock
+            sock.settimeout(left())
+            conn.request("POST", path, body=data, headers=headers)
+            resp = conn.getresponse()
+            chunks, size = [], 0
+            while True:
+                sock.settimeout(left())
+                chunk = resp.read1(65536)
+                if not chunk:
+                    break
+                size += len(chunk)
+                if size > int(self.cfg.max_reply_bytes):
+                    raise ReasonError(REASONER_BACKEND_FAILURE, f"VLM reply is larger than max_reply_bytes "
+                                      f"{int(self.cfg.max_reply_bytes)}")
+                chunks.append(chunk)
+            left()
+            text = b"".join(chunks).decode("utf-8", "replace")
+        except (OSError, http.client.HTTPException) as e:
+            if expired.is_set() or time.monotonic() >= deadline:
+                raise _DeadlineError(f"no complete reply within {budget:.2f} s") from None
+            if isinstance(e, (socket.timeout, TimeoutError)):
+                raise _DeadlineError(f"no complete reply within {budget:.2f} s") from None
+            if isinstance(e, OSError):
+                raise
+            raise ConnectionError(f"{type(e).__name__}: {log_safe(e, 200)}") from None
+        finally:
+            timer.cancel()
+            conn.close()
+        if resp.status >= 400:
+            raise _HTTPError(resp.status, text)
+        try:
+            return json.loads(text)
+        except json.JSONDecodeError:
+            raise ReasonError(REASONER_BACKEND_FAILURE, f"reply is not JSON: {log_safe(text, 200)}") from None
 
     def _call(self, messages: list, mode: str) -> str:
         """One logical call with bounded retries. Returns the reply text."""
@@ -226,20 +352,27 @@ class OpenAIReasoner:
                     raise ReasonError(REASONER_BACKEND_FAILURE, f"VLM endpoint answered {e}") from None
             except (socket.timeout, TimeoutError) as e:
                 last = e
-            except urllib.error.URLError as e:
-                if isinstance(e.reason, (socket.timeout, TimeoutError)):
-                    last = TimeoutError(str(e.reason))
-                else:
-                    last = e
+            except OSError as e:   # refused, reset, unreachable, a reply cut short
+                last = e
+            tries = attempt + 1
             if attempt < self.cfg.max_retries:
                 delay = self.cfg.backoff * (2 ** attempt)
-                log.warning("VLM call failed (%s); retry %d/%d in %.2fs", last, attempt + 1, self.cfg.max_retries, delay)
+                if delay >= self._remaining_call():
+                    break      # the call's deadline would pass while waiting
+                log.warning("VLM call failed (%s); retry %d/%d in %.2fs", log_safe(last, 200), attempt + 1,
+                            self.cfg.max_retries, delay)
                 self._sleep(delay)
+                if self._remaining_call() <= 0:
+                    break
+        url = log_safe(self.cfg.base_url, 100)
+        n_tries = f"{tries} try" if tries == 1 else f"{tries} tries"
         if isinstance(last, (socket.timeout, TimeoutError)):
-            raise ReasonError(TIMEOUT, f"VLM endpoint {self.cfg.base_url} timed out after {self.cfg.timeout:.1f}s "
-                              f"({self.cfg.max_retries + 1} tries)")
+            total = "" if self._call_deadline is None else f", call deadline {self.cfg.deadline:g} s"
+            raise ReasonError(TIMEOUT, f"VLM endpoint {url} timed out: {log_safe(last, 120)} (request timeout "
+                              f"{self.cfg.timeout:g} s, connect timeout {self.cfg.connect_timeout:g} s{total}; "
+                              f"{n_tries})")
         raise ReasonError(REASONER_BACKEND_FAILURE,
-                          f"VLM endpoint {self.cfg.base_url} failed after {self.cfg.max_retries + 1} tries: {last}")
+                          f"VLM endpoint {url} failed after {n_tries}: {log_safe(last, 200)}")
 
     # ------------------------------------------------------------------ reply parsing
     @staticmethod
@@ -291,10 +424,14 @@ class OpenAIReasoner:
 
     # ------------------------------------------------------------------ main entry
     def reason(self, instruction: str, scene: SceneInput, object_hint: str = "") -> ReasonResult:
+        d = float(self.cfg.deadline)
+        self._call_deadline = time.monotonic() + d if d > 0 else None
         try:
             return self._reason(instruction, scene, object_hint)
         except ReasonError as e:
             return ReasonResult(e.code, e.message, backend=self.name)
+        finally:
+            self._call_deadline = None
 
     def _reason(self, instruction, scene, object_hint) -> ReasonResult:
         msgs, sizes = self.build_messages(instruction, scene)
@@ -307,9 +444,12 @@ class OpenAIReasoner:
                 break
             except _HTTPError as e:
                 log.warning("endpoint rejected response_format %s (%s); falling back", mode, e)
+                if self._remaining_call() <= 0:
+                    raise ReasonError(TIMEOUT, f"VLM endpoint {log_safe(self.cfg.base_url, 100)}: call deadline "
+                                      f"{self.cfg.deadline:g} s passed while falling back from {mode}") from None
         if text is None:
             raise ReasonError(REASONER_BACKEND_FAILURE, "endpoint rejected every structured-output mode")
-        log.info("VLM raw reply (%s): %s", self.cfg.model, text)
+        log.info("VLM raw reply (%s): %s", log_safe(self.cfg.model, 80), log_safe(text, 4000))
         reply = self.parse_reply(text)
         kfs, target = self.validate(reply, scene, sizes)
         steps = reply.get("key_steps") or []
@@ -385,7 +525,8 @@ class OpenAIReasoner:
                                       f"{d[near]:.3f} m from the nearest object")
                 if target is None:
                     target = scene.objects[near]
-            kfs.append(KeyframeOut(point, (True, True, True), str(kp.get("part", "")), str(kp.get("step", ""))))
+            kfs.append(KeyframeOut(point, (True, True, True), str(kp.get("part", ""))[:MAX_PART_CHARS],
+                                   str(kp.get("step", ""))[:MAX_STEP_CHARS]))
         name = str(reply.get("target_object", "")).lower()
         if target is not None and name:
             words = set(re.findall(r"[a-z]+", name))

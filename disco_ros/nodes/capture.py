@@ -9,6 +9,13 @@ categories (``disco_core.perception``, ``disco_core.reasoning.categories``); pub
 ``~/scene_cloud`` (PointCloud2) and ``~/objects`` (disco_msgs/ObjectArray) and answers with the
 Snapshot (clouds, camera images and the paper's three calibrated views with their ROIs).
 Missing or stale cameras, missing transforms, NaNs and empty clouds get error codes naming them.
+
+Freshness heals itself (docs/faults.md): a clock that jumps back (the node clock, which follows
+/clock with use_sim_time, or a stream's stamps) empties the synchroniser's buffers; frames stamped
+more than ``max_future_stamp`` ahead of the node clock are dropped and counted; a message on
+``scene_reset_topic`` (std_msgs/Header, stamp = the new scene's first time) makes every older frame
+stale. A capture is never older than the last reset or clock jump: until fresh frames arrive it
+answers STALE_CAMERA_DATA, and the next fresh frames serve again without a restart.
 """
 from __future__ import annotations
 
@@ -24,11 +31,13 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2, RegionOfInterest
+from std_msgs.msg import Header
 from tf2_msgs.msg import TFMessage
 
 from disco_core.perception.fusion import PerceptionError, SceneParams
 from disco_core.perception.pipeline import VIEW_BOX, Frame, capture
-from disco_core.perception.sync import ApproximateSync
+from disco_core.perception.sync import ACCEPTED, DROPPED_FUTURE, ApproximateSync
+from disco_core.text import log_safe
 from disco_ros import convert
 from disco_ros import runtime as rt
 
@@ -85,6 +94,9 @@ class CaptureNode(Node):
         d("sync_slop", 0.05)
         d("max_age", 2.0)
         d("age_from", "receipt")   # receipt | stamp
+        d("clock_jump_threshold", 1.0)  # s: a clock or stamp this far back empties the buffers
+        d("max_future_stamp", 1.0)      # s: frames stamped further ahead of the node clock are dropped (0: off)
+        d("scene_reset_topic", "/sim_bridge/scene_reset")  # std_msgs/Header; "" = none
         d("depth_scale", 0.001)
         d("stride", 2)
         d("voxel_size", P.voxel_size)
@@ -118,8 +130,12 @@ class CaptureNode(Node):
                                   min_object_points=int(g("min_object_points")))
         self.view_box = (tuple(g("view_box_min")), tuple(g("view_box_max")))
         streams = [f"{c}/{k}" for c in self.cameras for k in ("color", "depth", "info")]
-        self.sync = ApproximateSync(streams, slop=float(g("sync_slop")), queue_size=5)
+        self.sync = ApproximateSync(streams, slop=float(g("sync_slop")), queue_size=5,
+                                    jump_threshold=float(g("clock_jump_threshold")),
+                                    max_future=float(g("max_future_stamp")))
         self._lock = threading.Lock()
+        self._seen: set[str] = set()     # streams that delivered at least once (NO_CAMERA_DATA vs STALE)
+        self._resets_logged = 0
         self.tf = TransformBuffer()
         qos = qos_profile_sensor_data
         for c in self.cameras:
@@ -131,33 +147,82 @@ class CaptureNode(Node):
                                       reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(TFMessage, "/tf_static", self.tf.add, tf_static_qos, callback_group=self.group)
         self.create_subscription(TFMessage, "/tf", self.tf.add, 100, callback_group=self.group)
+        reset_topic = str(g("scene_reset_topic"))
+        if reset_topic:
+            reset_qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                                   reliability=ReliabilityPolicy.RELIABLE)
+            self.create_subscription(Header, reset_topic, self._on_scene_reset, reset_qos, callback_group=self.group)
         self.pub_cloud = self.create_publisher(PointCloud2, "~/scene_cloud", 1)
         self.pub_objects = self.create_publisher(ObjectArray, "~/objects", 1)
         self.create_service(Capture, "~/capture", self.on_capture, callback_group=self.group)
         self.get_logger().info(f"capture ready: cameras {self.cameras}, base {self.base_frame}")
+
+    def _now(self) -> float | None:
+        """The node clock in seconds; None while use_sim_time has not received /clock yet (0)."""
+        ns = self.get_clock().now().nanoseconds
+        return ns * 1e-9 if ns > 0 else None
+
+    def _log_resets(self) -> None:
+        """Called with self._lock held: one info line per batch of buffer resets (rate-limited)."""
+        if self.sync.resets != self._resets_logged:
+            self._resets_logged = self.sync.resets
+            self.get_logger().info(f"camera buffers reset ({self.sync.resets} so far): "
+                                   f"{log_safe(self.sync.last_reset)}", throttle_duration_sec=1.0)
 
     def _on_stream(self, stream: str):
         def cb(msg):
             try:
                 stamp = convert.ns_from_stamp(msg.header.stamp) * 1e-9
             except Exception as e:  # malformed header: drop with a log line
-                self.get_logger().warn(f"{stream}: bad header: {e}")
+                self.get_logger().warn(f"{stream}: bad header: {log_safe(e)}", throttle_duration_sec=2.0)
                 return
+            now = self._now()
             with self._lock:
-                self.sync.push(stream, stamp, (msg, time.monotonic()))
+                status = self.sync.push(stream, stamp, (msg, time.monotonic()), now)
+                if status == ACCEPTED:
+                    self._seen.add(stream)
+                self._log_resets()
+                summary = self.sync.dropped_summary() if status != ACCEPTED else ""
+            if status == DROPPED_FUTURE:
+                self.get_logger().warn(f"{stream}: frame stamped {stamp:.3f} s is more than {self.sync.max_future:g} s "
+                                       f"ahead of the clock ({now:.3f} s), dropped; {summary}",
+                                       throttle_duration_sec=2.0)
+            elif status != ACCEPTED:
+                self.get_logger().warn(f"{stream}: frame stamped {stamp:.3f} s dropped ({status}); {summary}",
+                                       throttle_duration_sec=2.0)
         return cb
+
+    def _on_scene_reset(self, msg) -> None:
+        try:
+            since = convert.ns_from_stamp(msg.stamp) * 1e-9
+        except Exception:
+            since = 0.0
+        with self._lock:
+            self.sync.reset(since if since > 0 else None,
+                            reason=f"scene reset at {since:.3f} s" if since > 0 else "scene reset")
+            self._log_resets()
 
     # ------------------------------------------------------------------ snapshot
     def frames(self, max_age: float):
+        now_clock = self._now()
         with self._lock:
+            if now_clock is not None:
+                self.sync.observe_clock(now_clock)
+            self._log_resets()
             missing = self.sync.missing()
             synced = self.sync.latest()
+            seen = set(self._seen)
+            summary = self.sync.dropped_summary()
+        note = f" [{summary}]" if summary else ""
         if missing:
             cams = sorted({m.split("/")[0] for m in missing})
-            raise CaptureError("NO_CAMERA_DATA", f"no data yet from camera(s) {cams} (streams {missing})")
+            if all(m in seen for m in missing):  # they did deliver, but nothing since the last reset
+                raise CaptureError("STALE_CAMERA_DATA", f"no fresh frames from camera(s) {cams} since the buffers "
+                                   f"were reset (streams {missing}){note}")
+            raise CaptureError("NO_CAMERA_DATA", f"no data yet from camera(s) {cams} (streams {missing}){note}")
         if synced is None:
             raise CaptureError("STALE_CAMERA_DATA", f"camera streams are not synchronised within "
-                               f"{self.sync.slop:.3f} s")
+                               f"{self.sync.slop:.3f} s{note}")
         # age: header stamps against the node clock (use_sim_time follows /clock), or, by default,
         # the time since the frames arrived, which needs no shared clock between camera and node
         if self.age_from == "stamp":
@@ -170,7 +235,7 @@ class CaptureNode(Node):
         if max_age > 0 and age > max_age:
             old = [s for s, a in ages.items() if a > max_age]
             raise CaptureError("STALE_CAMERA_DATA", f"camera frames are {age:.2f} s old (max_age {max_age:.2f} s): "
-                               f"{sorted(old)}")
+                               f"{sorted(old)}{note}")
         frames, msgs = [], {}
         for c in self.cameras:
             cm, dm, im = (synced.items[f"{c}/{k}"][0] for k in ("color", "depth", "info"))
@@ -179,7 +244,7 @@ class CaptureNode(Node):
                 depth = convert.msg_to_image(dm)
                 K = convert.msg_to_intrinsics(im)
             except Exception as e:
-                raise CaptureError("INVALID_ARGUMENT", f"camera {c}: {e}") from None
+                raise CaptureError("INVALID_ARGUMENT", f"camera {c}: {log_safe(e, 300)}") from None
             if cm.encoding == "bgr8":
                 rgb = rgb[..., ::-1].copy()
             if rgb.ndim != 3 or depth.ndim != 2 or rgb.shape[:2] != depth.shape:
@@ -195,18 +260,18 @@ class CaptureNode(Node):
             frame = dm.header.frame_id.lstrip("/") or im.header.frame_id.lstrip("/") or f"{c}_color_optical_frame"
             T = self.tf.lookup(self.base_frame, frame)
             if T is None:
-                raise CaptureError("NO_CAMERA_DATA", f"camera {c}: no transform {self.base_frame} -> {frame} "
-                                   "on /tf_static or /tf")
+                raise CaptureError("NO_CAMERA_DATA", f"camera {c}: no transform {self.base_frame} -> "
+                                   f"{log_safe(frame, 100)} on /tf_static or /tf")
             frames.append(Frame(c, rgb[..., :3], depth, K, T, synced.stamps[f"{c}/color"]))
             msgs[c] = (cm, dm, im)
-        return frames, msgs, synced
+        return frames, msgs, synced, summary
 
     def on_capture(self, req, res):
         try:
             max_age = float(req.max_age) if req.max_age > 0 else self.max_age
             if not np.isfinite(max_age):
                 raise CaptureError("INVALID_ARGUMENT", "max_age is not finite")
-            frames, msgs, synced = self.frames(max_age)
+            frames, msgs, synced, summary = self.frames(max_age)
             try:
                 scene, views = capture(frames, self.params, self.stride, self.view_box)
             except PerceptionError as e:
@@ -217,17 +282,19 @@ class CaptureNode(Node):
         except CaptureError as e:
             res.error_code = int(getattr(ErrorCode, e.code))
             res.message = e.message
-            self.get_logger().warn(f"capture: {e.code}: {e.message}")
+            self.get_logger().warn(f"capture: {e.code}: {log_safe(e.message, 500)}", throttle_duration_sec=1.0)
             return res
         except Exception as e:  # never crash the node on one bad capture
             res.error_code = int(ErrorCode.INTERNAL_ERROR)
-            res.message = f"capture failed: {type(e).__name__}: {e}"
+            res.message = f"capture failed: {type(e).__name__}: {log_safe(e, 500)}"
             self.get_logger().error(res.message)
             return res
         self.pub_cloud.publish(snap.scene_cloud)
         self.pub_objects.publish(snap.objects)
         res.error_code = int(ErrorCode.SUCCESS)
         res.message = f"{len(snap.objects.objects)} object(s), {len(scene.points)} points, table z={scene.table_height:+.4f}"
+        if summary:
+            res.message += f" [{summary}]"
         res.snapshot = snap
         return res
 

@@ -4,7 +4,11 @@ Serves ``~/sample_grasps`` (disco_msgs/srv/SampleGrasps): object cloud (base fra
 -> GraspArray in the base frame, ranked by the model's score, each with its D_key. The model loads
 once at start-up (``model_path``); ``torch_threads`` and ``device`` (cpu | cuda) are parameters.
 Bad input never raises: empty / NaN / too-small clouds, frames other than the base frame and bad
-keyframes answer with a disco_msgs/ErrorCode and a message naming the field.
+keyframes answer with a disco_msgs/ErrorCode and a message naming the field. Every numeric
+request field is range-checked (docs/faults.md): num_samples (1..max_num_samples after the
+default), gamma (finite, 0..max_gamma; 0 = the per-type default), seed (any int64: < 0 random),
+keyframe positions (finite) and the cloud's claimed size (max_cloud_points). Malformed requests
+get a rate-limited warning; user-controlled text reaches logs and messages through log_safe.
 """
 from __future__ import annotations
 
@@ -21,6 +25,7 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 
 from disco_core import inpainting as ip
+from disco_core.text import log_safe
 from disco_ros import convert
 from disco_ros import runtime as rt
 
@@ -49,6 +54,8 @@ class GraspSamplerNode(Node):
         p("default_mode", "disco")
         p("default_num_samples", 64)
         p("max_num_samples", 512)
+        p("max_gamma", 1e6)                  # request gamma above this is INVALID_ARGUMENT
+        p("max_cloud_points", 1_000_000)     # object_cloud width*height above this is BAD_OBJECT_CLOUD
         p("bound", "excess")                 # excess | nll
         p("center", "sample")                # sample | mean (excess only)
         p("gamma_position", ip.GAMMA_DEFAULTS["position"])
@@ -95,11 +102,14 @@ class GraspSamplerNode(Node):
             fid = kf.header.frame_id
             if fid and fid != base:
                 raise self.gs.SamplerInputError(
-                    "INVALID_KEYFRAME", f"keyframes[{k}].header.frame_id: '{fid}', expected '{base}'")
+                    "INVALID_KEYFRAME", f"keyframes[{k}].header.frame_id: '{log_safe(fid, 80)}', expected '{base}'")
             mask = [bool(v) for v in np.asarray(kf.axis_mask).tolist()]
             if len(mask) != 3:
                 raise self.gs.SamplerInputError("INVALID_KEYFRAME", f"keyframes[{k}].axis_mask: need 3 entries")
             pos = np.array([kf.position.x, kf.position.y, kf.position.z], float)
+            if not np.all(np.isfinite(pos)):
+                raise self.gs.SamplerInputError("INVALID_KEYFRAME", f"keyframes[{k}].position: not finite "
+                                                f"({pos.tolist()})")
             out.append(self.gs.KeyframeSpec(pos, tuple(mask), int(kf.type), str(kf.part)))
         return out
 
@@ -109,9 +119,39 @@ class GraspSamplerNode(Node):
             with self.lock:
                 self._sample(req, res)
         except Exception as e:  # never let a request crash the node
-            res.error_code, res.message = ErrorCode.MODEL_FAILURE, f"sampling failed: {e!r}"
+            res.error_code, res.message = ErrorCode.MODEL_FAILURE, f"sampling failed: {log_safe(repr(e), 300)}"
+            self.get_logger().error(res.message, throttle_duration_sec=1.0)
+        else:
+            if res.error_code != ErrorCode.SUCCESS:
+                self.get_logger().warn(f"sample_grasps: error {res.error_code}: {log_safe(res.message, 300)}",
+                                       throttle_duration_sec=1.0)
         res.seconds = time.perf_counter() - t0
         return res
+
+    def check_request(self, req) -> tuple[str, int, float]:
+        """Range checks of the request's scalar fields -> (mode, num_samples, gamma); raises
+        SamplerInputError(INVALID_ARGUMENT) naming the field."""
+        g, err = self.g, self.gs.SamplerInputError
+        mode = str(req.mode) or str(g("default_mode"))
+        if mode not in ip.MODES:
+            raise err("INVALID_ARGUMENT", f"mode: '{log_safe(mode, 40)}' is not one of {list(ip.MODES)}")
+        n = int(req.num_samples) or int(g("default_num_samples"))
+        if n <= 0:
+            raise err("INVALID_ARGUMENT", f"num_samples: {n} (default_num_samples {g('default_num_samples')}) "
+                      "must be >= 1")
+        if n > int(g("max_num_samples")):
+            raise err("INVALID_ARGUMENT", f"num_samples: {n} > max_num_samples {g('max_num_samples')}")
+        gamma = float(req.gamma)
+        if not np.isfinite(gamma):
+            raise err("INVALID_ARGUMENT", f"gamma: not finite ({gamma})")
+        if gamma < 0:
+            raise err("INVALID_ARGUMENT", f"gamma: {gamma:g} is negative (0 = the per-keyframe-type default)")
+        if gamma > float(g("max_gamma")):
+            raise err("INVALID_ARGUMENT", f"gamma: {gamma:g} > max_gamma {float(g('max_gamma')):g}")
+        seed = int(req.seed)
+        if not -2**63 <= seed < 2**63:   # the int64 field cannot carry more; in-process callers might
+            raise err("INVALID_ARGUMENT", f"seed: {seed} is outside int64")
+        return mode, n, gamma
 
     def _sample(self, req, res):
         g = self.g
@@ -124,27 +164,29 @@ class GraspSamplerNode(Node):
         fid = req.object_cloud.header.frame_id
         if fid and fid != base:
             res.error_code = ErrorCode.INVALID_ARGUMENT
-            res.message = f"object_cloud.header.frame_id: '{fid}', expected '{base}'"
+            res.message = f"object_cloud.header.frame_id: '{log_safe(fid, 80)}', expected '{base}'"
+            return
+        try:
+            mode, n, gamma = self.check_request(req)
+        except self.gs.SamplerInputError as e:
+            res.error_code, res.message = getattr(ErrorCode, e.code, ErrorCode.INVALID_ARGUMENT), str(e)
+            return
+        npts = int(req.object_cloud.width) * int(req.object_cloud.height)
+        if npts > int(g("max_cloud_points")):
+            res.error_code = ErrorCode.BAD_OBJECT_CLOUD
+            res.message = f"object_cloud: width x height = {npts} points > max_cloud_points {g('max_cloud_points')}"
             return
         try:
             cloud = convert.msg_to_cloud(req.object_cloud)
         except convert.ConversionError as e:
-            res.error_code, res.message = ErrorCode.BAD_OBJECT_CLOUD, str(e)
-            return
-        mode = req.mode or str(g("default_mode"))
-        n = int(req.num_samples) or int(g("default_num_samples"))
-        if n > int(g("max_num_samples")):
-            res.error_code, res.message = ErrorCode.INVALID_ARGUMENT, f"num_samples: {n} > max_num_samples {g('max_num_samples')}"
-            return
-        if not np.isfinite(req.gamma):
-            res.error_code, res.message = ErrorCode.INVALID_ARGUMENT, "gamma: not finite"
+            res.error_code, res.message = ErrorCode.BAD_OBJECT_CLOUD, f"object_cloud: {log_safe(e, 300)}"
             return
         steps = int(g("sample_steps")) or None
         ws = np.asarray(g("workspace"), float).reshape(3, 2) if bool(g("use_workspace_constraint")) else None
         try:
             kfs = self._keyframes(req, base)
             out = self.sampler.sample(
-                cloud, kfs, mode=mode, n=n, seed=int(req.seed), gamma=float(req.gamma) if req.gamma > 0 else None,
+                cloud, kfs, mode=mode, n=n, seed=int(req.seed), gamma=gamma if gamma > 0 else None,
                 gamma_by_type={"position": float(g("gamma_position")), "velocity": float(g("gamma_velocity")),
                                "joint": float(g("gamma_joint"))},
                 bound=str(g("bound")), center=str(g("center")), steps=steps, noise_known=bool(g("noise_known")),

@@ -6,6 +6,12 @@ or ``openai`` (any OpenAI-compatible chat-completions endpoint with the paper's 
 the three view images; ``openai.*`` parameters, API key from ``openai.api_key_env``). Both return
 the same response: error_code/message, target, keyframes (TYPE_POSITION, all three axes
 constrained), the key-step reasoning, a confidence and the backend name.
+
+Bounded input (docs/faults.md): instructions longer than ``max_instruction_chars`` and object
+hints longer than ``max_object_hint_chars``, non-finite camera poses and images larger than
+``max_image_pixels`` or whose data does not match width x height x channels are INVALID_ARGUMENT
+naming the field; malformed requests get a rate-limited warning, and every user-controlled text
+reaches the log through ``disco_core.text.log_safe``.
 """
 from __future__ import annotations
 
@@ -18,11 +24,40 @@ from rclpy.node import Node
 
 from disco_core.perception.views import CalibratedView
 from disco_core.reasoning.types import ReasonError, SceneInput, SceneObject
+from disco_core.text import log_safe
 from disco_ros import convert
 from disco_ros import runtime as rt
 
 
-def snapshot_to_scene(snap, box_min=None, box_max=None) -> SceneInput:
+MAX_IMAGE_PIXELS = 4096 * 4096
+
+
+def _image(msg, field: str, max_pixels: int):
+    """sensor_msgs/Image -> array, None when absent (no width or height); INVALID_ARGUMENT naming
+    ``field`` when it claims more than ``max_pixels`` pixels or its data does not match its size."""
+    w, h = int(msg.width), int(msg.height)
+    if not w or not h:
+        return None
+    if w * h > max_pixels:
+        raise ReasonError("INVALID_ARGUMENT", f"{field}: {w} x {h} pixels is more than max_image_pixels "
+                          f"{max_pixels}")
+    try:
+        return convert.msg_to_image(msg)
+    except Exception as e:
+        raise ReasonError("INVALID_ARGUMENT", f"{field}: {log_safe(e, 200)}") from None
+
+
+def _pose(pose, field: str) -> np.ndarray:
+    p = pose.position
+    if not np.all(np.isfinite([p.x, p.y, p.z])):
+        raise ReasonError("INVALID_ARGUMENT", f"{field}.position is not finite")
+    try:
+        return convert.pose_to_matrix(pose)
+    except Exception as e:
+        raise ReasonError("INVALID_ARGUMENT", f"{field}: {log_safe(e, 200)}") from None
+
+
+def snapshot_to_scene(snap, box_min=None, box_max=None, max_image_pixels: int = MAX_IMAGE_PIXELS) -> SceneInput:
     """disco_msgs/Snapshot -> SceneInput. Raises ReasonError(NO_OBJECTS | NAN_IN_INPUT | INVALID_ARGUMENT)."""
     objs = []
     for k, o in enumerate(snap.objects.objects):
@@ -39,18 +74,28 @@ def snapshot_to_scene(snap, box_min=None, box_max=None) -> SceneInput:
         raise ReasonError("NO_OBJECTS", "snapshot.objects is empty: capture found nothing on the table")
     views = {}
     for k, v in enumerate(snap.views):
+        f = f"snapshot.views[{k}] ({log_safe(v.name, 40)})"
         try:
             K = convert.msg_to_intrinsics(v.camera_info)
         except Exception as e:
-            raise ReasonError("INVALID_ARGUMENT", f"snapshot.views[{k}] ({v.name}).camera_info: {e}") from None
-        T = convert.pose_to_matrix(v.camera_pose.pose)
-        rgb = convert.msg_to_image(v.image) if v.image.width and v.image.height else None
-        depth = convert.msg_to_image(v.depth) if v.depth.width and v.depth.height else None
+            raise ReasonError("INVALID_ARGUMENT", f"{f}.camera_info: {log_safe(e, 200)}") from None
         w, h = int(v.camera_info.width), int(v.camera_info.height)
+        if w * h > max_image_pixels:
+            raise ReasonError("INVALID_ARGUMENT", f"{f}.camera_info: {w} x {h} pixels is more than "
+                              f"max_image_pixels {max_image_pixels}")
+        T = _pose(v.camera_pose.pose, f"{f}.camera_pose.pose")
+        rgb = _image(v.image, f"{f}.image", max_image_pixels)
+        depth = _image(v.depth, f"{f}.depth", max_image_pixels)
+        if rgb is not None and (rgb.ndim != 3 or rgb.shape[2] < 3):
+            raise ReasonError("INVALID_ARGUMENT", f"{f}.image: encoding {log_safe(v.image.encoding, 40)} is not "
+                              "a colour image")
         roi = (int(v.roi.x_offset), int(v.roi.y_offset), int(v.roi.width), int(v.roi.height))
         if roi[2] == 0 or roi[3] == 0:
             roi = None
-        views[str(v.name)] = CalibratedView(str(v.name), K, T, w, h, roi, rgb, depth)
+        try:
+            views[str(v.name)] = CalibratedView(str(v.name), K, T, w, h, roi, rgb, depth)
+        except ValueError as e:
+            raise ReasonError("INVALID_ARGUMENT", f"{f}: {log_safe(e, 200)}") from None
     kw = {}
     if box_min is not None:
         kw = dict(box_min=tuple(box_min), box_max=tuple(box_max))
@@ -73,7 +118,13 @@ class KeyframeReasonerNode(Node):
         d("openai.base_url", "http://127.0.0.1:8000/v1")
         d("openai.model", "gpt-4o")
         d("openai.api_key_env", "OPENAI_API_KEY")
+        d("max_instruction_chars", 1000)
+        d("max_object_hint_chars", 200)
+        d("max_image_pixels", MAX_IMAGE_PIXELS)
         d("openai.timeout", 60.0)
+        d("openai.connect_timeout", 10.0)
+        d("openai.deadline", 55.0)
+        d("openai.max_reply_bytes", 4_000_000)
         d("openai.max_retries", 2)
         d("openai.backoff", 0.5)
         d("openai.coord_convention", "auto")
@@ -82,6 +133,9 @@ class KeyframeReasonerNode(Node):
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self.base_frame = g("base_frame")
         self.box = (list(g("box_min")), list(g("box_max")))
+        self.max_instruction_chars = int(g("max_instruction_chars"))
+        self.max_object_hint_chars = int(g("max_object_hint_chars"))
+        self.max_image_pixels = int(g("max_image_pixels"))
         backend = str(g("backend"))
         from disco_core.reasoning.offline import OfflineReasoner
 
@@ -93,6 +147,9 @@ class KeyframeReasonerNode(Node):
 
             cfg = OpenAIConfig(base_url=g("openai.base_url"), model=g("openai.model"),
                                api_key_env=g("openai.api_key_env"), timeout=float(g("openai.timeout")),
+                               connect_timeout=float(g("openai.connect_timeout")),
+                               deadline=float(g("openai.deadline")),
+                               max_reply_bytes=int(g("openai.max_reply_bytes")),
                                max_retries=int(g("openai.max_retries")), backoff=float(g("openai.backoff")),
                                coord_convention=g("openai.coord_convention"), structured=g("openai.structured"),
                                near_object_tol=float(g("openai.near_object_tol")))
@@ -102,32 +159,44 @@ class KeyframeReasonerNode(Node):
         self.create_service(ReasonKeyframes, "~/reason", self.on_reason, callback_group=self.group)
         self.get_logger().info(f"keyframe_reasoner ready (backend {backend})")
 
+    def check_request(self, req) -> None:
+        """Bounds on the request's text; ReasonError(INVALID_ARGUMENT) naming the field."""
+        instruction, hint = str(req.instruction), str(req.object_hint)
+        if len(instruction) > self.max_instruction_chars:
+            raise ReasonError("INVALID_ARGUMENT", f"instruction: {len(instruction)} characters, more than "
+                              f"max_instruction_chars {self.max_instruction_chars}")
+        if not instruction.strip():
+            raise ReasonError("INVALID_ARGUMENT", "instruction is empty")
+        if len(hint) > self.max_object_hint_chars:
+            raise ReasonError("INVALID_ARGUMENT", f"object_hint: {len(hint)} characters, more than "
+                              f"max_object_hint_chars {self.max_object_hint_chars}")
+
     def on_reason(self, req, res):
         res.backend = self.backend.name
         try:
-            if not str(req.instruction).strip():
-                raise ReasonError("INVALID_ARGUMENT", "instruction is empty")
-            scene = snapshot_to_scene(req.snapshot, *self.box)
+            self.check_request(req)
+            scene = snapshot_to_scene(req.snapshot, *self.box, max_image_pixels=self.max_image_pixels)
             self.offline.label_objects(scene)  # category from geometry where capture left it empty
             r = self.backend.reason(str(req.instruction), scene, str(req.object_hint))
         except ReasonError as e:
             res.error_code = int(getattr(ErrorCode, e.code))
             res.message = e.message
-            self.get_logger().warn(f"reason: {e.code}: {e.message}")
+            self.get_logger().warn(f"reason: {e.code}: {log_safe(e.message, 300)}", throttle_duration_sec=1.0)
             return res
         except Exception as e:
             res.error_code = int(ErrorCode.INTERNAL_ERROR)
-            res.message = f"reasoner failed: {type(e).__name__}: {e}"
-            self.get_logger().error(res.message)
+            res.message = f"reasoner failed: {type(e).__name__}: {log_safe(e, 300)}"
+            self.get_logger().error(res.message, throttle_duration_sec=1.0)
             return res
         res.error_code = int(getattr(ErrorCode, r.error_code))
         res.message = r.message
         res.reasoning = r.reasoning
         res.confidence = float(r.confidence)
         if r.raw_reply:
-            self.get_logger().info(f"raw VLM reply: {r.raw_reply}")
+            self.get_logger().info(f"raw VLM reply: {log_safe(r.raw_reply, 4000)}")
         if not r.ok:
-            self.get_logger().warn(f"reason {req.instruction!r}: {r.error_code}: {r.message}")
+            self.get_logger().warn(f"reason '{log_safe(req.instruction, 120)}': {r.error_code}: "
+                                   f"{log_safe(r.message, 300)}", throttle_duration_sec=1.0)
             return res
         for o in req.snapshot.objects.objects:
             if int(o.id) == int(r.target.id):
@@ -144,7 +213,7 @@ class KeyframeReasonerNode(Node):
             m.position = convert.array_to_point(np.asarray(kf.position, float))
             kfs.append(m)
         res.keyframes = kfs
-        self.get_logger().info(f"reason {req.instruction!r}: {r.message}, keyframe "
+        self.get_logger().info(f"reason '{log_safe(req.instruction, 120)}': {log_safe(r.message, 300)}, keyframe "
                                f"{np.round(r.keyframes[0].position, 3).tolist()}")
         return res
 
