@@ -15,10 +15,17 @@ that succeeds across them (docs/deployment.md).
   A side sent at least the requests' object clouds to B while the goal ran.
 - the goal: one bottle in the sim scene, "pick up the bottle" planned (execute=False); it must
   succeed with candidates, and the sampler in B must have logged that it served the request.
+- network fault (issue #12), same cell (one per module, `sample_timeout` 15 s): a goal with
+  execute=True; once /disco/status says 'sample' the client cuts the link (`ip link set VETH down`
+  in namespace A). The goal must end with TIMEOUT naming the 'sample' stage within sample_timeout
+  (+5 s) of that status, with the arm still (/joint_states within 1e-3 rad). Then the link comes
+  back up and the next goal (execute=False) must succeed; it is retried while it ends in
+  TIMEOUT / SERVICE_UNAVAILABLE (at most 4 goals, 120 s), and the recovery time is printed.
 
-Run as a script (`python test/test_multihost.py client VETH SEED`) it is the client the test
-starts inside namespace A: it waits for the cell, resets the scene, sends the goal and prints one
-JSON line (prefix MULTIHOST_RESULT).
+Run as a script it is a client the tests start inside namespace A and prints one JSON line:
+`python test/test_multihost.py client VETH SEED` waits for the cell, resets the scene, sends the
+goal (prefix MULTIHOST_RESULT); `python test/test_multihost.py fault VETH SEED MODE SAMPLE_TIMEOUT`
+runs the link-cut sequence (prefix MULTIHOST_FAULT).
 """
 from __future__ import annotations
 
@@ -41,7 +48,11 @@ pytestmark = pytest.mark.slow
 
 HAS_MODEL = (ROOT / "models" / "grasp_diffusion").is_dir()
 RESULT_TAG = "MULTIHOST_RESULT "
+FAULT_TAG = "MULTIHOST_FAULT "
 SERVED_TAG = "MULTIHOST_SERVED "
+SAMPLE_TIMEOUT = 15.0         # the orchestrator's sample_timeout in this test's cell (s)
+TIMEOUT_MARGIN = 5.0          # TIMEOUT must come within sample_timeout + this of the 'sample' status
+RECOVERY_GOALS, RECOVERY_BUDGET = 4, 120.0   # goals after the link is back, and seconds for them
 
 # Fast DDS profile for this test: UDPv4 only (socket buffers as in config/fastdds_profile.xml), so
 # no process of the test can reach another through shared memory in /dev/shm.
@@ -105,7 +116,7 @@ def _tx_rx(ns: str, dev: str) -> tuple[int, int]:
     return int(st["tx"]["bytes"]), int(st["rx"]["bytes"])
 
 
-@pytest.fixture
+@pytest.fixture(scope="module")
 def netns_pair(request):
     """(ns_a, veth_a, addr_a, ns_b, veth_b, addr_b), deleted again (with anything left in them)."""
     pid = os.getpid()
@@ -187,67 +198,133 @@ def _env(tmp: Path, domain: int, peer: str | None) -> dict:
     return env
 
 
-# ------------------------------------------------------------------------------------------ test
-@pytest.mark.skipif(not HAS_MODEL, reason="models/grasp_diffusion checkpoint not committed yet")
-def test_language_goal_across_two_network_namespaces(netns_pair, tmp_path):
-    from disco_ros.cli._cell import derived_cell
+# ------------------------------------------------------------------------------------------ cell
+class _SplitCell:
+    """The module's cell: sampler in B, `disco up` without it in A (one for both tests)."""
 
-    ns_a, veth_a, addr_a, ns_b, veth_b, addr_b = netns_pair
-    mode = os.environ.get("DISCO_MULTIHOST_DISCOVERY", "static")
-    assert mode in ("static", "multicast"), mode
-    if mode == "multicast":
-        for ns, dev in ((ns_a, veth_a), (ns_b, veth_b)):
-            _must(_ip("route", "add", "224.0.0.0/4", "dev", dev, ns=ns))
-    domain = allocate_domain_id()
-    env_a = _env(tmp_path, domain, addr_b if mode == "static" else None)
-    env_b = _env(tmp_path, domain, addr_a if mode == "static" else None)
-    procs = _Procs(tmp_path, env_a)
-    t0 = time.time()
-    try:
+    def __init__(self, netns_pair, tmp: Path):
+        self.ns_a, self.veth_a, self.addr_a, self.ns_b, self.veth_b, self.addr_b = netns_pair
+        self.tmp = tmp
+        self.mode = os.environ.get("DISCO_MULTIHOST_DISCOVERY", "static")
+        assert self.mode in ("static", "multicast"), self.mode
+        self.env_a = self.procs = None
+
+    def start(self) -> None:
+        from disco_ros.cli._cell import derived_cell
+
+        if self.mode == "multicast":
+            for ns, dev in ((self.ns_a, self.veth_a), (self.ns_b, self.veth_b)):
+                _must(_ip("route", "add", "224.0.0.0/4", "dev", dev, ns=ns))
+        domain = allocate_domain_id()
+        static = self.mode == "static"
+        self.env_a = _env(self.tmp, domain, self.addr_b if static else None)
+        env_b = _env(self.tmp, domain, self.addr_a if static else None)
+        self.procs = procs = _Procs(self.tmp, self.env_a)
         # host B ("GPU host"): the sampler alone; started first, its model takes longest to load
-        procs.start("sampler_b", ns_b, [PY, "-u", "-c", SAMPLER_BOOT, "--ros-args",
-                                        "--params-file", str(ROOT / "config" / "grasp_sampler.yaml")],
-                    env_b)
+        procs.start("sampler_b", self.ns_b, [PY, "-u", "-c", SAMPLER_BOOT, "--ros-args",
+                                             "--params-file", str(ROOT / "config" / "grasp_sampler.yaml")], env_b)
         # host A (robot workstation): the rest of the cell
-        desc = derived_cell(tmp_path / "cell_a.yaml", parameters={"use_sim_time": True},
-                            # frame ages tolerant of this loaded machine (camera frames over UDP only)
-                            node_parameters={"orchestrator": {"sample_timeout": 60.0, "capture_max_age": 10.0},
+        desc = derived_cell(self.tmp / "cell_a.yaml", parameters={"use_sim_time": True},
+                            # frame ages tolerant of this loaded machine (camera frames over UDP only);
+                            # a short sample_timeout keeps the link-cut test quick (a round takes ~1-2 s)
+                            node_parameters={"orchestrator": {"sample_timeout": SAMPLE_TIMEOUT,
+                                                              "capture_max_age": 10.0},
                                              "capture": {"max_age": 10.0}},
                             drop_nodes=["grasp_sampler"], respawn=False)
-        procs.start("up_a", ns_a, [PY, "-m", "disco_ros", "up", desc, "--no-color"], env_a)
-        assert wait_for(lambda: "ready" in procs.log("sampler_b") or procs.procs["sampler_b"].poll() is not None,
-                        150, 0.5) and procs.procs["sampler_b"].poll() is None, procs.log("sampler_b")[-3000:]
+        procs.start("up_a", self.ns_a, [PY, "-m", "disco_ros", "up", desc, "--no-color"], self.env_a)
+        sampler = procs.procs["sampler_b"]
+        assert wait_for(lambda: "ready" in procs.log("sampler_b") or sampler.poll() is not None, 150, 0.5) \
+            and sampler.poll() is None, procs.log("sampler_b")[-3000:]
         assert "grasp_sampler" not in re.findall(r"^\[(\w+)\s*\]", procs.log("up_a"), re.M)
 
-        client = procs.start("client_a", ns_a, [PY, "-u", __file__, "client", veth_a, "11"], env_a)
+    def logs(self, client: str) -> str:
+        p = self.procs
+        return ("\n--- client\n" + p.log(client)[-3000:] + "\n--- up (A)\n" + p.log("up_a")[-4000:] +
+                "\n--- sampler (B)\n" + p.log("sampler_b")[-2000:])
+
+    def run_client(self, name: str, args: list[str], tag: str, timeout: float) -> dict:
+        """Start this file as a client in namespace A, wait for it, return its JSON line."""
+        client = self.procs.start(name, self.ns_a, [PY, "-u", __file__, *args], self.env_a)
         try:
-            client.wait(240)
+            client.wait(timeout)
         except subprocess.TimeoutExpired:
             client.kill()
-            pytest.fail("client timed out\n--- client\n" + procs.log("client_a")[-3000:] +
-                        "\n--- up (A)\n" + procs.log("up_a")[-4000:] + "\n--- sampler (B)\n" + procs.log("sampler_b")[-2000:])
-        out = procs.log("client_a")
-        lines = [ln[len(RESULT_TAG):] for ln in out.splitlines() if ln.startswith(RESULT_TAG)]
-        assert lines, ("no result from the client\n--- client\n" + out[-3000:] + "\n--- up (A)\n" +
-                       procs.log("up_a")[-4000:] + "\n--- sampler (B)\n" + procs.log("sampler_b")[-2000:])
-        res = json.loads(lines[-1])
-        assert res["success"], res
-        assert res["candidates"] > 0, res
-        assert "sample" in res["stages"], res
-        # the request reached the sampler in namespace B ...
-        served = re.findall(SERVED_TAG + r"cloud_bytes=(\d+) points=(\d+) grasps=(\d+) error_code=(-?\d+)",
-                            procs.log("sampler_b"))
-        assert served, procs.log("sampler_b")[-2000:]
-        cloud_bytes = sum(int(s[0]) for s in served)   # every sampling round's cloud crossed A -> B
-        print(f"multihost ({mode}): {res}, sampler served {served}  [{time.time() - t0:.0f} s]")
-        assert cloud_bytes > 0 and any(int(s[2]) > 0 and int(s[3]) == 0 for s in served), served
-        # ... over the veth: A sent at least the object cloud to B, B at least sent the grasps back
-        assert res["veth_tx_bytes"] >= cloud_bytes, (res, cloud_bytes)
-        assert res["veth_rx_bytes"] > 0, res
-        tx_b, rx_b = _tx_rx(ns_b, veth_b)
-        assert rx_b >= cloud_bytes, (rx_b, cloud_bytes)
+            pytest.fail(f"client {name} timed out" + self.logs(name))
+        lines = [ln[len(tag):] for ln in self.procs.log(name).splitlines() if ln.startswith(tag)]
+        assert lines, f"no result from the client {name}" + self.logs(name)
+        return json.loads(lines[-1])
+
+    def served(self) -> list:
+        return re.findall(SERVED_TAG + r"cloud_bytes=(\d+) points=(\d+) grasps=(\d+) error_code=(-?\d+)",
+                          self.procs.log("sampler_b"))
+
+
+@pytest.fixture(scope="module")
+def split_cell(netns_pair, tmp_path_factory):
+    if not HAS_MODEL:
+        pytest.skip("models/grasp_diffusion checkpoint not committed yet")
+    cell = _SplitCell(netns_pair, tmp_path_factory.mktemp("multihost"))
+    try:
+        cell.start()
+        yield cell
     finally:
-        procs.stop()
+        if cell.procs is not None:
+            cell.procs.stop()
+
+
+# ------------------------------------------------------------------------------------------ tests
+def test_language_goal_across_two_network_namespaces(split_cell):
+    cell = split_cell
+    t0 = time.time()
+    res = cell.run_client("client_a", ["client", cell.veth_a, "11"], RESULT_TAG, 240)
+    assert res["success"], res
+    assert res["candidates"] > 0, res
+    assert "sample" in res["stages"], res
+    # the request reached the sampler in namespace B ...
+    served = cell.served()
+    assert served, cell.procs.log("sampler_b")[-2000:]
+    cloud_bytes = sum(int(s[0]) for s in served)   # every sampling round's cloud crossed A -> B
+    print(f"multihost ({cell.mode}): {res}, sampler served {served}  [{time.time() - t0:.0f} s]")
+    assert cloud_bytes > 0 and any(int(s[2]) > 0 and int(s[3]) == 0 for s in served), served
+    # ... over the veth: A sent at least the object cloud to B, B at least sent the grasps back
+    assert res["veth_tx_bytes"] >= cloud_bytes, (res, cloud_bytes)
+    assert res["veth_rx_bytes"] > 0, res
+    tx_b, rx_b = _tx_rx(cell.ns_b, cell.veth_b)
+    assert rx_b >= cloud_bytes, (rx_b, cloud_bytes)
+
+
+def test_link_cut_mid_goal_times_out_without_motion_then_recovers(split_cell):
+    """Issue #12: the veth cut while the goal samples -> TIMEOUT in 'sample' within sample_timeout,
+    the arm does not move; the link back up -> the next goal succeeds."""
+    cell = split_cell
+    t0 = time.time()
+    n_served = len(cell.served())
+    r = cell.run_client("fault_a", ["fault", cell.veth_a, "11", cell.mode, str(SAMPLE_TIMEOUT)], FAULT_TAG,
+                        60 + SAMPLE_TIMEOUT + RECOVERY_BUDGET + 60)
+    served_after = cell.served()[n_served:]
+    print(f"multihost link cut ({cell.mode}): {json.dumps(r)}\n  sampler served since: {served_after}  "
+          f"[{time.time() - t0:.0f} s]")
+    assert "error" not in r, r
+    f = r["fault_goal"]
+    assert r["t_cut"] is not None, f"/disco/status never said 'sample': {r}"
+    # TIMEOUT with a code, naming the sample stage, in the first sampling round (the cut came
+    # before that round's answer: no 'sample' stage completed)
+    assert f["error_code"] == 2 and not f["success"], f          # ErrorCode.TIMEOUT
+    assert "stage 'sample'" in f["message"], f
+    assert "sample" not in f["stages"] and "execute" not in r["states"], r
+    # ... within the stage timeout (counted from the 'sample' status the client saw)
+    assert SAMPLE_TIMEOUT - 1.0 <= r["end_after_sample_s"] <= SAMPLE_TIMEOUT + TIMEOUT_MARGIN, r
+    assert r["states"][-1] == ["error", 2], r                   # what an operator's status view shows
+    # no motion: the arm's joints from /joint_states, from before the goal to 1 s after its end
+    assert r["joint_msgs"] >= 5, r
+    assert r["max_joint_dev"] <= 1e-3, r
+    # link back up: the next goal succeeds, within a bounded number of goals and time
+    a = r["recovery"]
+    assert a and a[-1]["success"], r
+    assert all(x["error_code"] in (2, 4) or x.get("exception") for x in a[:-1]), a   # TIMEOUT / SERVICE_UNAVAILABLE
+    assert r["recovery_s"] <= RECOVERY_BUDGET, r
+    assert r["max_joint_dev_total"] <= 1e-3, r                  # execute=False: still no motion
+    assert any(int(s[2]) > 0 and int(s[3]) == 0 for s in served_after), served_after
 
 
 # ------------------------------------------------------------------------- client (in namespace A)
@@ -287,8 +364,116 @@ def _client_main(veth: str, seed: int) -> int:
         c.close()
 
 
+def _fault_main(veth: str, seed: int, mode: str, sample_timeout: float) -> int:
+    """Issue #12 in namespace A: a goal with execute=True, the veth cut (this namespace's end) as
+    soon as /disco/status says 'sample', the goal's end and the arm's joints watched; then the
+    link back up and goals (execute=False) until one succeeds. Prints one JSON line (FAULT_TAG)."""
+    import numpy as np
+
+    from disco_ros.cli._cell import CellClient, describe
+
+    def link(state: str) -> None:
+        r = subprocess.run(["ip", "link", "set", "dev", veth, state], capture_output=True, text=True, timeout=10)
+        assert r.returncode == 0, r.stderr
+        if state == "up" and mode == "multicast":   # link down removed the veth's routes, this one too
+            subprocess.run(["ip", "route", "replace", "224.0.0.0/4", "dev", veth], capture_output=True, timeout=10)
+
+    out: dict = {"t_cut": None}
+    c = CellClient("multihost_fault_client")
+    E = c.E
+    try:
+        if not c.wait_ready(200) or not c.node.create_client(
+                c.rt.get_interface("disco_msgs/srv/SampleGrasps"),
+                "/grasp_sampler/sample_grasps").wait_for_service(timeout_sec=120):
+            out["error"] = "cell or sampler service not up"
+            return 1
+        if [o.family for o in c.ground_truth().objects] != ["bottle"]:   # run alone: set the scene
+            c.reset_scene(seed=seed, families=["bottle"])
+        q0 = wait_for(lambda: c.arm_q(fresh=1.0), 30, 0.05)
+        if q0 is None:
+            out["error"] = "no /joint_states"
+            return 1
+        dev = {"goal": 0.0, "total": 0.0, "msgs": 0}
+        seen = [c.joints]
+
+        def watch(during_goal: bool) -> None:
+            j = c.joints
+            if j is not seen[0] and j is not None:
+                seen[0] = j
+                q = c.arm_q(fresh=5.0)
+                d = float(np.max(np.abs(q - q0)))
+                dev["total"] = max(dev["total"], d)
+                if during_goal:
+                    dev["goal"] = max(dev["goal"], d)
+                    dev["msgs"] += 1
+
+        n0 = len(c.status)
+        t_send = time.time()
+        fut = c.lg.call_async(c.LG.Request(instruction="pick up the bottle", execute=True, seed=0))
+        t_sample = None
+        while not fut.done() and time.time() - t_send < 60 + 2 * sample_timeout:
+            if t_sample is None:
+                hit = [s for s in c.status[n0:] if s[1] == "sample"]
+                if hit:
+                    link("down")
+                    out["t_cut"] = time.time() - t_send
+                    t_sample = hit[0][0]
+            watch(True)
+            time.sleep(0.01)
+        t_end = time.time()
+        if not fut.done():
+            out["error"] = "the goal did not end"
+            return 1
+        while time.time() - t_end < 1.0:      # a motion the goal had started would show here
+            watch(True)
+            time.sleep(0.01)
+        res = fut.result()
+        print(describe(res), flush=True)
+        out["fault_goal"] = {"success": bool(res.success), "error_code": int(res.error_code), "message": res.message,
+                             "stages": [s.stage for s in res.stage_times]}
+        out["goal_s"] = round(t_end - t_send, 2)
+        out["end_after_sample_s"] = round(t_end - t_sample, 2) if t_sample else None
+        out["cut_after_sample_s"] = round(out["t_cut"] - (t_sample - t_send), 3) if t_sample else None
+        out["states"] = [[s[1], int(s[2])] for s in c.status[n0:]]
+        out["max_joint_dev"], out["joint_msgs"] = dev["goal"], dev["msgs"]
+
+        link("up")
+        t_up = time.time()
+        out["recovery"] = attempts = []
+        while len(attempts) < RECOVERY_GOALS and time.time() - t_up < RECOVERY_BUDGET:
+            t1 = time.time()
+            try:
+                r = c.language_grasp("pick up the bottle", execute=False, seed=0,
+                                     timeout=max(5.0, RECOVERY_BUDGET - (t1 - t_up)))
+            except c.rt.RuntimeCallError as e:
+                attempts.append({"success": False, "error_code": -1, "exception": repr(e)[:200],
+                                 "at_s": round(t1 - t_up, 2), "seconds": round(time.time() - t1, 2)})
+                continue
+            attempts.append({"success": bool(r.success), "error_code": int(r.error_code), "message": r.message[:200],
+                             "at_s": round(t1 - t_up, 2), "seconds": round(time.time() - t1, 2),
+                             "stages": [[s.stage, round(s.seconds, 2)] for s in r.stage_times]})
+            if r.success or r.error_code not in (E.TIMEOUT, E.SERVICE_UNAVAILABLE):
+                break
+        out["recovery_s"] = round(time.time() - t_up, 2)
+        watch(False)
+        out["max_joint_dev_total"] = dev["total"]
+        return 0
+    except Exception as e:  # noqa: BLE001 - reported in the JSON line
+        out["error"] = repr(e)
+        return 1
+    finally:
+        try:
+            link("up")                         # never leave the cell cut off
+        except Exception:  # noqa: BLE001
+            pass
+        print(FAULT_TAG + json.dumps(out), flush=True)
+        c.close()
+
+
 if __name__ == "__main__":
     if len(sys.argv) >= 4 and sys.argv[1] == "client":
         sys.exit(_client_main(sys.argv[2], int(sys.argv[3])))
+    if len(sys.argv) >= 6 and sys.argv[1] == "fault":
+        sys.exit(_fault_main(sys.argv[2], int(sys.argv[3]), sys.argv[4], float(sys.argv[5])))
     print(__doc__)
     sys.exit(2)
