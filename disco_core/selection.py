@@ -65,9 +65,32 @@ def _angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
     return best
 
 
+def contact_objects(T: np.ndarray, object_points: list, max_distance: float = 0.04) -> np.ndarray:
+    """Which object each grasp would close on: (N,) index into `object_points`, -1 for none.
+
+    T: (N, 4, 4) TCP poses; object_points: K arrays of (M_k, 3) points, base frame. A grasp's
+    contact object is the one with the point nearest its TCP (the point between the fingertips),
+    if that point is within `max_distance` (m)."""
+    T = np.asarray(T, dtype=float).reshape(-1, 4, 4)
+    out = np.full(len(T), -1, dtype=int)
+    if not len(T) or not object_points:
+        return out
+    tcp = T[:, :3, 3]                                                        # (N, 3)
+    nearest = np.stack([np.min(np.linalg.norm(tcp[:, None] - np.asarray(P, float)[None], axis=2), axis=1)
+                        if len(P) else np.full(len(T), np.inf) for P in object_points], axis=1)   # (N, K)
+    best = np.argmin(nearest, axis=1)
+    ok = nearest[np.arange(len(T)), best] <= max_distance
+    out[ok] = best[ok]
+    return out
+
+
 def select_candidates(T: np.ndarray, widths: np.ndarray, scores: np.ndarray | None = None,
                       dkeys: np.ndarray | None = None, table_height: float = 0.0,
-                      config: SelectionConfig | None = None) -> Selection:
+                      config: SelectionConfig | None = None,
+                      excluded: np.ndarray | None = None) -> Selection:
+    """Filter and rank N candidates. excluded: optional (N,) bool, True for a grasp that would
+    close on an object the instruction excludes (see `contact_objects`); such a grasp is rejected
+    whatever its score."""
     cfg = config or SelectionConfig()
     T = np.asarray(T, dtype=float).reshape(-1, 4, 4)
     n = len(T)
@@ -77,9 +100,12 @@ def select_candidates(T: np.ndarray, widths: np.ndarray, scores: np.ndarray | No
     rejected: dict = {}
     lo = np.asarray(cfg.workspace_lo, float)
     hi = np.asarray(cfg.workspace_hi, float)
+    excluded = np.zeros(n, bool) if excluded is None else np.asarray(excluded, bool).reshape(n)
     for i in range(n):
         R = T[i, :3, :3]
-        if not (np.all(np.isfinite(T[i])) and np.isfinite(widths[i])):
+        if excluded[i]:
+            rejected[i] = "on an excluded object"
+        elif not (np.all(np.isfinite(T[i])) and np.isfinite(widths[i])):
             rejected[i] = "non-finite"
         elif not np.allclose(R.T @ R, np.eye(3), atol=1e-3):
             rejected[i] = "non-orthonormal rotation"

@@ -82,3 +82,19 @@ def test_resample_policy_escalates_when_far_and_relaxes_when_infeasible():
     assert p.next("far") is None and p.next("infeasible") is None
     with pytest.raises(ValueError):
         ResamplePolicy().next("bad")
+
+
+def test_grasps_that_would_close_on_an_excluded_object_are_rejected():
+    import numpy as np
+
+    from disco_core.selection import contact_objects, select_candidates
+
+    mug = np.random.default_rng(0).normal([0.5, 0.0, 0.05], 0.01, (100, 3))
+    bottle = np.random.default_rng(1).normal([0.5, 0.2, 0.08], 0.01, (100, 3))
+    T = np.tile(np.eye(4), (3, 1, 1))
+    T[:, :3, :3] = np.diag([1.0, -1.0, -1.0])        # approach straight down
+    T[0, :3, 3], T[1, :3, 3], T[2, :3, 3] = [0.5, 0.0, 0.05], [0.5, 0.2, 0.08], [0.3, -0.3, 0.05]
+    who = contact_objects(T, [mug, bottle])
+    assert who.tolist() == [0, 1, -1]
+    sel = select_candidates(T, np.full(3, 0.04), np.array([3.0, 2.0, 1.0]), excluded=who == 0)
+    assert sel.rejected[0] == "on an excluded object" and sel.order[0] == 1

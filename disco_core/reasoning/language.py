@@ -36,7 +36,8 @@ OBJECT_PROTOTYPES = {
     "can": ["can", "tin can", "soda can"],
 }
 GENERIC_OBJECT_WORDS = {"object", "thing", "item", "one", "it", "that", "this", "them", "stuff", "tool",
-                        "utensil", "container", "piece"}
+                        "utensil", "container", "piece", "anything", "everything", "something", "other",
+                        "another", "else", "whatever"}
 
 COLOR_WORDS = {
     "red": ["red", "crimson", "scarlet", "maroon", "ruby", "cherry"],
@@ -120,7 +121,10 @@ INTENT_PROTOTYPES = {
 
 NEGATION_TRIGGERS = ["without", "not", "never", "avoid", "avoiding", "except", "instead of", "rather than",
                      "other than", "away from", "no", "nor", "excluding", "apart from", "keep off", "stay off",
-                     "keep clear of", "stay clear of"]
+                     "keep clear of", "stay clear of", "anything but", "everything but", "all but",
+                     "any but", "something other than", "besides", "except for"]
+# "non-red", "non red": a prefix that negates only the one word after it
+NEGATING_PREFIXES = ("non-", "non")
 # a clause whose subject is the receiver names the part the RECEIVER will hold ("so I can take the
 # handle"); the robot must hold another part. "<part> first" when handing over means the same.
 RECEIVER_TRIGGERS = ["so i", "so that i", "i can", "i could", "i will", "for me to", "let me", "i may"]
@@ -241,10 +245,22 @@ def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
     if not isinstance(text, str) or not text.strip():
         raise ValueError("instruction is empty")
     toks = normalise(text)
+    negated_words = set()          # token positions negated by a "non-" prefix
+    split = []
+    for t in toks:
+        if t.startswith("non-") and len(t) > 4:
+            negated_words.add(len(split))
+            split.append(t[4:])
+        elif t == "non":
+            negated_words.add(len(split))  # the next token
+        else:
+            split.append(t)
+    toks = split
     P = ParsedInstruction(text=text, tokens=toks)
     n = len(toks)
     # --- mark negation scopes -----------------------------------------------------------------
-    negated = [False] * n
+    negated = [i in negated_words for i in range(n)]
+    trigger_words: set = set()     # positions of the negation / receiver phrases themselves
     receiver_scope: set = set()
     i = 0
     while i < n:
@@ -253,6 +269,7 @@ def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
             hit = None  # "let me have the mug" is a request, not a receiver clause
         if hit:
             j = i + len(hit)
+            trigger_words.update(range(i, j))
             if hit in _RECEIVER:
                 receiver_scope.update(range(j, min(n, j + 7)))
             while j < n and j < i + len(hit) + 7 and toks[j] not in SCOPE_ENDERS:
@@ -330,7 +347,8 @@ def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
         verbs = set()
         for rx in INTENT_RULES.values():
             verbs.update(w for w in toks if re.fullmatch(rx.replace(r"\b", ""), w))
-        cands = [t for k, t in enumerate(toks) if not used[k] and not negated[k] and t not in STOPWORDS
+        cands = [t for k, t in enumerate(toks) if not used[k] and not negated[k] and k not in trigger_words
+                 and t not in STOPWORDS
                  and t not in verbs and t not in GENERIC_OBJECT_WORDS and t not in NEGATION_TRIGGERS
                  and not t.isdigit() and len(t) > 2 and t != "'s"]
         if cands:

@@ -99,8 +99,13 @@ class OfflineReasoner:
                 what = P.family or "object"
                 raise ReasonError(NO_SUCH_OBJECT, f"no {P.color} {what} in the scene (seen: {seen})")
             cands = col
-        if P.negated_families:
-            cands = [o for o in cands if o.label not in P.negated_families] or cands
+        excluded = self.excluded_objects(P, objs)
+        if excluded:
+            kept = [o for o in cands if o.id not in excluded]
+            if not kept:
+                raise ReasonError(NO_SUCH_OBJECT, "every object the instruction could mean is excluded by it: "
+                                  + "; ".join(f"{o.describe()} ({excluded[o.id]})" for o in cands))
+            cands = kept
         P.side_selected_object = False
         if len(cands) > 1 and P.side and not P.side_is_part:
             cands = [self._pick_side(cands, P.side, scene)]
@@ -110,6 +115,19 @@ class OfflineReasoner:
                               f"'{' '.join(w for w in (P.color, P.family) if w) or 'the instruction'}': "
                               f"{', '.join(o.describe() for o in cands)}; name a colour or a side")
         return cands[0]
+
+    @staticmethod
+    def excluded_objects(P: language.ParsedInstruction, objs) -> dict:
+        """{object id: why} for the objects the instruction rules out: a negated family ("anything
+        but the mug", "not the bottle") or a negated colour ("the mug that isn't red") that is not
+        also the colour asked for. The orchestrator refuses to grasp these (a second check)."""
+        out = {}
+        for o in objs:
+            if o.label and o.label in P.negated_families:
+                out[o.id] = f"the instruction excludes the {o.label}"
+            elif o.color and o.color in P.negated_colors and o.color != P.color:
+                out[o.id] = f"the instruction excludes {o.color} objects"
+        return out
 
     def _front_axes(self, scene: SceneInput):
         """Base-frame horizontal unit vectors of the front image's right and of 'toward the viewer'."""
@@ -173,6 +191,7 @@ class OfflineReasoner:
         P = language.parse(instruction, self.use_embedder)
         self.label_objects(scene)
         target = self.resolve_target(P, scene, hint)
+        excluded = self.excluded_objects(P, scene.objects)
         family = target.label
         part, why = self.choose_part(P, family)
         geo = parts.analyse(target.points, family, scene.table_height, self.robot_xy)
@@ -221,5 +240,7 @@ class OfflineReasoner:
         kf = KeyframeOut(np.asarray(point, float), (True, True, True), part,
                          f"move the gripper to the {target.color} {family}'s {part}{side_txt} and grasp")
         conf = float(np.clip(est.confidence * (0.5 + 0.5 * max(target.label_scores.values(), default=0.5)), 0, 1))
+        if excluded:
+            steps.insert(2, "Excluded: " + "; ".join(f"#{i} ({why})" for i, why in excluded.items()) + ".")
         return ReasonResult(SUCCESS, f"{part} of {target.describe()}", target, [kf], "\n".join(
-            f"{i + 1}. {s}" for i, s in enumerate(steps)), conf, self.name, "", part)
+            f"{i + 1}. {s}" for i, s in enumerate(steps)), conf, self.name, "", part, excluded=excluded)

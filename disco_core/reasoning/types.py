@@ -65,6 +65,7 @@ class ReasonResult:
     backend: str = "offline"
     raw_reply: str = ""
     part: str = ""
+    excluded: dict = field(default_factory=dict)   # object id -> why the instruction excludes it
 
     @property
     def ok(self) -> bool:

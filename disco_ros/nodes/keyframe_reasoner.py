@@ -192,6 +192,8 @@ class KeyframeReasonerNode(Node):
         res.message = r.message
         res.reasoning = r.reasoning
         res.confidence = float(r.confidence)
+        res.excluded_ids = [int(i) for i in r.excluded]
+        res.excluded_reasons = [str(why) for why in r.excluded.values()]
         if r.raw_reply:
             self.get_logger().info(f"raw VLM reply: {log_safe(r.raw_reply, 4000)}")
         if not r.ok:
