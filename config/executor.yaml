@@ -18,6 +18,11 @@ executor:
     cloud_resolution: 0.005        # m, octree cell of the scene cloud
     workspace_min: [0.0, -0.7, 0.0]   # TCP safety box in panda_link0 (m)
     workspace_max: [0.9, 0.7, 0.9]
+    # The executor's own table: a request's table_height can only raise it (effective = max(this,
+    # request); a lower request is clamped and the response message says so). All limits here are
+    # read-only at run time. Joint, velocity and acceleration limits: URDF + Franka datasheet.
+    table_height: 0.0              # m, table top z in panda_link0 (sim: 0.0)
+    table_margin: 0.0              # m, TCP >= table_height + table_margin (links/fingers: collision_margin)
     max_candidates: 64
     ik_restarts: 12
     gripper_max_effort: 70.0       # N (Franka Hand: 70 N continuous)

@@ -13,3 +13,13 @@ sim_bridge:
     gripper_action: /panda_gripper/gripper_action
     goal_tolerance: 0.0005      # rad per joint, unless the goal gives goal_tolerance
     goal_time_tolerance: 1.0    # s after the trajectory's end to reach the tolerance
+    # Controller-side limits (the second check behind the executor's, like a real robot's): a
+    # FollowJointTrajectory goal whose interpolated path (every point and every check_step s of
+    # trajectory time between them) leaves the TCP box, brings the TCP below table_height +
+    # table_margin, or exceeds the URDF joint position / velocity limits is refused with
+    # INVALID_GOAL and an error_string naming the point, joint or TCP position and the bound.
+    workspace_min: [-0.3, -0.85, -0.05]  # m, TCP box in panda_link0 (encloses the executor's)
+    workspace_max: [1.0, 0.85, 1.2]
+    table_height: 0.0           # m, table top z in panda_link0 (the sim table)
+    table_margin: 0.0           # m, TCP must stay >= table_height + table_margin
+    check_step: 0.01            # s of trajectory time between interpolated checks

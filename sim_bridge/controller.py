@@ -5,6 +5,13 @@ Interpolation follows JTC: positions only -> linear; positions + velocities -> c
 A goal is rejected (error message naming the field) when a joint is unknown or repeated, a
 point has the wrong length or non-finite values, times do not increase, a position is outside
 the joint limits, or a given or implied (segment) velocity exceeds the joint velocity limit.
+
+`check_path_limits(...)` is the Cartesian half of the controller-side limits (a second check
+behind the executor's, like a real robot's): the trajectory is interpolated exactly as it will be
+executed, at every point and every `step` seconds between points, and each sample must keep the
+joints inside their position and velocity limits and the TCP (forward kinematics of the one Panda
+URDF) inside the workspace box and above the table + margin
+(disco_core.kinematics.safety.check_tcp_path).
 """
 from __future__ import annotations
 
@@ -121,3 +128,54 @@ def validate_trajectory(joint_names, times, positions, velocities, q_now, all_jo
         return None, (f"trajectory.points[{max(0, k - (0 if t[0] <= 0 else 1))}].time_from_start: "
                       f"{all_joints[j]} would move at {seg_v[k, j]:.3f} rad/s, over its limit {vm[j]:.3f}")
     return Trajectory(T_all, Q_all, V_all), ""
+
+
+def check_path_limits(traj: Trajectory, fk, limits, joint_names, step: float = 0.01,
+                      goal_offset: int = 0) -> str:
+    """"" when the interpolated trajectory keeps every limit, else the first violation.
+
+    traj: the Trajectory validate_trajectory built (its point 0 is the current state when
+    `goal_offset` is 1, i.e. the goal's first point is not at t = 0); fk: q (J,) -> (4, 4) TCP
+    pose; limits: disco_core.kinematics.SafetyLimits (lower, upper, vmax (J,), workspace box,
+    table_height, table_margin); step: s of trajectory time between interpolated samples. The
+    current state itself (t = 0) is not checked: a goal may always start from where the arm is.
+    The message names the goal point (``trajectory.points[k]``, or the two points the sample
+    lies between and its time), the joint and value, or the TCP position and the bound.
+    """
+    from disco_core.kinematics.safety import check_tcp_path
+
+    T = np.asarray(traj.t, float)
+    samples = []      # (t, label)
+
+    def name(i):
+        return f"trajectory.points[{i - goal_offset}]" if i - goal_offset >= 0 else "the current state"
+
+    for i in range(len(T) - 1):
+        t0, t1 = T[i], T[i + 1]
+        n = max(1, int(np.ceil((t1 - t0) / max(step, 1e-4))))
+        for s_ in np.arange(1, n) / n:
+            t = t0 + s_ * (t1 - t0)
+            samples.append((t, f"t = {t:.3f} s between {name(i)} and {name(i + 1)}"))
+        samples.append((t1, name(i + 1)))
+    if not samples:          # a single point at t = 0: the current state
+        return ""
+    Q = np.empty((len(samples), traj.q.shape[1]))
+    V = np.empty_like(Q)
+    for k, (t, _) in enumerate(samples):
+        # sample() returns the end at rest for t >= duration: take the last knot's own velocity
+        Q[k], V[k] = traj.sample(min(t, T[-1] - 1e-9))
+    lo, hi, vm = np.asarray(limits.lower), np.asarray(limits.upper), np.asarray(limits.vmax)
+    for k, (t, label) in enumerate(samples):
+        bad = np.nonzero((Q[k] < lo - 1e-6) | (Q[k] > hi + 1e-6))[0]
+        if bad.size:
+            j = bad[0]
+            return (f"{label}: {joint_names[j]} = {Q[k, j]:.4f} outside joint limits "
+                    f"[{lo[j]:.4f}, {hi[j]:.4f}] (interpolated)")
+        bad = np.nonzero(np.abs(V[k]) > vm * (1 + 1e-6) + 1e-9)[0]
+        if bad.size:
+            j = bad[0]
+            return (f"{label}: {joint_names[j]} velocity {V[k, j]:.3f} rad/s exceeds the limit "
+                    f"{vm[j]:.3f} (interpolated)")
+    tcp = np.array([np.asarray(fk(q))[:3, 3] for q in Q])
+    v = check_tcp_path(tcp, limits, [lab for _, lab in samples], max_report=1)
+    return v[0] if v else ""

@@ -10,6 +10,13 @@ Actions: FollowJointTrajectory (param `arm_action`, default
   franka_gripper, command.max_effort = grasp force in N, <= 0 -> 70 N continuous).
 Services: ~/reset_scene (disco_msgs/ResetScene), ~/ground_truth (GetGroundTruth),
   ~/set_rate (SetSimRate).
+Controller-side limits: a FollowJointTrajectory goal whose interpolated path leaves the joint
+position / velocity limits, the TCP workspace box or goes below table_height + table_margin
+(parameters) is accepted and at once aborted with FollowJointTrajectory.Result.INVALID_GOAL and an
+error_string naming the point, joint or TCP position and the bound (sim_bridge.controller
+.check_path_limits); the trajectory running meanwhile is not disturbed. A cancelled trajectory
+brakes to rest (`stop_trajectory`, ~0.1 s from 0.3 vmax) and holds there; a cancelled gripper goal
+holds the fingers' commanded opening.
 Physics runs in its own thread (dt 2 ms); cameras render in another from state snapshots.
 Parameters: see config/sim_bridge.yaml.
 """
@@ -40,7 +47,7 @@ from disco_ros import convert
 from disco_ros import runtime as rt
 
 from .build import ARM_KP, ARM_KV, FINGER_SPEED, GRIP_FORCE, GRIP_FORCE_PEAK
-from .controller import validate_trajectory
+from .controller import Trajectory, check_path_limits, validate_trajectory
 from .scene import SceneSpec, make_scene
 
 
@@ -49,6 +56,24 @@ KV_OVER_KP = np.divide(ARM_KV, ARM_KP)  # (7,) velocity feed-forward through the
 
 TF_LINKS = ("panda_link1", "panda_link2", "panda_link3", "panda_link4", "panda_link5", "panda_link6",
             "panda_link7", "panda_link8", "panda_hand", "panda_hand_tcp", "panda_leftfinger", "panda_rightfinger")
+
+
+STOP_ACC_FRACTION = 0.5  # a cancelled trajectory brakes at this fraction of the datasheet accelerations
+
+
+def stop_trajectory(q, qd):
+    """Controller-side stop: from the commanded state (q (7,), qd (7,)) to rest at constant
+    deceleration (STOP_ACC_FRACTION of the Panda's datasheet limits, at least 50 ms), then hold.
+    A cubic Hermite from (q, qd) to (q + qd tau / 2, 0). An abrupt hold (ctrl = current position)
+    instead saturates the wrist servo and leaves MuJoCo reporting a phantom joint-7 velocity."""
+    from disco_core.kinematics import PANDA_ACC_LIMITS
+
+    q, qd = np.asarray(q, float), np.asarray(qd, float)
+    tau = max(0.05, float(np.max(np.abs(qd) / (STOP_ACC_FRACTION * PANDA_ACC_LIMITS))))
+    from .controller import PANDA_LOWER, PANDA_UPPER
+
+    q_end = np.clip(q + qd * tau / 2, PANDA_LOWER, PANDA_UPPER)
+    return Trajectory(np.array([0.0, tau]), np.stack([q, q_end]), np.stack([qd, np.zeros_like(qd)]))
 
 
 def _dur(d) -> float:
@@ -75,12 +100,25 @@ class SimBridge(Node):
         P("gripper_action", "/panda_gripper/gripper_action")
         P("goal_tolerance", 0.0005)    # rad, default per-joint goal tolerance
         P("goal_time_tolerance", 1.0)  # s of sim time allowed after the end to settle
+        P("workspace_min", [-0.3, -0.85, -0.05])   # m, TCP box in panda_link0
+        P("workspace_max", [1.0, 0.85, 1.2])
+        P("table_height", 0.0)         # m, table top z; the TCP stays >= table_height + table_margin
+        P("table_margin", 0.0)
+        P("check_step", 0.01)          # s of trajectory time between interpolated limit checks
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self.realtime, self.rate = bool(g("realtime")), float(g("rate"))
         self.cam_names = list(g("cameras"))
         self.camera_rate, self.depth_noise = float(g("camera_rate")), bool(g("depth_noise"))
         self.js_period = 1.0 / max(1e-3, float(g("joint_state_rate")))
         self.goal_tol, self.goal_time_tol = float(g("goal_tolerance")), float(g("goal_time_tolerance"))
+        from disco_core.kinematics import PandaKinematics, SafetyLimits
+        self.kin = PandaKinematics(with_geometry=False)       # the same URDF MuJoCo loads
+        self.limits = SafetyLimits.for_panda(self.kin, [float(x) for x in g("workspace_min")],
+                                             [float(x) for x in g("workspace_max")], check_acc=False,
+                                             table_height=float(g("table_height")),
+                                             table_margin=float(g("table_margin")))
+        self.check_step = float(g("check_step"))
+        self._fk_lock = threading.Lock()     # pinocchio Data is not shared between threads
         self.lock = threading.RLock()
         self.data, self.clock_offset_ns = None, 0  # set by _build
         self.generation = 0
@@ -257,19 +295,26 @@ class SimBridge(Node):
         vel = [np.asarray(p.velocities, float) for p in tr.points]
         with self.lock:
             q_now = self.scene.arm_q()
-        return validate_trajectory(list(tr.joint_names), times, pos, vel, q_now, self.scene.desc.arm_joints)
+        joints = list(self.scene.desc.arm_joints)
+        traj, err = validate_trajectory(list(tr.joint_names), times, pos, vel, q_now, joints,
+                                        lower=self.limits.lower, upper=self.limits.upper, vmax=self.limits.vmax)
+        if traj is None:
+            return None, err
+        with self._fk_lock:
+            err = check_path_limits(traj, self.kin.fk, self.limits, joints, self.check_step,
+                                    goal_offset=1 if times and times[0] > 0 else 0)
+        return (None, err) if err else (traj, "")
 
     def on_trajectory_goal(self, goal):
-        traj, err = self._validate(goal)
-        if traj is None:
-            self.get_logger().warning(f"FollowJointTrajectory goal rejected: {err}")
-            return GoalResponse.REJECT
+        # Every goal is accepted and checked in execute_trajectory, so that a refused one gets
+        # INVALID_GOAL and an error_string naming the violation (a rejection carries no reason).
         return GoalResponse.ACCEPT
 
     def execute_trajectory(self, gh):
         res = FJT.Result()
-        traj, err = self._validate(gh.request)  # re-check against the state at start
+        traj, err = self._validate(gh.request)  # against the state at start
         if traj is None:
+            self.get_logger().warning(f"FollowJointTrajectory goal refused (INVALID_GOAL): {err}")
             res.error_code, res.error_string = FJT.Result.INVALID_GOAL, err
             gh.abort()
             return res
@@ -298,10 +343,11 @@ class SimBridge(Node):
                 return res
             if gh.is_cancel_requested:
                 with self.lock:
-                    self.traj = None
-                    self.data.ctrl[self.scene.arm_act] = self.scene.arm_q()
+                    if self.traj_id == my_id:    # still ours: brake to rest and hold
+                        self.traj = stop_trajectory(*traj.sample(self.data.time - t0))
+                        self.traj_t0 = self.data.time
                 gh.canceled()
-                res.error_string = "canceled"
+                res.error_string = "canceled: braking to rest, holding position"
                 return res
             if time.monotonic() - last_fb > 0.1:
                 last_fb = time.monotonic()
@@ -347,6 +393,8 @@ class SimBridge(Node):
                 t = self.data.time - t0
                 eff = abs(float(self.data.actuator_force[self.scene.grip_act]))
             if gh.is_cancel_requested:
+                with self.lock:    # hold the fingers' commanded opening (keeps squeezing a held object)
+                    self.grip_target = float(self.data.ctrl[self.scene.grip_act])
                 gh.canceled()
                 return res
             still = still + 1 if last_w is not None and abs(w - last_w) < 1e-5 else 0

@@ -123,6 +123,48 @@ def test_unreachable_and_collision_mean_no_motion(cell):
     assert fake_goals(cell) == []
 
 
+def side_grasp(x, y, z, width=0.04):
+    """Approach along base +x, fingers closing along base z: the lower finger, the hand and the
+    wrist hang below the TCP."""
+    from disco_ros import convert
+    from disco_ros import runtime as rt
+
+    zt, yt = np.array([1.0, 0, 0]), np.array([0, 0, 1.0])
+    T = np.eye(4)
+    T[:3, :3] = np.c_[np.cross(yt, zt), yt, zt]
+    T[:3, 3] = [x, y, z]
+    g = rt.get_interface("disco_msgs/msg/GraspCandidate")(width=width, score=1.0)
+    g.pose.header.frame_id = "panda_link0"
+    g.pose.pose = convert.matrix_to_pose(T)
+    return g
+
+
+def test_a_lower_request_table_cannot_loosen_the_executors_table(cell):
+    """A request table_height 30 cm below the executor's own table (parameter 0.0), empty scene
+    cloud: with the request's table this side grasp at z = 3 cm plans (the hand and wrist 1-4 cm
+    into the real table, checked offline); the executor keeps its own table, says it clamped the
+    request, and nothing below the table is planned or sent."""
+    from disco_core.kinematics import CollisionChecker, PandaKinematics
+    from disco_ros.nodes.executor import msg_to_arrays
+
+    E = codes(cell)
+    kin = PandaKinematics()
+    cc = CollisionChecker(kin, margin=0.0)
+    for plan_only in (True, False):
+        r = request(cell, [side_grasp(0.5, 0.0, 0.03)], plan_only=plan_only, table_height=-0.3)
+        assert "clamped" in r.message and "table_height -0.3" in r.message, r.message
+        if r.error_code == E.SUCCESS:     # only if some plan keeps clear of the executor's table
+            _, q, _, _ = msg_to_arrays(r.trajectory)
+            assert not [h for qq in q for h in cc.check(qq, 0.06, cloud=False) if "table" in h]
+        else:
+            assert r.error_code == E.IN_COLLISION and "table" in r.message, r.message
+    assert fake_goals(cell) == []
+    # a higher request table is taken as it is (tighter): a top grasp 4 cm above z = 0 is refused
+    # against a table at 5 cm
+    r = request(cell, [top_grasp(0.5, 0.0, 0.04)], plan_only=True, table_height=0.05)
+    assert r.error_code != E.SUCCESS and "clamped" not in r.message, r.message
+
+
 def test_execute_holds_object_and_respects_limits(cell):
     from disco_core.kinematics import PandaKinematics, SafetyLimits, check_trajectory
 

@@ -86,19 +86,61 @@ def test_arm_tracks_a_trajectory_goal_from_another_process_to_1mm(cell):
     err = np.linalg.norm(_fk(q) - _fk(target))
     assert err < 1e-3, f"TCP {1e3 * err:.2f} mm from the goal"
 
-    # a goal outside the joint limits, and one too fast, are rejected like a real controller would
+    # a goal outside the joint limits, and one too fast, are refused like a real controller would:
+    # INVALID_GOAL with an error_string naming the point and joint
     bad = FJT.Goal()
     bad.trajectory.joint_names = names
     far = target.copy()
     far[3] = 0.5   # joint 4 upper limit is -0.0698
     bad.trajectory.points = [P(positions=far, time_from_start=Dur(sec=2, nanosec=0))]
-    with pytest.raises(rt.GoalRejectedError):
-        rt.run_action(client, bad, timeout_sec=30)
+    status, result = rt.run_action(client, bad, timeout_sec=30)
+    assert status == GoalStatus.STATUS_ABORTED and result.error_code == FJT.Result.INVALID_GOAL
+    assert "points[0]" in result.error_string and "panda_joint4" in result.error_string, result.error_string
     fast = FJT.Goal()
     fast.trajectory.joint_names = names
     fast.trajectory.points = [P(positions=q0, time_from_start=Dur(sec=0, nanosec=100_000_000))]
-    with pytest.raises(rt.GoalRejectedError):
-        rt.run_action(client, fast, timeout_sec=30)
+    status, result = rt.run_action(client, fast, timeout_sec=30)
+    assert status == GoalStatus.STATUS_ABORTED and result.error_code == FJT.Result.INVALID_GOAL
+    assert "rad/s" in result.error_string, result.error_string
+
+
+def test_a_goal_below_the_table_is_refused_by_the_controller(cell):
+    """The controller's own limits (sim_bridge parameters: table 0.0 + margin 0.0, TCP box),
+    behind the executor's: a goal sent straight to the controller that takes the TCP 3 cm into
+    the table is refused with INVALID_GOAL naming the point and the TCP height; the arm stays."""
+    from disco_core.kinematics import PandaKinematics
+
+    rt, node, proc = cell
+    FJT = rt.get_interface("control_msgs/action/FollowJointTrajectory")
+    JS = rt.get_interface("sensor_msgs/msg/JointState")
+    P = rt.get_interface("trajectory_msgs/msg/JointTrajectoryPoint")
+    Dur = rt.get_interface("builtin_interfaces/msg/Duration")
+    js = Latest()
+    node.create_subscription(JS, "/joint_states", js, 10)
+    assert js.ev.wait(30)
+    q0 = np.asarray(js.msg.position, float)[:7]
+    kin = PandaKinematics(with_geometry=False)
+    T = np.eye(4)
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])            # top-down
+    pts = []
+    for z in (0.20, -0.03):
+        T[:3, 3] = [0.5, 0.0, z]
+        r = kin.ik(T, pts[-1] if pts else q0, rng=np.random.default_rng(0))
+        assert r.success
+        pts.append(r.q)
+    goal = FJT.Goal()
+    goal.trajectory.joint_names = list(kin.joint_names)
+    goal.trajectory.points = [P(positions=pts[0], time_from_start=Dur(sec=6, nanosec=0)),
+                              P(positions=pts[1], time_from_start=Dur(sec=9, nanosec=0))]
+    client = rclpy.action.ActionClient(node, FJT, "/panda_arm_controller/follow_joint_trajectory")
+    status, result = rt.run_action(client, goal, timeout_sec=60)
+    assert status == GoalStatus.STATUS_ABORTED and result.error_code == FJT.Result.INVALID_GOAL
+    msg = result.error_string
+    assert "below the table" in msg and "trajectory.points[" in msg and "TCP z" in msg, msg
+    js.ev.clear()
+    assert js.ev.wait(10)
+    assert np.max(np.abs(np.asarray(js.msg.position, float)[:7] - q0)) < 1e-3     # nothing moved
+    assert "INVALID_GOAL" in proc.output()
 
 
 def test_gripper_services_and_camera_topics(cell):

@@ -26,7 +26,7 @@ import numpy as np
 
 from disco_core.kinematics.collision import CollisionChecker, grasp_region_mask
 from disco_core.kinematics.panda import PandaKinematics
-from disco_core.kinematics.safety import SafetyLimits, check_trajectory
+from disco_core.kinematics.safety import SafetyLimits, check_tcp_path, check_trajectory
 from disco_core.kinematics.timing import Trajectory, parametrize
 
 ROT_Z_PI = np.diag([-1.0, -1.0, 1.0, 1.0])
@@ -111,7 +111,11 @@ class GraspPlanner:
     # -------------------------------------------------------------------------------- main
     def plan(self, T_grasp: np.ndarray, width: float, q_start: np.ndarray,
              cloud: np.ndarray | None = None, table_height: float = 0.0,
-             rng: np.random.Generator | None = None, lift_height: float | None = None) -> GraspPlan:
+             rng: np.random.Generator | None = None, lift_height: float | None = None,
+             limits: SafetyLimits | None = None) -> GraspPlan:
+        """limits: the safety limits for this plan (default self.limits); the executor passes its
+        own limits tightened by the request (safety.tighten_limits), table included."""
+        limits = self.limits if limits is None else limits
         T_grasp = np.asarray(T_grasp, dtype=float)
         q_start = np.asarray(q_start, dtype=float)
         if T_grasp.shape != (4, 4) or not np.all(np.isfinite(T_grasp)):
@@ -126,14 +130,14 @@ class GraspPlanner:
         variants = [(T_grasp, False)] + ([(T_grasp @ ROT_Z_PI, True)] if self.cfg.try_flipped else [])
         # prefer the variant whose wrist (joint 7) needs less turning from the start
         for T, flipped in variants:
-            p = self._plan_one(T, width, q_start, cloud, table_height, rng, lift_height)
+            p = self._plan_one(T, width, q_start, cloud, table_height, rng, lift_height, limits)
             p.flipped = flipped
             if p.ok:
                 return p
             first = first or p
         return first
 
-    def _plan_one(self, T_grasp, width, q_start, cloud, table_height, rng, lift_height) -> GraspPlan:
+    def _plan_one(self, T_grasp, width, q_start, cloud, table_height, rng, lift_height, limits) -> GraspPlan:
         cfg = self.cfg
         lift_h = cfg.lift_height if lift_height is None or lift_height <= 0 else lift_height
         open_w = float(min(self.kin.desc.max_width, width + cfg.open_margin))
@@ -142,8 +146,9 @@ class GraspPlanner:
         plan = GraspPlan(False, T_grasp=T_grasp, width=width, open_width=open_w)
         for name, T in (("pre-grasp", T_pre), ("grasp", T_grasp), ("lift", T_lift)):
             p = T[:3, 3]
-            if np.any(p < self.limits.workspace_lo) or np.any(p > self.limits.workspace_hi):
-                plan.error, plan.message = "unreachable", f"{name} TCP {np.round(p, 3).tolist()} outside workspace box"
+            v = check_tcp_path(p[None], limits, [f"{name}"])
+            if v:
+                plan.error, plan.message = "unreachable", v[0]
                 return plan
         r = self.kin.ik(T_pre, q_start, rng=rng, restarts=cfg.ik_restarts, finger_width=open_w)
         if not r.success:
@@ -183,7 +188,7 @@ class GraspPlanner:
             plan.error, plan.message = "rejected", f"time parametrisation failed: {e}"
             return plan
         for name, tr in (("approach", plan.approach), ("lift", plan.lift)):
-            v = check_trajectory(tr.t, tr.q, tr.qd, tr.qdd, self.limits, self.kin.fk)
+            v = check_trajectory(tr.t, tr.q, tr.qd, tr.qdd, limits, self.kin.fk)
             if v:
                 plan.error, plan.message = "rejected", f"{name} fails the safety filter: " + "; ".join(v[:3])
                 return plan

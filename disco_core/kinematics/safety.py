@@ -4,15 +4,22 @@ Every point must be finite, inside the joint limits, within the velocity limits 
 velocities AND the finite-difference velocity between consecutive points, which is what an
 interpolating controller actually drives), within the acceleration limits where accelerations are
 given, with strictly increasing times, and with the TCP (and the midpoint of every interpolated
-step) inside the workspace box.
+step) inside the workspace box and, when a table is given, at least `table_margin` above it.
 
-    limits = SafetyLimits.for_panda(kin, workspace_lo=(0.1, -0.6, 0.0), workspace_hi=(0.9, 0.6, 0.8))
+Two layers use these checks (docs/cell.md, "Stop and safety limits"): the executor on every goal
+it sends, with limits from its own parameters that a request may only tighten
+(`tighten_limits`), and the controller (sim_bridge) on every goal it receives, on the densely
+interpolated path (`check_tcp_path`).
+
+    limits = SafetyLimits.for_panda(kin, workspace_lo=(0.1, -0.6, 0.0), workspace_hi=(0.9, 0.6, 0.8),
+                                    table_height=0.0, table_margin=0.0)
     violations = check_trajectory(t, q, qd, qdd, limits, fk=kin.fk)   # [] when safe
     assert_safe(...)                                                  # raises SafetyViolation
+    eff, notes = tighten_limits(limits, table_height=req_table)       # a request only tightens
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -30,13 +37,112 @@ class SafetyLimits:
     workspace_lo: np.ndarray  # (3,) m, TCP box in the base frame
     workspace_hi: np.ndarray  # (3,)
     tol: float = 1e-6        # relative tolerance on velocity/acceleration, absolute rad on position
+    table_height: float | None = None  # m, z of the table top in the base frame (None: not checked)
+    table_margin: float = 0.0          # m, the TCP must stay >= table_height + table_margin
 
     @classmethod
     def for_panda(cls, kin, workspace_lo=(0.0, -0.7, 0.0), workspace_hi=(0.9, 0.7, 0.9),
-                  check_acc: bool = True) -> "SafetyLimits":
+                  check_acc: bool = True, table_height: float | None = None,
+                  table_margin: float = 0.0) -> "SafetyLimits":
         return cls(kin.lower.copy(), kin.upper.copy(), kin.vmax.copy(),
                    kin.amax.copy() if check_acc else None,
-                   np.asarray(workspace_lo, float), np.asarray(workspace_hi, float))
+                   np.asarray(workspace_lo, float), np.asarray(workspace_hi, float),
+                   table_height=None if table_height is None else float(table_height),
+                   table_margin=float(table_margin))
+
+    @property
+    def tcp_floor(self) -> float:
+        """Lowest allowed TCP z (m): the box floor, raised to table + margin when a table is set."""
+        z = float(self.workspace_lo[2])
+        if self.table_height is not None:
+            z = max(z, float(self.table_height) + float(self.table_margin))
+        return z
+
+
+def tighten_limits(base: SafetyLimits, table_height: float | None = None, workspace_lo=None,
+                   workspace_hi=None, vmax=None, amax=None) -> tuple:
+    """The limits a request may ask for, combined with the node's own so that they only tighten.
+
+    base: the node's limits (its parameters). Each optional argument is the request's value:
+    table_height (m) -> max(base, request) (a higher table is tighter); workspace_lo/hi (3,) ->
+    the intersection of the boxes (an empty intersection is an error); vmax/amax (n,) -> the
+    element-wise minimum. Returns (SafetyLimits, notes): notes (list[str]) names every requested
+    value that would have loosened a limit and was clamped to the node's, e.g.
+    "table_height -0.2 is below the executor's 0 m: using 0 m". Raises ValueError for a
+    non-finite value or an empty box (the field named).
+    """
+    notes: list = []
+    eff = replace(base)
+
+    def finite(name, v):
+        a = np.asarray(v, float)
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{name} is not finite")
+        return a
+
+    if table_height is not None:
+        th = float(finite("table_height", table_height))
+        if base.table_height is None:
+            eff.table_height = th
+        elif th < base.table_height:
+            notes.append(f"table_height {th:g} m is below the limit {base.table_height:g} m: using {base.table_height:g} m")
+        else:
+            eff.table_height = th
+    lo, hi = np.asarray(base.workspace_lo, float), np.asarray(base.workspace_hi, float)
+    if workspace_lo is not None:
+        r = finite("workspace_lo", workspace_lo).reshape(3)
+        if np.any(r < lo):
+            notes.append(f"workspace_lo {r.tolist()} extends the box {lo.tolist()}: clamped")
+        lo = np.maximum(lo, r)
+    if workspace_hi is not None:
+        r = finite("workspace_hi", workspace_hi).reshape(3)
+        if np.any(r > hi):
+            notes.append(f"workspace_hi {r.tolist()} extends the box {hi.tolist()}: clamped")
+        hi = np.minimum(hi, r)
+    if np.any(lo > hi):
+        raise ValueError(f"workspace box {lo.tolist()}..{hi.tolist()} is empty")
+    eff.workspace_lo, eff.workspace_hi = lo, hi
+    for name in ("vmax", "amax"):
+        r = {"vmax": vmax, "amax": amax}[name]
+        b = getattr(base, name)
+        if r is None:
+            continue
+        r = finite(name, r).reshape(-1)
+        if b is None:
+            setattr(eff, name, r.copy())
+            continue
+        if np.any(r > b):
+            notes.append(f"{name} above the limits for joints {np.nonzero(r > b)[0].tolist()}: clamped")
+        setattr(eff, name, np.minimum(b, r))
+    return eff, notes
+
+
+def check_tcp_path(points, limits: SafetyLimits, labels=None, max_report: int = 5) -> list:
+    """TCP positions against the workspace box and the table floor; [] when all pass.
+
+    points: (M, 3) TCP positions in the base frame (e.g. FK of a densely interpolated path);
+    labels: M strings naming where each point is ("trajectory.points[3]", "t = 1.230 s between
+    trajectory.points[2] and [3]"), default "point k". Each violation names the label, the TCP
+    position and the bound crossed.
+    """
+    P = np.asarray(points, float).reshape(-1, 3)
+    lo, hi = np.asarray(limits.workspace_lo, float), np.asarray(limits.workspace_hi, float)
+    floor = limits.tcp_floor
+    out: list = []
+    for k, p in enumerate(P):
+        where = labels[k] if labels is not None else f"point {k}"
+        if limits.table_height is not None and p[2] < floor - 1e-9:
+            out.append(f"{where}: TCP z {p[2]:.4f} m below the table limit {floor:.4f} m "
+                       f"(table {limits.table_height:g} + margin {limits.table_margin:g})")
+        elif np.any(p < lo - 1e-9) or np.any(p > hi + 1e-9):
+            ax = int(np.argmax(np.maximum(lo - p, p - hi)))
+            out.append(f"{where}: TCP {np.round(p, 4).tolist()} outside workspace box "
+                       f"{lo.tolist()}..{hi.tolist()} ({'xyz'[ax]} = {p[ax]:.4f})")
+        else:
+            continue
+        if len(out) >= max_report:
+            break
+    return out
 
 
 def check_trajectory(t, q, qd=None, qdd=None, limits: SafetyLimits = None, fk=None,
@@ -93,17 +199,10 @@ def check_trajectory(t, q, qd=None, qdd=None, limits: SafetyLimits = None, fk=No
         report(np.abs(a) > ab, "|acceleration|", np.abs(a), ab)
     if fk is not None:
         pts = [q[i] for i in range(len(q))] + [(q[i] + q[i + 1]) / 2 for i in range(len(q) - 1)]
-        lo, hi = limits.workspace_lo, limits.workspace_hi
-        n_bad = 0
-        for k, qq in enumerate(pts):
-            p = np.asarray(fk(qq))[:3, 3]
-            if np.any(p < lo - 1e-9) or np.any(p > hi + 1e-9):
-                where = f"point {k}" if k < len(q) else f"between points {k - len(q)} and {k - len(q) + 1}"
-                out.append(f"{where}: TCP {np.round(p, 4).tolist()} outside workspace box "
-                           f"{lo.tolist()}..{hi.tolist()}")
-                n_bad += 1
-                if n_bad >= max_report:
-                    break
+        labels = [f"point {k}" if k < len(q) else f"between points {k - len(q)} and {k - len(q) + 1}"
+                  for k in range(len(pts))]
+        tcp = np.array([np.asarray(fk(qq))[:3, 3] for qq in pts])
+        out += check_tcp_path(tcp, limits, labels, max_report)
     return out
 
 

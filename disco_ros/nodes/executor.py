@@ -12,6 +12,16 @@ Panda's limits, safety filter); the first feasible one is executed:
 Any failure after motion started opens the gripper (and, with ``retreat_on_failure``, nothing
 else moves: the arm stays where it stopped). Action names are parameters so a franka_ros2 /
 ros2_control cell plugs in by configuration (config/executor.yaml).
+
+Safety geometry is the executor's own: the table (``table_height``, ``table_margin``), the TCP
+workspace box and the joint, velocity and acceleration limits come from its read-only parameters.
+A request's ``table_height`` can only tighten them: the effective table is max(parameter,
+request); a lower request is clamped and the response message says so.
+
+``~/stop`` (std_srvs/srv/Trigger): stop now. Planning ends before the next candidate, the
+FollowJointTrajectory / GripperCommand goals in flight are cancelled on the controllers (which hold
+the arm where it is), nothing else is commanded (the gripper is not opened), and the running
+``~/execute_grasp`` answers ErrorCode.CANCELLED.
 """
 from __future__ import annotations
 
@@ -30,6 +40,7 @@ from rclpy.action import ActionClient
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from disco_ros import convert
@@ -66,6 +77,14 @@ def msg_to_arrays(msg):
     return t, q, qd, qdd
 
 
+class Stopped(Exception):
+    """~/stop was called while planning or executing."""
+
+
+class ControllerRejected(RuntimeError):
+    """The controller refused a trajectory (FollowJointTrajectory INVALID_GOAL: its own limits)."""
+
+
 class ExecutorNode(Node):
     def __init__(self):
         super().__init__("executor")
@@ -89,6 +108,8 @@ class ExecutorNode(Node):
         P("cloud_resolution", 0.005)
         P("workspace_min", [0.0, -0.7, 0.0])
         P("workspace_max", [0.9, 0.7, 0.9])
+        P("table_height", 0.0)                 # m, z of the table top in base_frame; a request may only raise it
+        P("table_margin", 0.0)                 # m, the TCP stays >= table_height + table_margin (links: collision_margin)
         P("max_candidates", 64)
         P("ik_restarts", 12)
         P("gripper_max_effort", 70.0)          # N; the Franka Hand holds 70 N continuous
@@ -111,7 +132,10 @@ class ExecutorNode(Node):
                             workspace_hi=tuple(float(x) for x in g("workspace_max")))
         cc = CollisionChecker(self.kin, margin=cfg.collision_margin, resolution=float(g("cloud_resolution")))
         self.planner = GraspPlanner(self.kin, cc, cfg)
-        self.limits = SafetyLimits.for_panda(self.kin, cfg.workspace_lo, cfg.workspace_hi)
+        self.limits = SafetyLimits.for_panda(self.kin, cfg.workspace_lo, cfg.workspace_hi,
+                                             table_height=float(g("table_height")),
+                                             table_margin=float(g("table_margin")))
+        self.planner.limits = self.limits
         self.p = {n: g(n) for n in ("base_frame", "max_candidates", "gripper_max_effort", "gripper_position_per_width",
                                     "empty_width", "server_timeout", "motion_timeout_margin", "gripper_timeout",
                                     "joint_state_timeout", "seed", "goal_tolerance", "goal_time_tolerance")}
@@ -120,12 +144,16 @@ class ExecutorNode(Node):
         self._q = None
         self._width = None
         self._js_time = 0.0
+        self._stop = threading.Event()         # set by ~/stop; cleared when an execute_grasp starts
+        self._active_lock = threading.Lock()
+        self._active = {}                      # what -> ClientGoalHandle of the goals in flight
         self.create_subscription(JointState, g("joint_states_topic"), self.on_joint_state, 10,
                                  callback_group=self.group)
         self.arm = ActionClient(self, FJT, g("arm_action"), callback_group=self.group)
         self.gripper = ActionClient(self, GripperCommand, g("gripper_action"),
                                     callback_group=self.group)
         self.create_service(ExecuteGrasp, "~/execute_grasp", self.on_execute, callback_group=self.group)
+        self.create_service(Trigger, "~/stop", self.on_stop, callback_group=self.group)
         self.get_logger().info(f"ready: arm '{g('arm_action')}', gripper '{g('gripper_action')}'")
 
     # ------------------------------------------------------------------------------ state
@@ -157,13 +185,42 @@ class ExecutorNode(Node):
             time.sleep(0.02)
 
     # ------------------------------------------------------------------------------ service
+    def on_stop(self, req, res):
+        """Cancel the controller goals in flight and make the running execute_grasp end CANCELLED."""
+        self._stop.set()
+        with self._active_lock:
+            active = dict(self._active)
+        futs = {}
+        for what, h in active.items():
+            try:
+                futs[what] = h.cancel_goal_async()
+            except Exception as e:  # noqa: BLE001
+                self.get_logger().error(f"stop: cancelling the {what} goal failed: {e!r}")
+        t0 = time.monotonic()
+        while futs and not all(f.done() for f in futs.values()) and time.monotonic() - t0 < 2.0:
+            time.sleep(0.01)
+        busy = self._lock.locked()
+        res.success = True
+        if futs:
+            res.message = "cancelled " + ", ".join(
+                f"{w} goal ({'acknowledged' if f.done() else 'no answer within 2 s'})" for w, f in futs.items())
+        else:
+            res.message = "no controller goal in flight" + ("; planning stops" if busy else "; executor idle")
+        self.get_logger().warning(f"stop: {res.message}")
+        return res
+
     def on_execute(self, req, res):
         res.chosen_index = -1
         if not self._lock.acquire(blocking=False):
             res.error_code, res.message = ErrorCode.BUSY, "executor is already executing a grasp"
             return res
+        self._stop.clear()
         try:
             return self._execute(req, res)
+        except Stopped as e:
+            res.error_code, res.message = ErrorCode.CANCELLED, f"stopped: {e}"
+            self.get_logger().warning(res.message)
+            return res
         except Exception as e:  # noqa: BLE001 - never crash the node; report
             self.get_logger().error(f"execute_grasp failed: {e!r}")
             res.error_code, res.message = ErrorCode.INTERNAL_ERROR, f"internal error: {e!r}"
@@ -197,16 +254,28 @@ class ExecutorNode(Node):
             cloud = cloud[np.all(np.isfinite(cloud), axis=1)]
         if not np.isfinite(req.table_height):
             raise ValueError("table_height is not finite")
+        from disco_core.kinematics import tighten_limits
+        eff, notes = tighten_limits(self.limits, table_height=float(req.table_height))   # only tightens
         if not np.isfinite(req.lift_height) or req.lift_height < 0 or req.lift_height > 0.3:
             raise ValueError(f"lift_height {req.lift_height} outside 0..0.3 m")
-        return cands, poses, widths, cloud
+        return cands, poses, widths, cloud, eff, notes
 
     def _execute(self, req, res):
         try:
-            cands, poses, widths, cloud = self._parse(req)
+            cands, poses, widths, cloud, eff, notes = self._parse(req)
         except ValueError as e:
             res.error_code, res.message = ErrorCode.INVALID_ARGUMENT, str(e)
             return res
+        if notes:
+            self.get_logger().warning("request clamped to the executor's limits: " + "; ".join(notes))
+        try:
+            self._plan_and_run(req, res, cands, poses, widths, cloud, eff)
+        finally:
+            if notes:
+                res.message = f"{res.message} [clamped: {'; '.join(notes)}]"
+        return res
+
+    def _plan_and_run(self, req, res, cands, poses, widths, cloud, eff):
         q0, _ = self.wait_state(0.5 if req.plan_only else float(self.p["joint_state_timeout"]))
         if q0 is None:
             if not req.plan_only:
@@ -224,8 +293,10 @@ class ExecutorNode(Node):
         for i, (T, w) in enumerate(zip(poses, widths)):
             if i >= int(self.p["max_candidates"]):
                 break
-            p = self.planner.plan(T, w, q0, cloud, float(req.table_height), rng=rng,
-                                  lift_height=float(req.lift_height))
+            if self._stop.is_set():
+                raise Stopped(f"planning ended after {i} candidates")
+            p = self.planner.plan(T, w, q0, cloud, float(eff.table_height), rng=rng,
+                                  lift_height=float(req.lift_height), limits=eff)
             if p.ok:
                 plan = p
                 res.chosen_index = i
@@ -252,19 +323,62 @@ class ExecutorNode(Node):
         if req.plan_only:
             res.error_code, res.message = ErrorCode.SUCCESS, f"planned (not executed): {plan.message}"
             return res
-        return self._run(plan, res)
+        return self._run(plan, res, eff)
 
     # ------------------------------------------------------------------------------ motion
+    def _action(self, client, goal, timeout: float, what: str):
+        """rt.run_action that ~/stop can interrupt: the goal handle is kept while the goal runs, so
+        on_stop can cancel it on the controller; then Stopped is raised here (after the
+        controller answered the cancel, or 2 s). Returns (GoalStatus, Result)."""
+        if self._stop.is_set():
+            raise Stopped(f"before the {what} goal was sent")
+        if not client.wait_for_server(timeout_sec=min(timeout, float(self.p["server_timeout"]))):
+            raise rt.ServiceUnavailableError(f"{what} action server not available")
+        t0 = time.monotonic()
+        gfut = client.send_goal_async(goal)
+        while not gfut.done():
+            if time.monotonic() - t0 > timeout:
+                raise rt.ServiceTimeoutError(f"{what} action server did not answer the goal within {timeout:.1f} s")
+            time.sleep(0.005)
+        handle = gfut.result()
+        if not handle.accepted:
+            raise rt.GoalRejectedError(f"{what} goal rejected by the controller")
+        with self._active_lock:
+            self._active[what] = handle
+        try:
+            rfut = handle.get_result_async()
+            if self._stop.is_set():    # stop arrived between send and registration: cancel here
+                handle.cancel_goal_async()
+            while not rfut.done():
+                if self._stop.is_set():
+                    t1 = time.monotonic()
+                    while not rfut.done() and time.monotonic() - t1 < 2.0:
+                        time.sleep(0.005)
+                    st = int(rfut.result().status) if rfut.done() else None
+                    raise Stopped(f"{what} goal cancelled on the controller"
+                                  + (f" (status {st})" if st is not None else " (no result within 2 s)"))
+                if time.monotonic() - t0 > timeout:
+                    handle.cancel_goal_async()
+                    raise rt.ServiceTimeoutError(f"{what} did not finish within {timeout:.1f} s (cancel sent)")
+                time.sleep(0.005)
+        finally:
+            with self._active_lock:
+                self._active.pop(what, None)
+        resp = rfut.result()
+        if self._stop.is_set():
+            raise Stopped(f"{what} goal ended while stopping")
+        return int(resp.status), resp.result
+
     def _gripper(self, width: float, effort: float):
         goal = GripperCommand.Goal()
         goal.command.position = float(width) * float(self.p["gripper_position_per_width"])
         goal.command.max_effort = float(effort)
-        status, result = rt.run_action(self.gripper, goal, timeout_sec=float(self.p["gripper_timeout"]))
-        return status, result
+        return self._action(self.gripper, goal, float(self.p["gripper_timeout"]), "gripper")
 
-    def _send(self, traj, what: str):
+    def _send(self, traj, what: str, limits=None):
         from disco_core.kinematics import assert_safe
-        assert_safe(traj.t, traj.q, traj.qd, traj.qdd, self.limits, self.kin.fk)   # last check before it leaves
+        limits = self.limits if limits is None else limits
+        assert_safe(traj.t, traj.q, traj.qd, traj.qdd, limits, self.kin.fk)   # last check before it leaves
         goal = FJT.Goal()
         goal.trajectory = trajectory_to_msg(traj, self.kin.joint_names)
         tol = float(self.p["goal_tolerance"])
@@ -275,9 +389,11 @@ class ExecutorNode(Node):
             ns = int(gtt * 1e9)
             goal.goal_time_tolerance = Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
         timeout = traj.duration + float(self.p["motion_timeout_margin"])
-        status, result = rt.run_action(self.arm, goal, timeout_sec=timeout)
+        status, result = self._action(self.arm, goal, timeout, f"arm ({what})")
         if status != GoalStatus.STATUS_SUCCEEDED or (result is not None and result.error_code != 0):
             err = "" if result is None else f" error_code {result.error_code} '{result.error_string}'"
+            if result is not None and result.error_code == FJT.Result.INVALID_GOAL:
+                raise ControllerRejected(f"{what} trajectory refused by the controller: status {status}{err}")
             raise RuntimeError(f"{what} trajectory not executed: status {status}{err}")
 
     def _open_safely(self) -> None:
@@ -286,7 +402,7 @@ class ExecutorNode(Node):
         except Exception as e:  # noqa: BLE001
             self.get_logger().error(f"could not open the gripper after a failure: {e!r}")
 
-    def _run(self, plan, res):
+    def _run(self, plan, res, eff=None):
         st = float(self.p["server_timeout"])
         for client, name in ((self.arm, "arm"), (self.gripper, "gripper")):
             if not client.wait_for_server(timeout_sec=st):
@@ -305,15 +421,17 @@ class ExecutorNode(Node):
             if status != GoalStatus.STATUS_SUCCEEDED:
                 raise RuntimeError(f"gripper open failed: status {status}")
             moved = True
-            self._send(plan.approach, "approach")
+            self._send(plan.approach, "approach", eff)
             status, gres = self._gripper(0.0, effort)
             if status not in (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_ABORTED):  # ABORTED when stalled on an object is normal for some drivers
                 raise RuntimeError(f"gripper close failed: status {status}")
             closed_w = float(gres.position) / float(self.p["gripper_position_per_width"]) if gres is not None else 0.0
-            self._send(plan.lift, "lift")
+            self._send(plan.lift, "lift", eff)
             time.sleep(0.3)
             _, w = self.current_state()
             width_after = w if w is not None else closed_w
+        except Stopped:
+            raise                  # hold everything: no gripper opening after a stop
         except rt.RuntimeCallError as e:
             if moved:
                 self._open_safely()
@@ -324,7 +442,8 @@ class ExecutorNode(Node):
             if moved:
                 self._open_safely()
             from disco_core.kinematics import SafetyViolation
-            res.error_code = ErrorCode.TRAJECTORY_REJECTED if isinstance(e, SafetyViolation) else ErrorCode.EXECUTION_FAILED
+            res.error_code = (ErrorCode.TRAJECTORY_REJECTED if isinstance(e, (SafetyViolation, ControllerRejected))
+                              else ErrorCode.EXECUTION_FAILED)
             res.message = f"execution aborted: {e}"
             return res
         res.gripper_width = float(width_after)

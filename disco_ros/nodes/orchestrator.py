@@ -7,6 +7,13 @@ in time ends the goal with ErrorCode.TIMEOUT naming the stage, and the next goal
 Publishes visualization_msgs/MarkerArray on ``/disco/markers`` (keyframes, candidate grasps as
 gripper outlines, the chosen one highlighted, the target's box) and disco_msgs/CellStatus on
 ``/disco/status`` at every state change.
+
+Stop: cancelling the action goal, or calling ``/disco/stop`` (std_srvs/srv/Trigger, the
+operator's stop button, for service- and action-started goals alike), ends the goal at the next
+safe point with ErrorCode.CANCELLED: a capture/reason/sample call in flight is abandoned (its
+answer is dropped), and while the executor plans or moves, its ``~/stop`` is called (planning ends,
+the controller goals are cancelled, the arm holds where it is) and its answer awaited
+(``stop_timeout``). ``/disco/stop`` with no goal running still stops the executor.
 """
 from __future__ import annotations
 
@@ -19,10 +26,11 @@ from disco_msgs.action import LanguageGrasp as LanguageGraspAction
 from disco_msgs.msg import CellStatus, ErrorCode, GraspArray, StageTime
 from disco_msgs.srv import Capture, ExecuteGrasp, LanguageGrasp as LanguageGraspSrv, ReasonKeyframes, SampleGrasps
 from geometry_msgs.msg import Point
-from rclpy.action import ActionServer
+from rclpy.action import ActionServer, CancelResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from std_msgs.msg import ColorRGBA
+from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from disco_core.markers import gripper_outline
@@ -107,10 +115,12 @@ class OrchestratorNode(Node):
         ro("reason_service", "/keyframe_reasoner/reason")
         ro("sample_service", "/grasp_sampler/sample_grasps")
         ro("execute_service", "/executor/execute_grasp")
+        ro("executor_stop_service", "/executor/stop")
         P("capture_timeout", 15.0)
         P("reason_timeout", 60.0)
         P("sample_timeout", 30.0)
         P("execute_timeout", 120.0)
+        P("stop_timeout", 5.0)
         P("default_mode", "disco")
         P("default_num_samples", 64)
         P("max_num_samples", 1024)
@@ -135,13 +145,19 @@ class OrchestratorNode(Node):
             "execute": self.create_client(ExecuteGrasp, self.names["execute"], callback_group=self.group),
         }
         self._busy = threading.Lock()
+        self._stop = threading.Event()      # /disco/stop while a goal runs; cleared when a goal starts
+        self._idle = threading.Event()
+        self._idle.set()
+        self._goal = {"instruction": "", "stage": "idle"}
+        self.stop_client = self.create_client(Trigger, g("executor_stop_service"), callback_group=self.group)
         self.markers_pub = self.create_publisher(MarkerArray, "/disco/markers", 10)
         self.status_pub = self.create_publisher(CellStatus, "/disco/status", 10)
         self.create_service(LanguageGraspSrv, "/disco/language_grasp", self.on_service, callback_group=self.group)
         self.action = ActionServer(self, LanguageGraspAction, "/disco/language_grasp", self.on_action,
-                                   callback_group=self.group)
+                                   cancel_callback=lambda gh: CancelResponse.ACCEPT, callback_group=self.group)
+        self.create_service(Trigger, "/disco/stop", self.on_stop, callback_group=self.group)
         self.publish_status("idle", "", 0, "ready")
-        self.get_logger().info("ready: /disco/language_grasp (service + action)")
+        self.get_logger().info("ready: /disco/language_grasp (service + action), /disco/stop")
 
     # ------------------------------------------------------------------------------ helpers
     def publish_status(self, state: str, instruction: str, code: int, message: str) -> None:
@@ -150,25 +166,67 @@ class OrchestratorNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         self.status_pub.publish(msg)
 
-    def call(self, stage: str, request):
+    def stop_executor(self) -> tuple:
+        """Call the executor's ~/stop: (answered, message)."""
+        try:
+            r = rt.call_service(self.stop_client, Trigger.Request(), timeout_sec=2.0)
+            return bool(r.success), r.message
+        except rt.RuntimeCallError as e:
+            return False, f"{self.stop_client.srv_name} not answered: {e}"
+
+    def call(self, stage: str, request, cancelled=None):
         """One stage's service call within its timeout. No server at all -> SERVICE_UNAVAILABLE; a
-        server that does not answer in time, or goes away mid-call (killed, crashed) -> TIMEOUT."""
+        server that does not answer in time, or goes away mid-call (killed, crashed) -> TIMEOUT.
+
+        cancelled() (polled every 10 ms) true -> CANCELLED: a capture/reason/sample call is
+        abandoned at once; the executor (select plans, execute moves) is told to stop and its
+        answer awaited for up to `stop_timeout`, so the goal ends after the arm was stopped."""
         timeout = float(self.p[f"{stage}_timeout"])
         client, name = self.stage_clients[stage], self.names[stage]
+        cancelled = cancelled or (lambda: False)
         t0 = time.monotonic()
-        if not client.wait_for_service(timeout_sec=timeout):
-            raise GoalError(ErrorCode.SERVICE_UNAVAILABLE, f"stage '{stage}': {name} not available "
-                            f"(waited {timeout:.1f} s): is its node running?")
-        left = max(0.1, timeout - (time.monotonic() - t0))
-        try:
-            return rt.call_service(client, request, timeout_sec=left)
-        except rt.ServiceTimeoutError as e:
-            raise GoalError(ErrorCode.TIMEOUT, f"stage '{stage}' timed out after {timeout:.1f} s ({name}): {e}") from e
-        except rt.ServiceUnavailableError as e:
-            raise GoalError(ErrorCode.TIMEOUT, f"stage '{stage}' got no answer: {name} went away during the call "
-                            f"after {time.monotonic() - t0:.1f} s ({e})") from e
-        except rt.RuntimeCallError as e:
-            raise GoalError(ErrorCode.INTERNAL_ERROR, f"stage '{stage}' failed ({name}): {e}") from e
+        while not client.wait_for_service(timeout_sec=min(0.2, timeout)):
+            if cancelled():
+                raise GoalError(ErrorCode.CANCELLED, f"cancelled in stage '{stage}' (waiting for {name})")
+            if time.monotonic() - t0 >= timeout:
+                raise GoalError(ErrorCode.SERVICE_UNAVAILABLE, f"stage '{stage}': {name} not available "
+                                f"(waited {timeout:.1f} s): is its node running?")
+        fut = client.call_async(request)
+        t_cancel, t_stop, stop_msg = None, None, ""
+
+        def drop():
+            try:
+                client.remove_pending_request(fut)
+            except Exception:  # noqa: BLE001
+                pass
+
+        while not fut.done():
+            now = time.monotonic()
+            if cancelled():
+                if stage not in ("select", "execute"):
+                    drop()
+                    raise GoalError(ErrorCode.CANCELLED, f"cancelled in stage '{stage}' ({name} call abandoned "
+                                    f"after {now - t0:.1f} s)")
+                t_cancel = t_cancel or now
+                if t_stop is None or now - t_stop > 1.0:    # again while it runs: a stop may race its start
+                    t_stop = now
+                    _, stop_msg = self.stop_executor()
+                if now - t_cancel > float(self.p["stop_timeout"]):
+                    drop()
+                    raise GoalError(ErrorCode.CANCELLED, f"cancelled in stage '{stage}'; the executor did not "
+                                    f"answer within stop_timeout {self.p['stop_timeout']} s ({stop_msg})")
+            elif now - t0 > timeout:
+                drop()
+                raise GoalError(ErrorCode.TIMEOUT, f"stage '{stage}' timed out after {timeout:.1f} s ({name}): "
+                                f"no answer (the server is busy, or went away during the call)")
+            time.sleep(0.01)
+        if fut.exception() is not None:
+            raise GoalError(ErrorCode.INTERNAL_ERROR, f"stage '{stage}' failed ({name}): {fut.exception()!r}")
+        resp = fut.result()
+        if cancelled():
+            detail = f": {resp.message}" if getattr(resp, "error_code", 0) == ErrorCode.CANCELLED else ""
+            raise GoalError(ErrorCode.CANCELLED, f"cancelled in stage '{stage}'{detail}")
+        return resp
 
     # ------------------------------------------------------------------------------ entry points
     def on_service(self, req, res):
@@ -186,7 +244,7 @@ class OrchestratorNode(Node):
             return bool(goal_handle.is_cancel_requested)
 
         self.run_goal(goal_handle.request, res, feedback, cancelled)
-        if res.error_code == ErrorCode.CANCELLED:
+        if res.error_code == ErrorCode.CANCELLED and goal_handle.is_cancel_requested:
             goal_handle.canceled()
         elif res.success:
             goal_handle.succeed()
@@ -194,7 +252,8 @@ class OrchestratorNode(Node):
             goal_handle.abort()
         return res
 
-    GOAL_PARAMETERS = ("capture_timeout", "reason_timeout", "sample_timeout", "execute_timeout", "default_mode",
+    GOAL_PARAMETERS = ("capture_timeout", "reason_timeout", "sample_timeout", "execute_timeout", "stop_timeout",
+                       "default_mode",
                        "default_num_samples", "max_num_samples", "include_images", "capture_max_age",
                        "lift_height", "max_candidates", "selection_w_dkey", "selection_w_approach", "base_frame",
                        "keyframe_tolerance", "gamma_escalation", "gamma_relaxation", "max_sample_rounds")
@@ -204,16 +263,43 @@ class OrchestratorNode(Node):
         (the service names are fixed when the node starts)."""
         self.p = {k: self.get_parameter(k).value for k in self.GOAL_PARAMETERS}
 
+    def on_stop(self, req, res):
+        """/disco/stop: stop the running goal (service- or action-started) at its next safe point
+        and the executor's motion; with no goal running, stop the executor anyway."""
+        running = not self._idle.is_set()
+        if running:
+            self._stop.set()
+            info = dict(self._goal)
+        ok, msg = self.stop_executor()
+        if not running:
+            res.success = ok
+            res.message = f"no goal running; executor: {msg}"
+            self.get_logger().warning(f"/disco/stop: {res.message}")
+            return res
+        ended = self._idle.wait(float(self.p["stop_timeout"]) + 2.0)
+        res.success = bool(ended)
+        res.message = (f"stopped the goal '{info['instruction']}' in stage '{info['stage']}'"
+                       f"{'' if ended else ' (it has not ended yet)'}; executor: {msg}")
+        self.get_logger().warning(f"/disco/stop: {res.message}")
+        return res
+
     def run_goal(self, req, res, feedback=None, cancelled=None):
         if not self._busy.acquire(blocking=False):
             res.success, res.error_code = False, ErrorCode.BUSY
             res.message = "busy: another language goal is running"
             return res
+        self._stop.clear()
+        self._idle.clear()
         self._read_parameters()
         instruction = str(req.instruction)
-        state = {"stage": "idle"}
+        state = self._goal = {"instruction": instruction, "stage": "idle"}
+        outer = cancelled or (lambda: False)
+
+        def goal_cancelled():
+            return self._stop.is_set() or bool(outer())
+
         try:
-            self._run(req, res, feedback, cancelled or (lambda: False), state)
+            self._run(req, res, feedback, goal_cancelled, state)
             res.success = res.error_code == ErrorCode.SUCCESS
         except GoalError as e:
             res.success, res.error_code, res.message = False, e.code, e.message
@@ -222,6 +308,7 @@ class OrchestratorNode(Node):
             res.success, res.error_code = False, ErrorCode.INTERNAL_ERROR
             res.message = f"internal error in stage '{state['stage']}': {e!r}"
         finally:
+            self._idle.set()
             self._busy.release()
         self.publish_status("done" if res.success else "error", instruction, res.error_code, res.message)
         self.get_logger().info(f"'{instruction}': {'ok' if res.success else 'FAILED'} [{res.error_code}] {res.message}")
@@ -229,6 +316,7 @@ class OrchestratorNode(Node):
 
     # ------------------------------------------------------------------------------ pipeline
     def _run(self, req, res, feedback, cancelled, state):
+        call = lambda stage, request: self.call(stage, request, cancelled)  # noqa: E731
         instruction = str(req.instruction).strip()
         if not instruction:
             raise GoalError(ErrorCode.INVALID_ARGUMENT, "instruction is empty")
@@ -262,19 +350,21 @@ class OrchestratorNode(Node):
         # stale or missing frames are retried until the stage's timeout: cameras may lag a moment
         deadline = t0 + float(self.p["capture_timeout"])
         while True:
-            cap = self.call("capture", Capture.Request(max_age=float(self.p["capture_max_age"]),
+            cap = call("capture", Capture.Request(max_age=float(self.p["capture_max_age"]),
                                                        include_images=bool(self.p["include_images"])))
             if cap.error_code not in (ErrorCode.STALE_CAMERA_DATA, ErrorCode.NO_CAMERA_DATA) or \
                     time.monotonic() + 0.5 > deadline or cancelled():
                 break
             time.sleep(0.5)
         done("capture", t0)
+        if cancelled():
+            raise GoalError(ErrorCode.CANCELLED, "cancelled in stage 'capture'")
         if cap.error_code != ErrorCode.SUCCESS:
             raise GoalError(cap.error_code, f"capture: {cap.message}")
         snap = cap.snapshot
         # reason
         t0 = stage("reason", f"{len(snap.objects.objects)} objects")
-        rea = self.call("reason", ReasonKeyframes.Request(instruction=instruction, snapshot=snap, object_hint=""))
+        rea = call("reason", ReasonKeyframes.Request(instruction=instruction, snapshot=snap, object_hint=""))
         done("reason", t0)
         res.reasoning = rea.reasoning
         res.keyframes = list(rea.keyframes)
@@ -304,7 +394,7 @@ class OrchestratorNode(Node):
         while g is not None:
             rnd += 1
             t0 = stage("sample", f"{n} samples, mode {mode}" + (f", gamma {g:g}" if g > 0 else ""))
-            smp = self.call("sample", SampleGrasps.Request(object_cloud=cloud, keyframes=list(rea.keyframes), mode=mode,
+            smp = call("sample", SampleGrasps.Request(object_cloud=cloud, keyframes=list(rea.keyframes), mode=mode,
                                                            gamma=g, num_samples=n, seed=seed + rnd if seed >= 0 else seed))
             done("sample", t0)
             if smp.error_code != ErrorCode.SUCCESS:
@@ -329,7 +419,7 @@ class OrchestratorNode(Node):
             ex_req = ExecuteGrasp.Request(candidates=ranked, scene_cloud=snap.scene_cloud,
                                           table_height=float(snap.table_height),
                                           lift_height=float(self.p["lift_height"]), plan_only=True)
-            plan = self.call("execute", ex_req)
+            plan = call("execute", ex_req)
             done("select", t0)
             if plan.error_code != ErrorCode.SUCCESS:
                 last_err = GoalError(plan.error_code, f"select: {plan.message}")
@@ -357,7 +447,7 @@ class OrchestratorNode(Node):
             ex_req.candidates = GraspArray(grasps=[ranked.grasps[plan.chosen_index]] +
                                            [g for i, g in enumerate(ranked.grasps) if i != plan.chosen_index])
             ex_req.candidates.header = ranked.header
-            ex = self.call("execute", ex_req)
+            ex = call("execute", ex_req)
             done("execute", t0)
         else:
             ex = plan

@@ -1,0 +1,190 @@
+"""Stop: cancelling the language goal (action cancel) or the operator's /disco/stop ends the goal
+at the next safe point with CANCELLED, and a trajectory being executed is cancelled on the
+controller: from /joint_states (ground truth of the simulated arm) the arm stops moving.
+
+One simulated cell for the module (`disco up` of a derived sim cell, as test_cell_e2e):
+- cancel while the sampler is frozen (SIGSTOP) in the sample stage -> CANCELLED at once;
+- cancel while the arm moves in the execute stage -> CANCELLED, the arm still within STOP_BOUND_S;
+- /disco/stop during a service-started execute -> the same; /disco/stop with no goal -> success.
+"""
+import os
+import signal
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+import rclpy.action
+
+sys.path.insert(0, os.path.dirname(__file__))
+from _cell_procs import PY, Cell, wait_for  # noqa: E402
+
+pytestmark = pytest.mark.slow
+
+HAS_MODEL = os.path.isdir(os.path.join(os.path.dirname(__file__), "..", "models", "grasp_diffusion"))
+STOP_BOUND_S = 1.0        # s from the cancel request until every arm joint is below STILL_RAD_S
+STILL_RAD_S = 0.01        # rad/s
+MOVING_RAD_S = 0.05
+
+
+@pytest.fixture(scope="module")
+def cell(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("stop")
+    c = Cell(tmp)
+    os.environ["ROS_DOMAIN_ID"] = c.env["ROS_DOMAIN_ID"]
+    from disco_ros.cli._cell import CellClient, derived_cell
+
+    # keyframe_tolerance 0.5: the first feasible round is taken (a shorter goal before execute)
+    desc = derived_cell(tmp / "sim.yaml", parameters={"use_sim_time": True},
+                        node_parameters={"orchestrator": {"sample_timeout": 60.0, "keyframe_tolerance": 0.5}},
+                        respawn=True)
+    c.start("up", [PY, "-m", "disco_ros", "up", desc, "--no-color"])
+    c.client = CellClient("test_stop")
+    assert c.client.wait_ready(240), c.log("up")[-3000:]
+    assert wait_for(lambda: "grasp_sampler" in c.log("up") and "ready" in c.log("up"), 120)
+    rt = c.client.rt
+    c.Act = rt.get_interface("disco_msgs/action/LanguageGrasp")
+    c.action = rclpy.action.ActionClient(c.client.node, c.Act, "/disco/language_grasp")
+    c.Trigger = rt.get_interface("std_srvs/srv/Trigger")
+    c.stop_cli = c.client.node.create_client(c.Trigger, "/disco/stop")
+    c.js = []                 # (wall time, q (7,), qd (7,)) of every /joint_states
+
+    def on_js(m):
+        if len(m.name) >= 7:
+            c.js.append((time.monotonic(), np.asarray(m.position[:7], float), np.asarray(m.velocity[:7], float)))
+
+    c.client.node.create_subscription(rt.get_interface("sensor_msgs/msg/JointState"), "/joint_states", on_js, 100)
+    assert c.action.wait_for_server(timeout_sec=60)
+    yield c
+    c.client.close()
+    c.stop()
+
+
+def E(cell):
+    return cell.client.E
+
+
+def speed_now(cell):
+    return float(np.max(np.abs(cell.js[-1][2]))) if cell.js else 0.0
+
+
+def stop_time(cell, t_cancel, hold=1.0):
+    """Seconds from t_cancel until the arm's max joint speed stays below STILL_RAD_S for `hold` s
+    (None if it never does), and the peak speed after t_cancel."""
+    s = [(t, float(np.max(np.abs(qd)))) for t, _, qd in list(cell.js) if t >= t_cancel]
+    peak = max((v for _, v in s), default=0.0)
+    for i, (t, v) in enumerate(s):
+        rest = [w for u, w in s[i:] if u <= t + hold]
+        if v < STILL_RAD_S and all(w < STILL_RAD_S for w in rest) and s[-1][0] >= t + hold:
+            return t - t_cancel, peak
+    return None, peak
+
+
+def wait_moving(cell, timeout=60.0):
+    return wait_for(lambda: speed_now(cell) > MOVING_RAD_S, timeout, 0.01)
+
+
+def scene(cell, family, seed):
+    cell.client.reset_scene(seed=seed, families=[family])
+    return cell.client.ground_truth().objects[0]
+
+
+def _sampler_pid(cell):
+    from disco_ros.cli._cell import node_pid
+
+    return node_pid(cell.log("up"), "grasp_sampler")
+
+
+def send(cell, instruction, execute, seed=0):
+    stages = []
+    goal = cell.Act.Goal(instruction=instruction, execute=execute, seed=seed)
+    fut = cell.action.send_goal_async(goal, feedback_callback=lambda m: stages.append(m.feedback.stage))
+    assert wait_for(lambda: fut.done(), 30, 0.02)
+    handle = fut.result()
+    assert handle.accepted
+    return handle, stages
+
+
+def result_of(handle, timeout=60):
+    rf = handle.get_result_async()
+    assert wait_for(lambda: rf.done(), timeout, 0.01), "no result"
+    return int(rf.result().status), rf.result().result
+
+
+def test_cancel_in_the_sample_stage(cell):
+    scene(cell, "bottle", 7)
+    pid = _sampler_pid(cell)
+    assert pid
+    os.kill(pid, signal.SIGSTOP)        # frozen: the goal waits in the sample stage
+    try:
+        handle, stages = send(cell, "lift the bottle", execute=False)
+        assert wait_for(lambda: "sample" in stages, 120, 0.02), stages
+        time.sleep(0.5)
+        t0 = time.monotonic()
+        handle.cancel_goal_async()
+        status, res = result_of(handle, 30)
+        dt = time.monotonic() - t0
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    print(f"cancel in sample: result after {dt:.2f} s: [{res.error_code}] {res.message}")
+    assert status == 5 and res.error_code == E(cell).CANCELLED and not res.success, (status, res.message)
+    assert "sample" in res.message and dt < 2.0
+    # the cell takes the next goal (the sampler's late answer to the abandoned call is dropped)
+    r = cell.client.language_grasp("lift the bottle", execute=False, seed=0, timeout=200)
+    assert r.error_code != E(cell).BUSY, r.message
+
+
+@pytest.mark.skipif(not HAS_MODEL, reason="models/grasp_diffusion checkpoint not committed yet")
+def test_cancel_while_the_arm_moves_stops_it(cell):
+    scene(cell, "bottle", 11)
+    handle, stages = send(cell, "pick up the bottle", execute=True)
+    assert wait_for(lambda: "execute" in stages, 200, 0.02), stages
+    assert wait_moving(cell), f"the arm never moved: {stages}"
+    time.sleep(0.3)
+    t0 = time.monotonic()
+    q_cancel = cell.js[-1][1]
+    handle.cancel_goal_async()
+    status, res = result_of(handle, 30)
+    t_res = time.monotonic() - t0
+    time.sleep(1.5)
+    dt, peak = stop_time(cell, t0)
+    print(f"action cancel in execute: result after {t_res:.2f} s, arm still after {dt} s "
+          f"(peak {peak:.3f} rad/s after the cancel): [{res.error_code}] {res.message}")
+    assert status == 5 and res.error_code == E(cell).CANCELLED, (status, res.message)
+    assert "execute" in res.message
+    assert dt is not None and dt < STOP_BOUND_S, (dt, peak)
+    q_end = cell.js[-1][1]
+    assert np.max(np.abs(q_end - q_cancel)) < 0.1           # stopped near where it was cancelled
+    time.sleep(1.0)
+    assert np.max(np.abs(cell.js[-1][1] - q_end)) < 1e-3    # and holds
+
+
+@pytest.mark.skipif(not HAS_MODEL, reason="models/grasp_diffusion checkpoint not committed yet")
+def test_disco_stop_during_a_service_goal_stops_the_arm(cell):
+    scene(cell, "bottle", 5)
+    out = {}
+    th = threading.Thread(target=lambda: out.update(r=cell.client.language_grasp("pick up the bottle", execute=True,
+                                                                                 seed=0, timeout=300)))
+    t_start = time.time()
+    th.start()
+    assert wait_for(lambda: any(s[1] == "execute" and s[0] > t_start for s in cell.client.status), 200, 0.02)
+    assert wait_moving(cell), "the arm never moved"
+    time.sleep(0.3)
+    t0 = time.monotonic()
+    stop = cell.client.rt.call_service(cell.stop_cli, cell.Trigger.Request(), timeout_sec=20)
+    t_ans = time.monotonic() - t0
+    th.join(30)
+    time.sleep(1.5)
+    dt, peak = stop_time(cell, t0)
+    r = out["r"]
+    print(f"/disco/stop in execute: answered after {t_ans:.2f} s ({stop.message}); arm still after {dt} s "
+          f"(peak {peak:.3f} rad/s); goal: [{r.error_code}] {r.message}")
+    assert stop.success and "execute" in stop.message, stop.message
+    assert r.error_code == E(cell).CANCELLED and not r.success, r.message
+    assert dt is not None and dt < STOP_BOUND_S, (dt, peak)
+
+
+def test_disco_stop_with_no_goal_running(cell):
+    r = cell.client.rt.call_service(cell.stop_cli, cell.Trigger.Request(), timeout_sec=20)
+    assert r.success and "no goal running" in r.message, r.message
