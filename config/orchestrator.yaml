@@ -12,6 +12,7 @@ orchestrator:
     default_mode: disco         # none | vanilla | disco
     default_num_samples: 64
     max_num_samples: 1024
+    max_instruction_chars: 1000  # longer instructions answer INVALID_ARGUMENT
     include_images: true        # the openai reasoner needs the views; the offline one ignores them
     capture_max_age: 5.0        # s; frames older are stale (0: the capture node's default); stale/missing
                                 # frames are retried until capture_timeout

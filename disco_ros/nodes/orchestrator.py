@@ -34,7 +34,8 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from disco_core.markers import gripper_outline
-from disco_core.selection import ResamplePolicy, SelectionConfig, select_candidates
+from disco_core.selection import ResamplePolicy, SelectionConfig, contact_objects, select_candidates
+from disco_core.text import log_safe
 from disco_ros import convert
 from disco_ros import runtime as rt
 
@@ -124,6 +125,7 @@ class OrchestratorNode(Node):
         P("default_mode", "disco")
         P("default_num_samples", 64)
         P("max_num_samples", 1024)
+        P("max_instruction_chars", 1000)
         P("include_images", True)
         P("capture_max_age", 5.0)
         P("lift_height", 0.0)
@@ -254,7 +256,8 @@ class OrchestratorNode(Node):
 
     GOAL_PARAMETERS = ("capture_timeout", "reason_timeout", "sample_timeout", "execute_timeout", "stop_timeout",
                        "default_mode",
-                       "default_num_samples", "max_num_samples", "include_images", "capture_max_age",
+                       "default_num_samples", "max_num_samples", "max_instruction_chars", "include_images",
+                       "capture_max_age",
                        "lift_height", "max_candidates", "selection_w_dkey", "selection_w_approach", "base_frame",
                        "keyframe_tolerance", "gamma_escalation", "gamma_relaxation", "max_sample_rounds")
 
@@ -278,7 +281,7 @@ class OrchestratorNode(Node):
             return res
         ended = self._idle.wait(float(self.p["stop_timeout"]) + 2.0)
         res.success = bool(ended)
-        res.message = (f"stopped the goal '{info['instruction']}' in stage '{info['stage']}'"
+        res.message = (f"stopped the goal '{log_safe(info['instruction'], 120)}' in stage '{info['stage']}'"
                        f"{'' if ended else ' (it has not ended yet)'}; executor: {msg}")
         self.get_logger().warning(f"/disco/stop: {res.message}")
         return res
@@ -311,7 +314,8 @@ class OrchestratorNode(Node):
             self._idle.set()
             self._busy.release()
         self.publish_status("done" if res.success else "error", instruction, res.error_code, res.message)
-        self.get_logger().info(f"'{instruction}': {'ok' if res.success else 'FAILED'} [{res.error_code}] {res.message}")
+        self.get_logger().info(f"'{log_safe(instruction, 120)}': {'ok' if res.success else 'FAILED'} "
+                               f"[{res.error_code}] {log_safe(res.message, 400)}")
         return res
 
     # ------------------------------------------------------------------------------ pipeline
@@ -320,6 +324,9 @@ class OrchestratorNode(Node):
         instruction = str(req.instruction).strip()
         if not instruction:
             raise GoalError(ErrorCode.INVALID_ARGUMENT, "instruction is empty")
+        if len(instruction) > int(self.p["max_instruction_chars"]):
+            raise GoalError(ErrorCode.INVALID_ARGUMENT, f"instruction: {len(instruction)} characters, more than "
+                            f"max_instruction_chars {self.p['max_instruction_chars']}")
         mode = (req.mode or self.p["default_mode"]).strip().lower()
         if mode not in MODES:
             raise GoalError(ErrorCode.INVALID_ARGUMENT, f"mode '{req.mode}' is not one of {', '.join(MODES)}")
@@ -372,6 +379,15 @@ class OrchestratorNode(Node):
         if rea.error_code != ErrorCode.SUCCESS:
             raise GoalError(rea.error_code, f"reason: {rea.message}")
         target = rea.target
+        # a second check behind the reasoner: never grasp what the instruction excludes
+        excluded = {int(i): why for i, why in zip(rea.excluded_ids, list(rea.excluded_reasons) +
+                                                  [""] * len(rea.excluded_ids))}
+        if int(target.id) in excluded:
+            raise GoalError(ErrorCode.NO_SUCH_OBJECT, f"reason: the target #{target.id} {target.label} is one "
+                            f"the instruction excludes ({excluded[int(target.id)] or 'excluded'}): not grasping it")
+        objects = list(snap.objects.objects)
+        object_points = [convert.msg_to_cloud(o.cloud) for o in objects]
+        excluded_index = np.array([int(o.id) in excluded for o in objects] + [False])  # [-1] = no object
         cloud = target.cloud
         if cloud.width * cloud.height == 0:   # reasoner gave the id only: take the snapshot's object
             match = [o for o in snap.objects.objects if o.id == target.id]
@@ -395,7 +411,8 @@ class OrchestratorNode(Node):
             rnd += 1
             t0 = stage("sample", f"{n} samples, mode {mode}" + (f", gamma {g:g}" if g > 0 else ""))
             smp = call("sample", SampleGrasps.Request(object_cloud=cloud, keyframes=list(rea.keyframes), mode=mode,
-                                                           gamma=g, num_samples=n, seed=seed + rnd if seed >= 0 else seed))
+                                                           gamma=g, num_samples=n,
+                                                           seed=(seed + rnd) % 2**63 if seed >= 0 else seed))
             done("sample", t0)
             if smp.error_code != ErrorCode.SUCCESS:
                 raise GoalError(smp.error_code, f"sample: {smp.message}")
@@ -406,8 +423,10 @@ class OrchestratorNode(Node):
             t0 = stage("select", f"{len(grasps)} candidates")
             T = np.stack([convert.pose_to_matrix(c.pose.pose) for c in grasps])
             W = np.array([c.width for c in grasps])
+            on_excluded = excluded_index[contact_objects(T, object_points)] if excluded else None
             sel = select_candidates(T, W, np.array([c.score for c in grasps]),
-                                    np.array([c.keyframe_deviation for c in grasps]), float(snap.table_height), cfg)
+                                    np.array([c.keyframe_deviation for c in grasps]), float(snap.table_height), cfg,
+                                    excluded=on_excluded)
             self._publish_markers(res.keyframes, [(T[i], W[i]) for i in sel.order], None, 0.0, res.target)
             if not sel.order:
                 done("select", t0)
