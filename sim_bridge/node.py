@@ -39,6 +39,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Header
 from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectoryPoint
 
@@ -132,6 +133,9 @@ class SimBridge(Node):
         static_qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pub_tf_static = self.create_publisher(TFMessage, "/tf_static", static_qos)
         self.pub_clock = self.create_publisher(Clock, "/clock", 10)
+        # latched: a capture node that starts later still learns when the current scene began
+        self.pub_scene_reset = self.create_publisher(
+            Header, "~/scene_reset", QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.cam_pubs = {}
         for c in self.cam_names:
             if c not in self.scene.cameras:
@@ -420,6 +424,9 @@ class SimBridge(Node):
         res.object_ids = np.array([o.id for o in self.scene.objects], np.uint32)
         res.message = ", ".join(f"{o.id}: {o.color} {o.family}" for o in self.scene.objects)
         self._publish_static()
+        with self.lock:   # the new scene's first time: capture drops every frame stamped before it
+            first_ns = self.sim_ns()
+        self.pub_scene_reset.publish(convert.make_header("panda_link0", first_ns))
         return res
 
     def on_ground_truth(self, req, res):

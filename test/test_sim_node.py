@@ -253,3 +253,12 @@ def test_clock_keeps_running_forward_across_a_scene_reset(cell):
     clock.ev.clear()
     assert clock.ev.wait(30)
     assert ns_from_stamp(clock.msg.clock) > before
+    # the reset is announced (latched) with the new scene's first time, so capture drops older frames
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from std_msgs.msg import Header
+
+    announced = Latest()
+    node.create_subscription(Header, "/sim_bridge/scene_reset", announced,
+                             QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    assert announced.ev.wait(30)
+    assert before < ns_from_stamp(announced.msg.stamp) <= ns_from_stamp(clock.msg.clock) + 10**9
