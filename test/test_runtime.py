@@ -141,6 +141,21 @@ def test_missing_service_and_slow_server_give_specific_errors(node, start_node):
     assert rt.call_service(ping, Trigger.Request(), timeout_sec=10).success
 
 
+def test_a_server_that_goes_away_mid_call_is_unavailable_at_once_not_after_the_timeout(node, start_node):
+    from std_srvs.srv import Trigger
+
+    from disco_ros import runtime as rt
+
+    server = _child(start_node, "server", "-r", "__node:=rt_server_doomed")
+    slow = node.create_client(Trigger, "/rt_server_doomed/slow")
+    assert slow.wait_for_service(timeout_sec=20)
+    threading.Timer(0.5, server.stop).start()     # SIGINT while the call is in flight
+    t0 = time.monotonic()
+    with pytest.raises(rt.ServiceUnavailableError, match="went away during the call"):
+        rt.call_service(slow, Trigger.Request(), timeout_sec=60)
+    assert time.monotonic() - t0 < 15
+
+
 # ------------------------------------------------------------------------------------------------
 # actions
 
@@ -261,7 +276,7 @@ def _role(role: str) -> None:
             if role == "server":
                 self.create_service(Trigger, "~/ping", lambda q, r: Trigger.Response(success=True, message="pong"),
                                     callback_group=g)
-                self.create_service(Trigger, "~/slow", lambda q, r: (time.sleep(3.0), r)[1], callback_group=g)
+                self.create_service(Trigger, "~/slow", lambda q, r: (time.sleep(6.0), r)[1], callback_group=g)
             elif role == "relay":
                 ping = self.create_client(Trigger, "/rt_server/ping", callback_group=g)
 

@@ -39,22 +39,39 @@ class GoalRejectedError(RuntimeCallError):
 
 
 DEFAULT_SERVER_WAIT_S = 10.0
+# A server that has left the graph for this long during a call is gone (killed, crashed): waiting
+# out the rest of the timeout would only delay the error. DDS notices a killed process when its
+# participant's lease expires (Fast DDS default: 20 s), a cleanly stopped one at once.
+GONE_GRACE_S = 1.0
 
 
-def _wait(future: Any, timeout: float | None) -> bool:
+class _ServerGone(Exception):
+    pass
+
+
+def _wait(future: Any, timeout: float | None, alive: Callable[[], bool] | None = None) -> bool:
     """Block until `future` is done or `timeout` seconds pass; True if done.
 
     rclpy runs done-callbacks as executor tasks, so the event is only a fast wake-up: the loop
     re-checks ``done()`` every 50 ms in case the spinning executor stopped before running it, and
-    gives up once rclpy is shut down (Ctrl-C), when no answer can arrive any more."""
+    gives up once rclpy is shut down (Ctrl-C), when no answer can arrive any more. `alive()`
+    false for GONE_GRACE_S raises _ServerGone."""
     if future.done():
         return True
     ev = threading.Event()
     future.add_done_callback(lambda _f: ev.set())
     deadline = None if timeout is None else time.monotonic() + timeout
+    gone_since = None
     while not future.done():
         if not rclpy.ok():
             return future.done()
+        if alive is not None:
+            if alive():
+                gone_since = None
+            elif gone_since is None:
+                gone_since = time.monotonic()
+            elif time.monotonic() - gone_since > GONE_GRACE_S and not future.done():
+                raise _ServerGone()
         slice_s = 0.05 if deadline is None else min(0.05, deadline - time.monotonic())
         if slice_s <= 0:
             return future.done()
@@ -69,9 +86,10 @@ def _name(client: Any) -> str:
 def call_service(client: Any, request: Any, timeout_sec: float | None = 5.0) -> Any:
     """Call a service and return its response.
 
-    Raises ServiceUnavailableError if no server appears within `timeout_sec`,
-    ServiceTimeoutError if the server does not answer within the rest of it, and
-    ServiceCallFailedError if the call completed with an exception. All subclass RuntimeCallError.
+    Raises ServiceUnavailableError if no server appears within `timeout_sec` or the server leaves
+    the graph during the call, ServiceTimeoutError if the server does not answer within the rest
+    of it, and ServiceCallFailedError if the call completed with an exception. All subclass
+    RuntimeCallError.
     """
     t0 = time.monotonic()
     if not client.wait_for_service(timeout_sec=timeout_sec):
@@ -79,12 +97,21 @@ def call_service(client: Any, request: Any, timeout_sec: float | None = 5.0) -> 
             f"service {_name(client)} is not available (waited {timeout_sec} s): is its node running?")
     future = client.call_async(request)
     left = None if timeout_sec is None else max(0.0, timeout_sec - (time.monotonic() - t0))
-    if not _wait(future, left):
-        if hasattr(client, "remove_pending_request"):
-            try:
-                client.remove_pending_request(future)
-            except Exception:  # noqa: BLE001
-                pass
+
+    def drop():
+        try:
+            client.remove_pending_request(future)
+        except Exception:  # noqa: BLE001 - already answered or removed
+            pass
+
+    try:
+        done = _wait(future, left, alive=client.service_is_ready)
+    except _ServerGone:
+        drop()
+        raise ServiceUnavailableError(f"service {_name(client)} went away during the call, after "
+                                      f"{time.monotonic() - t0:.1f} s (its node stopped?)") from None
+    if not done:
+        drop()
         raise ServiceTimeoutError(f"service {_name(client)} did not answer within {timeout_sec} s")
     if future.exception() is not None:
         raise ServiceCallFailedError(f"service {_name(client)} failed: {future.exception()!r}")
