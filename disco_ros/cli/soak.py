@@ -141,25 +141,19 @@ def main(args) -> int:
                 goals.append({"goal": k, "instruction": instruction, "objects": fams, "seed": seed,
                               "ok": bool(res.success and lifted >= args.lift_min), "lift_m": lifted,
                               "code": error_name(res.error_code), "wall_s": wall})
+                (out / "soak.json").write_text(json.dumps({**_report(args, goals, samples), "partial": True},
+                                                          indent=2))
             pids = node_pids()
             samples.append({"goal": args.goals, "pid": pids, "rss": {n: rss_mb(p) for n, p in pids.items()}})
         finally:
             client.close()
 
-    n = len(goals)
-    dec = max(1, n // 10)
-    walls = [g["wall_s"] for g in goals]
-    growth = growth_after_warmup(samples, min(args.warmup, max(0, args.goals - 1)))
-    report = {
-        "goals": n, "success_rate": sum(g["ok"] for g in goals) / max(1, n),
-        "latency_first_decile_s": float(np.median(walls[:dec])) if walls else None,
-        "latency_last_decile_s": float(np.median(walls[-dec:])) if walls else None,
-        "rss_growth_after_warmup_mb": growth, "max_rss_growth_mb": args.max_rss_growth_mb,
-        "rss_samples": samples, "per_goal": goals,
-        "command": f"disco soak --goals {args.goals} --seed {args.seed}",
-    }
+    report = _report(args, goals, samples)
     (out / "soak.json").write_text(json.dumps(report, indent=2))
     _plot(out / "soak.png", samples, goals)
+    walls = [g["wall_s"] for g in goals]
+    growth = report["rss_growth_after_warmup_mb"]
+    n = report["goals"]
     bad = {k: v for k, v in growth.items() if v > args.max_rss_growth_mb}
     if args.json:
         print(json.dumps({k: v for k, v in report.items() if k not in ("per_goal", "rss_samples")}, indent=2))
@@ -173,6 +167,26 @@ def main(args) -> int:
             print(f"{node:<20}{v:>32.1f}{'   > bound' if node in bad else ''}")
         print(f"report: {out / 'soak.json'}, plot: {out / 'soak.png'}")
     return 1 if bad else 0
+
+
+def _report(args, goals: list, samples: list) -> dict:
+    """The soak's figures from the goals and RSS samples so far (also written after every goal,
+    so an interrupted soak leaves its data behind)."""
+    import numpy as np
+
+    n = len(goals)
+    dec = max(1, n // 10)
+    walls = [g["wall_s"] for g in goals]
+    growth = growth_after_warmup(samples, min(args.warmup, max(0, args.goals - 1)))
+    report = {
+        "goals": n, "success_rate": sum(g["ok"] for g in goals) / max(1, n),
+        "latency_first_decile_s": float(np.median(walls[:dec])) if walls else None,
+        "latency_last_decile_s": float(np.median(walls[-dec:])) if walls else None,
+        "rss_growth_after_warmup_mb": growth, "max_rss_growth_mb": args.max_rss_growth_mb,
+        "rss_samples": samples, "per_goal": goals,
+        "command": f"disco soak --goals {args.goals} --seed {args.seed}",
+    }
+    return report
 
 
 def _plot(path, samples, goals) -> None:
