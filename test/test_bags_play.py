@@ -72,7 +72,7 @@ def test_play_of_a_pre_rclpy_bag_reaches_live_subscribers(listener):
     latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
     node.create_subscription(TF, "/tf_static", lambda m: got["tf"].append(m), latched)
     out = subprocess.run([sys.executable, "-m", "disco_ros", "play", str(FIXTURE), "--rate", "4",
-                          "--start-delay", "2"], cwd=REPO_ROOT, capture_output=True, text=True, timeout=120)
+                          "--start-delay", "4"], cwd=REPO_ROOT, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "played 26 messages on 12 topics" in out.stdout, out.stdout
     deadline = time.monotonic() + 10

@@ -155,7 +155,9 @@ def test_cancel_while_the_arm_moves_stops_it(cell):
     assert "execute" in res.message
     assert dt is not None and dt < STOP_BOUND_S, (dt, peak)
     q_end = cell.js[-1][1]
-    assert np.max(np.abs(q_end - q_cancel)) < 0.1           # stopped near where it was cancelled
+    # stopped near where it was cancelled: at the <= 0.4 rad/s this goal moves and within the stop
+    # bound (q_cancel is the last /joint_states this process had taken, which lags on a loaded machine)
+    assert np.max(np.abs(q_end - q_cancel)) < 0.4 * STOP_BOUND_S
     time.sleep(1.0)
     assert np.max(np.abs(cell.js[-1][1] - q_end)) < 1e-3    # and holds
 

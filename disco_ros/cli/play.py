@@ -16,7 +16,9 @@ def add_arguments(p) -> None:
     p.add_argument("--rate", type=float, default=1.0, help="playback speed factor")
     p.add_argument("--loop", action="store_true")
     p.add_argument("--topics", default="", help="comma-separated topics to play (default: all)")
-    p.add_argument("--start-delay", type=float, default=1.0, help="seconds to wait for subscribers")
+    p.add_argument("--start-delay", type=float, default=1.0,
+                   help="seconds to let subscribers discover the publishers before playing (default "
+                        "1); then up to 10 s more until each subscriber seen in the graph is matched")
 
 
 def main(args) -> int:
@@ -61,7 +63,13 @@ def main(args) -> int:
         # advertise every topic first, so subscribers have discovered them when playback starts
         for topic, typename in topics.items():
             publisher(topic, typename)
+        # DDS matches a publisher with each subscription some time after both exist (longer on a
+        # loaded machine): playing before that drops the first messages for that subscriber
         time.sleep(args.start_delay)
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and any(
+                node.count_subscribers(t) > pub.get_subscription_count() for t, pub in pubs.items()):
+            time.sleep(0.02)
         while True:
             t_bag0 = t_wall0 = None
             try:
