@@ -49,17 +49,40 @@ class CaptureError(Exception):
 
 
 class TransformBuffer:
-    """Static + dynamic transforms; lookup(parent, child) chains through the tree (numpy 4x4)."""
+    """Static + dynamic transforms; lookup(parent, child) chains through the tree (numpy 4x4).
+
+    A frame first received as static (/tf_static) stays static: a /tf message for it is refused,
+    as tf2 treats a frame as static or dynamic, never both, so a stray or spoofed /tf cannot move
+    a camera (and with it the whole cloud). Transforms that do not convert (zero quaternion, NaN)
+    are dropped. Both are counted for the node's rate-limited warnings."""
 
     def __init__(self):
         self._lock = threading.Lock()
         self._parent: dict[str, tuple[str, np.ndarray]] = {}
+        self._static: set[str] = set()
 
-    def add(self, msg) -> None:
+    def add(self, msg, static: bool = False) -> tuple[list[str], list[str]]:
+        """Store msg's transforms; returns (refused frames: dynamic updates of static frames,
+        malformed frames)."""
+        refused, malformed = [], []
         with self._lock:
             for t in msg.transforms:
-                self._parent[t.child_frame_id.lstrip("/")] = (t.header.frame_id.lstrip("/"),
-                                                               convert.transform_to_matrix(t.transform))
+                child = t.child_frame_id.lstrip("/")
+                if not static and child in self._static:
+                    refused.append(child)
+                    continue
+                try:
+                    T = convert.transform_to_matrix(t.transform)
+                except convert.ConversionError:
+                    malformed.append(child)
+                    continue
+                if not np.all(np.isfinite(T)):
+                    malformed.append(child)
+                    continue
+                self._parent[child] = (t.header.frame_id.lstrip("/"), T)
+                if static:
+                    self._static.add(child)
+        return refused, malformed
 
     def lookup(self, base: str, frame: str) -> np.ndarray | None:
         """T_base_frame or None if the chain does not reach ``base``."""
@@ -145,8 +168,9 @@ class CaptureNode(Node):
                                          callback_group=self.group)
         tf_static_qos = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                                       reliability=ReliabilityPolicy.RELIABLE)
-        self.create_subscription(TFMessage, "/tf_static", self.tf.add, tf_static_qos, callback_group=self.group)
-        self.create_subscription(TFMessage, "/tf", self.tf.add, 100, callback_group=self.group)
+        self.create_subscription(TFMessage, "/tf_static", lambda m: self._on_tf(m, True), tf_static_qos,
+                                 callback_group=self.group)
+        self.create_subscription(TFMessage, "/tf", lambda m: self._on_tf(m, False), 100, callback_group=self.group)
         reset_topic = str(g("scene_reset_topic"))
         if reset_topic:
             reset_qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -191,6 +215,16 @@ class CaptureNode(Node):
                 self.get_logger().warn(f"{stream}: frame stamped {stamp:.3f} s dropped ({status}); {summary}",
                                        throttle_duration_sec=2.0)
         return cb
+
+    def _on_tf(self, msg, static: bool) -> None:
+        refused, malformed = self.tf.add(msg, static)
+        if refused:
+            self.get_logger().warning(f"/tf: ignored transforms of static frame(s) "
+                                      f"{log_safe(', '.join(sorted(set(refused))), 200)} (they come from "
+                                      f"/tf_static only)", throttle_duration_sec=5.0)
+        if malformed:
+            self.get_logger().warning(f"{'/tf_static' if static else '/tf'}: dropped malformed transform(s) of "
+                                      f"{log_safe(', '.join(sorted(set(malformed))), 200)}", throttle_duration_sec=5.0)
 
     def _on_scene_reset(self, msg) -> None:
         try:
