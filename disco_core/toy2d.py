@@ -15,7 +15,6 @@ several keyframes the current one is switched to the next once it is reached (cl
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np

@@ -96,6 +96,30 @@ class Cell:
                 p.kill()
 
 
+def start_sim_cell(tmp: Path, client_name: str, orchestrator: dict | None = None) -> Cell:
+    """The sim cell under `disco up` (use_sim_time, respawn on) on a private domain, with a ready
+    CellClient as ``cell.client``; this process's os.environ is pointed at the domain. The caller
+    ends it with ``stop_sim_cell(cell)``. `orchestrator`: parameter overrides for that node."""
+    from disco_ros.cli._cell import CellClient, derived_cell
+
+    c = Cell(tmp)
+    os.environ["ROS_DOMAIN_ID"] = c.env["ROS_DOMAIN_ID"]
+    desc = derived_cell(Path(tmp) / "sim.yaml", parameters={"use_sim_time": True},
+                        node_parameters={"orchestrator": dict(orchestrator or {})}, respawn=True)
+    c.start("up", [PY, "-m", "disco_ros", "up", desc, "--no-color"])
+    c.client = CellClient(client_name)
+    assert c.client.wait_ready(240), c.log("up")[-3000:]
+    assert wait_for(lambda: "grasp_sampler" in c.log("up") and "ready" in c.log("up"), 120), c.log("up")[-3000:]
+    return c
+
+
+def stop_sim_cell(c: Cell) -> None:
+    try:
+        c.client.close()
+    finally:
+        c.stop()
+
+
 def wait_for(pred, timeout: float, step: float = 0.1):
     t0 = time.time()
     while time.time() - t0 < timeout:

@@ -11,7 +11,6 @@
 - the action interface streams per-stage feedback; /disco/markers carries the chosen grasp.
 """
 import os
-import re
 import signal
 import sys
 import time
@@ -21,7 +20,7 @@ import pytest
 import rclpy.action
 
 sys.path.insert(0, os.path.dirname(__file__))
-from _cell_procs import PY, Cell, wait_for  # noqa: E402
+from _cell_procs import PY, start_sim_cell, stop_sim_cell, wait_for  # noqa: E402
 
 pytestmark = pytest.mark.slow
 
@@ -30,20 +29,9 @@ HAS_MODEL = os.path.isdir(os.path.join(os.path.dirname(__file__), "..", "models"
 
 @pytest.fixture(scope="module")
 def cell(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("cell")
-    c = Cell(tmp)
-    os.environ["ROS_DOMAIN_ID"] = c.env["ROS_DOMAIN_ID"]
-    from disco_ros.cli._cell import CellClient, derived_cell
-
-    desc = derived_cell(tmp / "sim.yaml", parameters={"use_sim_time": True},
-                        node_parameters={"orchestrator": {"sample_timeout": 25.0}}, respawn=True)
-    c.start("up", [PY, "-m", "disco_ros", "up", desc, "--no-color"])
-    c.client = CellClient("test_cell_e2e")
-    assert c.client.wait_ready(240), c.log("up")[-3000:]
-    assert wait_for(lambda: "grasp_sampler" in c.log("up") and "ready" in c.log("up"), 120)
+    c = start_sim_cell(tmp_path_factory.mktemp("cell"), "test_cell_e2e", {"sample_timeout": 25.0})
     yield c
-    c.client.close()
-    c.stop()
+    stop_sim_cell(c)
 
 
 def E(cell):

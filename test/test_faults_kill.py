@@ -16,7 +16,7 @@ import time
 import pytest
 
 sys.path.insert(0, os.path.dirname(__file__))
-from _cell_procs import PY, Cell, wait_for  # noqa: E402
+from _cell_procs import start_sim_cell, stop_sim_cell, wait_for  # noqa: E402
 
 pytestmark = pytest.mark.slow
 
@@ -31,20 +31,11 @@ BUSY_STAGE = {"capture": "capture", "keyframe_reasoner": "reason", "grasp_sample
 def cell(tmp_path_factory):
     if not HAS_MODEL:
         pytest.skip("models/grasp_diffusion checkpoint not committed")
-    tmp = tmp_path_factory.mktemp("faults")
-    c = Cell(tmp)
-    os.environ["ROS_DOMAIN_ID"] = c.env["ROS_DOMAIN_ID"]
-    from disco_ros.cli._cell import CellClient, derived_cell
-
-    desc = derived_cell(tmp / "sim.yaml", parameters={"use_sim_time": True}, respawn=True,
-                        node_parameters={"orchestrator": {"sample_timeout": 25.0, "execute_timeout": 60.0,
-                                                          "capture_timeout": 15.0, "reason_timeout": 30.0}})
-    c.start("up", [PY, "-m", "disco_ros", "up", desc, "--no-color"])
-    c.client = CellClient("test_faults_kill")
-    assert c.client.wait_ready(240), c.log("up")[-3000:]
+    c = start_sim_cell(tmp_path_factory.mktemp("faults"), "test_faults_kill",
+                       {"sample_timeout": 25.0, "execute_timeout": 60.0, "capture_timeout": 15.0,
+                        "reason_timeout": 30.0})
     yield c
-    c.client.close()
-    c.stop()
+    stop_sim_cell(c)
 
 
 def _pid(cell, node):

@@ -18,7 +18,7 @@ import pytest
 import rclpy.action
 
 sys.path.insert(0, os.path.dirname(__file__))
-from _cell_procs import PY, Cell, wait_for  # noqa: E402
+from _cell_procs import start_sim_cell, stop_sim_cell, wait_for  # noqa: E402
 
 pytestmark = pytest.mark.slow
 
@@ -30,19 +30,9 @@ MOVING_RAD_S = 0.05
 
 @pytest.fixture(scope="module")
 def cell(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("stop")
-    c = Cell(tmp)
-    os.environ["ROS_DOMAIN_ID"] = c.env["ROS_DOMAIN_ID"]
-    from disco_ros.cli._cell import CellClient, derived_cell
-
     # keyframe_tolerance 0.5: the first feasible round is taken (a shorter goal before execute)
-    desc = derived_cell(tmp / "sim.yaml", parameters={"use_sim_time": True},
-                        node_parameters={"orchestrator": {"sample_timeout": 60.0, "keyframe_tolerance": 0.5}},
-                        respawn=True)
-    c.start("up", [PY, "-m", "disco_ros", "up", desc, "--no-color"])
-    c.client = CellClient("test_stop")
-    assert c.client.wait_ready(240), c.log("up")[-3000:]
-    assert wait_for(lambda: "grasp_sampler" in c.log("up") and "ready" in c.log("up"), 120)
+    c = start_sim_cell(tmp_path_factory.mktemp("stop"), "test_stop",
+                       {"sample_timeout": 60.0, "keyframe_tolerance": 0.5})
     rt = c.client.rt
     c.Act = rt.get_interface("disco_msgs/action/LanguageGrasp")
     c.action = rclpy.action.ActionClient(c.client.node, c.Act, "/disco/language_grasp")
@@ -57,8 +47,7 @@ def cell(tmp_path_factory):
     c.client.node.create_subscription(rt.get_interface("sensor_msgs/msg/JointState"), "/joint_states", on_js, 100)
     assert c.action.wait_for_server(timeout_sec=60)
     yield c
-    c.client.close()
-    c.stop()
+    stop_sim_cell(c)
 
 
 def E(cell):

@@ -25,7 +25,6 @@ import numpy as np
 from disco_msgs.action import LanguageGrasp as LanguageGraspAction
 from disco_msgs.msg import CellStatus, ErrorCode, GraspArray, StageTime
 from disco_msgs.srv import Capture, ExecuteGrasp, LanguageGrasp as LanguageGraspSrv, ReasonKeyframes, SampleGrasps
-from geometry_msgs.msg import Point
 from rclpy.action import ActionServer, CancelResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node

@@ -30,3 +30,9 @@ from .process import (  # noqa: F401
     spin,
     spin_node,
 )
+
+__all__ = [
+    "GoalRejectedError", "RuntimeCallError", "ServiceCallFailedError", "ServiceTimeoutError",
+    "ServiceUnavailableError", "background_spin", "call_service", "declare_read_only", "get_interface",
+    "init", "interface_name", "run_action", "shutdown", "spin", "spin_node",
+]
