@@ -12,6 +12,14 @@ import rclpy.action
 import rclpy.node
 import rclpy.qos
 from action_msgs.msg import GoalStatus
+from builtin_interfaces.msg import Duration as Dur
+from control_msgs.action import FollowJointTrajectory as FJT, GripperCommand as GC
+from control_msgs.msg import JointTolerance as JT
+from disco_msgs.srv import GetGroundTruth as GT, ResetScene as Reset, SetSimRate as Rate
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo as Info, Image, JointState as JS
+from tf2_msgs.msg import TFMessage as TF
+from trajectory_msgs.msg import JointTrajectoryPoint as P
 
 from conftest import NodeProcess
 
@@ -46,6 +54,14 @@ class Latest:
         self.ev.set()
 
 
+def _joint_states(node, timeout: float = 60.0):
+    """A Latest() fed by /joint_states, and the arm's 7 joint positions from its first message."""
+    js = Latest()
+    node.create_subscription(JS, "/joint_states", js, 10)
+    assert js.ev.wait(timeout), "no /joint_states"
+    return js, np.asarray(js.msg.position, float)[:7]
+
+
 def _fk(q):
     import pinocchio as pin
 
@@ -60,14 +76,7 @@ def _fk(q):
 
 def test_arm_tracks_a_trajectory_goal_from_another_process_to_1mm(cell):
     rt, node, proc = cell
-    FJT = rt.get_interface("control_msgs/action/FollowJointTrajectory")
-    JS = rt.get_interface("sensor_msgs/msg/JointState")
-    P = rt.get_interface("trajectory_msgs/msg/JointTrajectoryPoint")
-    Dur = rt.get_interface("builtin_interfaces/msg/Duration")
-    js = Latest()
-    node.create_subscription(JS, "/joint_states", js, 10)
-    assert js.ev.wait(60), "no /joint_states"
-    q0 = np.asarray(js.msg.position, float)[:7]
+    js, q0 = _joint_states(node)
     target = q0 + np.array([0.4, 0.3, -0.3, 0.35, 0.3, -0.3, 0.5])
     mid = 0.5 * (q0 + target)
     names = [f"panda_joint{i}" for i in range(1, 8)]
@@ -75,7 +84,6 @@ def test_arm_tracks_a_trajectory_goal_from_another_process_to_1mm(cell):
     goal.trajectory.joint_names = names
     goal.trajectory.points = [P(positions=mid, time_from_start=Dur(sec=1, nanosec=0)),
                               P(positions=target, time_from_start=Dur(sec=2, nanosec=0))]
-    JT = rt.get_interface("control_msgs/msg/JointTolerance")
     goal.goal_tolerance = [JT(name=n, position=2e-4) for n in names]   # rad
     client = rclpy.action.ActionClient(node, FJT, "/panda_arm_controller/follow_joint_trajectory")
     status, result = rt.run_action(client, goal, timeout_sec=120)
@@ -111,14 +119,7 @@ def test_a_goal_below_the_table_is_refused_by_the_controller(cell):
     from disco_core.kinematics import PandaKinematics
 
     rt, node, proc = cell
-    FJT = rt.get_interface("control_msgs/action/FollowJointTrajectory")
-    JS = rt.get_interface("sensor_msgs/msg/JointState")
-    P = rt.get_interface("trajectory_msgs/msg/JointTrajectoryPoint")
-    Dur = rt.get_interface("builtin_interfaces/msg/Duration")
-    js = Latest()
-    node.create_subscription(JS, "/joint_states", js, 10)
-    assert js.ev.wait(30)
-    q0 = np.asarray(js.msg.position, float)[:7]
+    js, q0 = _joint_states(node)
     kin = PandaKinematics(with_geometry=False)
     T = np.eye(4)
     T[:3, :3] = np.diag([1.0, -1.0, -1.0])            # top-down
@@ -145,14 +146,11 @@ def test_a_goal_below_the_table_is_refused_by_the_controller(cell):
 
 def test_gripper_services_and_camera_topics(cell):
     rt, node, proc = cell
-    GC = rt.get_interface("control_msgs/action/GripperCommand")
     g = GC.Goal()
     g.command.position, g.command.max_effort = 0.01, 30.0
     status, res = rt.run_action(rclpy.action.ActionClient(node, GC, "/panda_gripper/gripper_action"), g, timeout_sec=60)
     assert status == GoalStatus.STATUS_SUCCEEDED and res.reached_goal and abs(res.position - 0.01) < 2e-3
 
-    Reset = rt.get_interface("disco_msgs/srv/ResetScene")
-    GT = rt.get_interface("disco_msgs/srv/GetGroundTruth")
     reset = node.create_client(Reset, "/sim_bridge/reset_scene")
     r = rt.call_service(reset, Reset.Request(seed=3, scene_spec='{"families": ["mug", "bottle"], "num_objects": 2}'),
                         timeout_sec=60)
@@ -164,15 +162,11 @@ def test_gripper_services_and_camera_topics(cell):
     assert list(gt.objects[0].part_names) == ["rim", "handle", "body", "bottom"]
     assert len(gt.objects[0].part_centroids) == 4
 
-    Rate = rt.get_interface("disco_msgs/srv/SetSimRate")
     rate = node.create_client(Rate, "/sim_bridge/set_rate")
     r = rt.call_service(rate, Rate.Request(realtime=True, rate=0.0), timeout_sec=30)
     assert not r.success and "rate" in r.message
     assert rt.call_service(rate, Rate.Request(realtime=False), timeout_sec=30).success
 
-    Image = rt.get_interface("sensor_msgs/msg/Image")
-    Info = rt.get_interface("sensor_msgs/msg/CameraInfo")
-    TF = rt.get_interface("tf2_msgs/msg/TFMessage")
     img, info, depth, tfs, tf = Latest(), Latest(), Latest(), Latest(), Latest()
     node.create_subscription(TF, "/tf", tf, 10)
     node.create_subscription(Image, "/top/color/image_raw", img, rclpy.qos.qos_profile_sensor_data)
@@ -192,17 +186,9 @@ def test_gripper_services_and_camera_topics(cell):
 
 def test_a_canceled_trajectory_stops_the_arm_short_of_its_goal(cell):
     rt, node, proc = cell
-    FJT = rt.get_interface("control_msgs/action/FollowJointTrajectory")
-    JS = rt.get_interface("sensor_msgs/msg/JointState")
-    P = rt.get_interface("trajectory_msgs/msg/JointTrajectoryPoint")
-    Dur = rt.get_interface("builtin_interfaces/msg/Duration")
-    Rate = rt.get_interface("disco_msgs/srv/SetSimRate")
     assert rt.call_service(node.create_client(Rate, "/sim_bridge/set_rate"), Rate.Request(realtime=True, rate=1.0),
                            timeout_sec=30).success
-    js = Latest()
-    node.create_subscription(JS, "/joint_states", js, 10)
-    assert js.ev.wait(30)
-    q0 = np.asarray(js.msg.position, float)[:7]
+    js, q0 = _joint_states(node)
     target = q0.copy()
     target[0] += 1.0
     goal = FJT.Goal()
@@ -240,8 +226,6 @@ def test_clock_keeps_running_forward_across_a_scene_reset(cell):
     from disco_ros.convert import ns_from_stamp
 
     rt, node, proc = cell
-    Clock = rt.get_interface("rosgraph_msgs/msg/Clock")
-    Reset = rt.get_interface("disco_msgs/srv/ResetScene")
     clock = Latest()
     node.create_subscription(Clock, "/clock", clock, 10)
     assert clock.ev.wait(60)
