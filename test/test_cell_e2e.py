@@ -167,8 +167,9 @@ def test_action_feedback_per_stage_and_markers(cell):
     if HAS_MODEL:
         assert status == 4 and result.success, result.message
         assert "select" in seen
-        ns = {m.ns for m in cell.client.markers[-1].markers}
-        assert {"keyframes", "candidates", "chosen"} <= ns, ns
+        # the result and the last MarkerArray travel on different entities: wait for the final one
+        final = lambda: {m.ns for m in cell.client.markers[-1].markers} >= {"keyframes", "candidates", "chosen"}  # noqa: E731
+        assert wait_for(final, 10), {m.ns for m in cell.client.markers[-1].markers}
     else:
         assert status == 6 and result.error_code == E(cell).MODEL_FAILURE
         assert "keyframes" in {m.ns for m in cell.client.markers[-1].markers}
