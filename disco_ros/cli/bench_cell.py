@@ -1,24 +1,108 @@
-"""`disco bench cell`: time per stage of a language goal on the simulated cell.
+"""`disco bench cell`: time per stage of a language goal on the simulated cell, the cost curve.
 
-Starts the sim cell (`disco up` on a private ROS domain) unless --use-running, then runs N goals and prints
-median / p90 seconds of capture, reason, sample, select (IK + collision checks of the ranked
-candidates, in the executor) and the total to the first commanded motion (capture + reason +
-sample + select: the executor sends the gripper and arm goals right after), plus execute when
---execute is given. --json prints the same figures as JSON.
+Starts the sim cell (`disco up` on a private ROS domain) unless --use-running, then runs N goals
+over the object families (round robin, a new seeded scene per goal, 1..--max-objects objects:
+the target family plus distinct clutter families) and prints median / p90 seconds of capture,
+reason, sample, select (IK + collision checks of the ranked candidates, in the executor) and the
+total to the first commanded motion (capture + reason + sample + select: the executor sends the
+gripper and arm goals right after), plus execute when --execute is given, overall and per family,
+and the sampling rounds per goal. --json prints the same figures as JSON; --png draws them.
+
+    disco bench cell --runs 20 --json --png docs/figures/bench_cell.png
 """
 from __future__ import annotations
 
 HELP = "time per stage of a language goal (capture, reason, sample, select/IK, to first motion)"
 
+FAMILIES = ("mug", "bottle", "hammer", "fork")
+STAGES = ("capture", "reason", "sample", "select", "to_first_motion")
+
 
 def add_arguments(p) -> None:
-    p.add_argument("--runs", type=int, default=5)
-    p.add_argument("--instruction", default="pick up the bottle")
-    p.add_argument("--family", default="bottle", help="object family of the bench scene")
-    p.add_argument("--execute", action="store_true", help="also execute (moves the sim robot; reset between runs)")
+    p.add_argument("--runs", type=int, default=8, help="goals in all, spread over the families")
+    p.add_argument("--families", nargs="*", default=list(FAMILIES))
+    p.add_argument("--instruction", default="pick up the {family}",
+                   help="instruction template; {family} is replaced by the goal's target family")
+    p.add_argument("--max-objects", type=int, default=1, help="clutter: 1..N objects per scene (distinct families)")
+    p.add_argument("--seed", type=int, default=0, help="base seed of the scenes")
+    p.add_argument("--execute", action="store_true", help="also execute (moves the sim robot)")
     p.add_argument("--use-running", action="store_true", help="use the cell already running on this ROS_DOMAIN_ID")
     p.add_argument("--out", default="out/bench_cell")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--png", default="", help="write a per-stage, per-family plot to this PNG")
+
+
+def goal_plan(runs: int, families, max_objects: int, seed: int) -> list:
+    """[(seed, target family, scene families)] for each goal: round robin over the families, the
+    clutter (0 .. max_objects - 1 other objects) drawn from the other families by the goal's seed,
+    so that the instruction names one object."""
+    import numpy as np
+
+    out = []
+    for k in range(runs):
+        fam = families[k % len(families)]
+        rng = np.random.default_rng(seed + k)
+        others = [f for f in FAMILIES if f != fam]
+        n_clutter = int(rng.integers(0, min(max_objects, len(others) + 1)))
+        clutter = [str(f) for f in rng.choice(others, n_clutter, replace=False)] if n_clutter else []
+        out.append((seed + k, fam, [fam] + clutter))
+    return out
+
+
+def stage_seconds(res) -> dict:
+    """Per-stage seconds of one LanguageGrasp result (sample/select summed over rounds) + rounds."""
+    st: dict = {}
+    for s in res.stage_times:
+        st[s.stage] = st.get(s.stage, 0.0) + s.seconds
+    st["rounds"] = float(sum(1 for s in res.stage_times if s.stage == "sample"))
+    st["to_first_motion"] = sum(st.get(s, 0.0) for s in ("capture", "reason", "sample", "select"))
+    return st
+
+
+def figures(rows: list, keys) -> dict:
+    import numpy as np
+
+    fig = {}
+    for kk in keys:
+        v = [r[kk] for r in rows if kk in r]
+        if v:
+            fig[kk] = {"median_s": float(np.median(v)), "p90_s": float(np.percentile(v, 90)), "n": len(v)}
+    return fig
+
+
+def plot(path: str, rows: list, families) -> None:
+    import os
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 3.8), gridspec_kw={"width_ratios": [3, 1]})
+    w = 0.8 / max(1, len(families))
+    for j, fam in enumerate(families):
+        fr = [r for r in rows if r["family"] == fam]
+        med = [np.median([r.get(s, 0.0) for r in fr]) if fr else 0 for s in STAGES]
+        p90 = [np.percentile([r.get(s, 0.0) for r in fr], 90) if fr else 0 for s in STAGES]
+        x = np.arange(len(STAGES)) + j * w
+        ax.bar(x, med, w, label=fam)
+        ax.errorbar(x, med, yerr=[np.zeros(len(med)), np.subtract(p90, med)], fmt="none", ecolor="k", capsize=2)
+    ax.axhline(1.0, color="r", ls="--", lw=0.8, label="1 s target")
+    ax.set_xticks(np.arange(len(STAGES)) + w * (len(families) - 1) / 2)
+    ax.set_xticklabels([s.replace("_", " ") for s in STAGES])
+    ax.set_ylabel("seconds (bar: median, whisker: p90)")
+    ax.legend(fontsize=8)
+    rounds = [int(r["rounds"]) for r in rows]
+    ax2.hist(rounds, bins=np.arange(0.5, max(rounds + [3]) + 1.5), rwidth=0.8)
+    ax2.set_xlabel("sampling rounds per goal")
+    ax2.set_ylabel("goals")
+    fig.suptitle(f"disco bench cell: {len(rows)} goals (plan only)" if not any("execute" in r for r in rows)
+                 else f"disco bench cell: {len(rows)} goals (executed)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def main(args) -> int:
@@ -26,11 +110,15 @@ def main(args) -> int:
     import json
     import time
 
-    import numpy as np
     from tqdm import tqdm
 
     from disco_ros.cli._cell import CellClient, RunningCell, error_name
 
+    unknown = [f for f in args.families if f not in FAMILIES]
+    if unknown or not args.families:
+        print(f"error: --families: unknown {unknown} (known: {', '.join(FAMILIES)})")
+        return 2
+    plan = goal_plan(args.runs, list(args.families), max(1, args.max_objects), args.seed)
     ctx = contextlib.nullcontext() if args.use_running else RunningCell(args.out)
     rows, errors = [], []
     with ctx:
@@ -39,39 +127,42 @@ def main(args) -> int:
             if not client.wait_ready(300):
                 print("error: the cell did not come up")
                 return 1
-            client.reset_scene(seed=0, families=[args.family])
-            client.language_grasp(args.instruction, execute=False, seed=0)     # warm-up (model, embedder)
-            for k in tqdm(range(args.runs), desc="bench cell", disable=args.json):
-                if args.execute and k:
-                    client.reset_scene(seed=0, families=[args.family])
+            # warm-up (model, embedder, first IK) on a scene of its own, not counted
+            client.reset_scene(seed=args.seed + 10_000, families=[args.families[0]])
+            client.language_grasp(args.instruction.format(family=args.families[0]), execute=False, seed=0)
+            for k, (seed, fam, scene) in enumerate(tqdm(plan, desc="bench cell", disable=args.json)):
+                client.reset_scene(seed=seed, families=scene, num_objects=len(scene))
+                instruction = args.instruction.format(family=fam)
                 t0 = time.perf_counter()
-                res = client.language_grasp(args.instruction, execute=args.execute, seed=k)
-                wall = time.perf_counter() - t0
-                st = {}
-                for s in res.stage_times:      # sample/select repeat when the orchestrator resamples
-                    st[s.stage] = st.get(s.stage, 0.0) + s.seconds
-                st["rounds"] = float(sum(1 for s in res.stage_times if s.stage == "sample"))
+                res = client.language_grasp(instruction, execute=args.execute, seed=k)
+                st = stage_seconds(res)
+                st["wall"] = time.perf_counter() - t0
+                st.update(family=fam, objects=len(scene), seed=seed, ok=bool(res.success))
                 if not res.success:
-                    errors.append(f"run {k}: [{error_name(res.error_code)}] {res.message}")
-                st["to_first_motion"] = sum(st.get(s, 0.0) for s in ("capture", "reason", "sample", "select"))
-                st["wall"] = wall
+                    errors.append(f"goal {k} ({fam}, seed {seed}): [{error_name(res.error_code)}] {res.message}")
                 rows.append(st)
         finally:
             client.close()
-    keys = (["capture", "reason", "sample", "select", "to_first_motion"] + (["execute"] if args.execute else [])
-            + ["wall", "rounds"])
-    fig = {}
-    for kk in keys:
-        v = [r[kk] for r in rows if kk in r]
-        if v:
-            fig[kk] = {"median_s": float(np.median(v)), "p90_s": float(np.percentile(v, 90)), "n": len(v)}
+    keys = list(STAGES) + (["execute"] if args.execute else []) + ["wall", "rounds"]
+    report = {"instruction": args.instruction, "runs": args.runs, "max_objects": args.max_objects,
+              "execute": bool(args.execute), "stages": figures(rows, keys),
+              "per_family": {f: figures([r for r in rows if r["family"] == f], keys) for f in args.families},
+              "rounds_histogram": {str(n): sum(1 for r in rows if int(r["rounds"]) == n)
+                                   for n in sorted({int(r["rounds"]) for r in rows})},
+              "succeeded": sum(r["ok"] for r in rows), "errors": errors, "goals": rows}
+    if args.png and rows:
+        plot(args.png, rows, list(args.families))
     if args.json:
-        print(json.dumps({"instruction": args.instruction, "runs": args.runs, "stages": fig, "errors": errors}, indent=2))
-    else:
-        print(f"language goal '{args.instruction}' x{args.runs} ({'execute' if args.execute else 'plan only'})")
-        print(f"{'stage':<18}{'median s':>10}{'p90 s':>10}{'n':>4}")
-        for kk, f in fig.items():
-            print(f"{kk:<18}{f['median_s']:>10.3f}{f['p90_s']:>10.3f}{f['n']:>4}")
-        for e in errors:
-            print("  " + e)
+        print(json.dumps(report, indent=2))
+        return 0
+    print(f"language goals '{args.instruction}' x{args.runs} over {', '.join(args.families)} "
+          f"(1..{args.max_objects} objects, {'execute' if args.execute else 'plan only'})")
+    print(f"{'stage':<18}{'median s':>10}{'p90 s':>10}{'n':>4}   " + "  ".join(f"{f:>12}" for f in args.families))
+    for kk, f in report["stages"].items():
+        fam = "  ".join(f"{report['per_family'][x].get(kk, {}).get('median_s', float('nan')):>12.3f}"
+                        for x in args.families)
+        print(f"{kk:<18}{f['median_s']:>10.3f}{f['p90_s']:>10.3f}{f['n']:>4}   {fam}")
+    print(f"rounds per goal: {report['rounds_histogram']}; succeeded {report['succeeded']}/{len(rows)}")
+    for e in errors:
+        print("  " + e)
     return 0
