@@ -26,7 +26,8 @@ def look_at(pos, target, up) -> np.ndarray:
 
 
 def render(cylinders, cam: str, table_rgb=(160, 128, 96)):
-    """cylinders: list of (cx, cy, radius, height, rgb). Returns (rgb, depth_mm, K, T)."""
+    """cylinders: list of (cx, cy, radius, height, rgb[, bottom z]) (a bottom above 0 floats, like
+    a mug handle's outer bar once depth dropouts removed its attachments). Returns (rgb, depth_mm, K, T)."""
     pos, target, up = CAMS[cam]
     T = look_at(pos, target, up)
     rows, cols = np.mgrid[0:H, 0:W]
@@ -40,7 +41,8 @@ def render(cylinders, cam: str, table_rgb=(160, 128, 96)):
     hit = t > 0
     t_best[hit] = t[hit]
     rgb[hit] = table_rgb
-    for cx, cy, r, h, col in cylinders:
+    for cx, cy, r, h, col, *rest in cylinders:
+        z0 = rest[0] if rest else 0.0
         ox, oy = o[0] - cx, o[1] - cy
         a = d[..., 0] ** 2 + d[..., 1] ** 2
         b = 2 * (ox * d[..., 0] + oy * d[..., 1])
@@ -49,7 +51,7 @@ def render(cylinders, cam: str, table_rgb=(160, 128, 96)):
         ok = disc >= 0
         ts = np.where(ok, (-b - np.sqrt(np.where(ok, disc, 0))) / (2 * a), np.inf)
         z = o[2] + ts * d[..., 2]
-        side = ok & (ts > 0) & (z >= 0) & (z <= h)
+        side = ok & (ts > 0) & (z >= z0) & (z <= h)
         # top cap
         with np.errstate(divide="ignore", invalid="ignore"):
             tc = (h - o[2]) / d[..., 2]

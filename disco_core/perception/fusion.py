@@ -1,9 +1,13 @@
 """Multi-camera fusion and segmentation: clouds in the base frame -> table plane + objects.
 
 Pipeline (open3d): fuse the back-projected views -> crop to the workspace box (kept a little below
-the table so RANSAC sees it) -> voxel downsample -> statistical outlier removal -> RANSAC plane
-(the table) -> keep points above it -> DBSCAN clusters -> per cluster: centroid, oriented box,
-colour name.
+the table so RANSAC sees it) -> voxel downsample -> RANSAC plane (the table; fitted on a sample of
+the low points, or reused from the previous capture while the cameras have not moved, see
+``PlaneCache``) -> keep points above it -> statistical outlier removal (on those points only: the
+table is most of the cloud, and RANSAC does not need it cleaned) -> DBSCAN clusters -> fuse the
+parts of one object (``fuse_parts``) -> per cluster: centroid, oriented box, colour name.
+
+``segment_scene(..., timings={})`` fills the seconds each step took (``disco bench capture``).
 """
 from __future__ import annotations
 
@@ -21,8 +25,10 @@ class SceneParams:
     box_max: tuple = (0.85, 0.45, 0.50)
     outlier_neighbors: int = 16
     outlier_std: float = 2.5
+    outliers_above_table: bool = True  # outlier removal on the points above the table only (False: whole cloud, slower)
     plane_distance: float = 0.006
     plane_iterations: int = 300
+    plane_sample: int = 6000         # RANSAC on at most this many of the low points (0: all)
     table_clearance: float = 0.006   # points closer than this to the table plane belong to it
     min_object_height: float = 0.012  # clusters whose top is lower than this are depth noise on the table
     cluster_eps: float = 0.0095
@@ -30,6 +36,11 @@ class SceneParams:
     min_object_points: int = 40
     fragment_points: int = 200       # clusters smaller than this merge into a bigger neighbour ...
     fragment_merge_dist: float = 0.015  # ... whose nearest point is closer than this (depth dropouts split objects)
+    fuse_parts: bool = True          # fuse over-segmented parts of one object (fuse_parts) before naming
+    fuse_gap: float = 0.035          # parts farther apart than this are separate objects (a mug handle's outer bar
+                                     # is 2-3 cm from the body once its thin attachments drop out)
+    support_gap: float = 0.015       # a cluster whose bottom is this far above the table rests on nothing:
+                                     # a part of a neighbour, never an object of its own
     seed: int = 0
 
 
@@ -83,14 +94,106 @@ def crop_box(points, colors, box_min, box_max):
     return points[m], colors[m]
 
 
-def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | None = None) -> SceneResult:
+class PlaneCache:
+    """The table plane of the last capture, reused while the cameras have not moved.
+
+    RANSAC is the one step whose cost does not shrink with the objects; the table does not move
+    relative to fixed cameras, so ``pipeline.capture`` keys the plane on every camera's pose
+    (T_base_optical (4, 4) each). A pose that moved by more than ``max_shift`` metres or
+    ``max_turn`` radians, or a different set of cameras, invalidates it; so does a reused plane
+    that no longer explains the low points (``min_inlier_share`` of them within
+    ``plane_distance``), e.g. when the table itself was moved.
+    """
+
+    def __init__(self, max_shift: float = 0.002, max_turn: float = 0.002, min_inlier_share: float = 0.5):
+        self.max_shift, self.max_turn, self.min_inlier_share = max_shift, max_turn, min_inlier_share
+        self.poses: np.ndarray | None = None   # (C, 4, 4)
+        self.plane: tuple[np.ndarray, float] | None = None
+        self.inlier_share = 0.0
+        self.hits = self.misses = 0
+
+    def valid_for(self, poses) -> bool:
+        """True when ``poses`` (C, 4, 4) match the poses the plane was fitted with."""
+        poses = np.asarray(poses, float)
+        if self.plane is None or self.poses is None or poses.shape != self.poses.shape:
+            return False
+        shift = np.linalg.norm(poses[:, :3, 3] - self.poses[:, :3, 3], axis=1)
+        # rotation angle of R_old^T R_new from its trace
+        tr = np.einsum("cji,cji->c", self.poses[:, :3, :3], poses[:, :3, :3])
+        turn = np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0))
+        return bool(np.all(shift <= self.max_shift) and np.all(turn <= self.max_turn))
+
+    def store(self, poses, n: np.ndarray, d: float, inlier_share: float) -> None:
+        self.poses = np.array(poses, float)
+        self.plane = (np.asarray(n, float).copy(), float(d))
+        self.inlier_share = float(inlier_share)
+
+    def invalidate(self) -> None:
+        self.poses, self.plane = None, None
+
+
+def _fit_table(pts: np.ndarray, P: SceneParams, cache: PlaneCache | None, poses) -> tuple[np.ndarray, float]:
+    """Table plane (unit normal n (3,) with n_z > 0, offset d: n . p + d = 0) from the low points
+    of the voxelised cloud pts (N, 3): reused from ``cache`` when valid, else RANSAC.
+
+    Raises PerceptionError(EMPTY_CLOUD) when no table-like plane is found."""
+    import open3d as o3d
+
+    # RANSAC on the low points only: the table is the dominant plane near z = 0 (paper cell).
+    low = pts[pts[:, 2] < np.percentile(pts[:, 2], 60)]
+    rng = np.random.default_rng(P.seed)
+    if P.plane_sample and len(low) > P.plane_sample:
+        low = low[rng.choice(len(low), P.plane_sample, replace=False)]
+    if cache is not None and poses is not None and cache.valid_for(poses):
+        n, d = cache.plane
+        share = float(np.mean(np.abs(low @ n + d) < P.plane_distance))
+        if share >= cache.min_inlier_share * cache.inlier_share:
+            cache.hits += 1
+            return n, d
+        cache.invalidate()
+    if cache is not None:
+        cache.misses += 1
+    o3d.utility.random.seed(P.seed)
+    plane_pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(low))
+    model, inl = plane_pc.segment_plane(P.plane_distance, 3, P.plane_iterations)
+    n = np.asarray(model[:3], float)
+    d = float(model[3])
+    if n[2] < 0:
+        n, d = -n, -d
+    nn = np.linalg.norm(n)
+    n, d = n / nn, d / nn
+    if n[2] < 0.9 or len(inl) < 100:
+        raise PerceptionError("EMPTY_CLOUD", f"no table plane found (normal {n.round(3).tolist()}, {len(inl)} inliers)")
+    if cache is not None and poses is not None:
+        cache.store(poses, n, d, len(inl) / max(len(low), 1))
+    return n, d
+
+
+def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | None = None,
+                  timings: dict | None = None, plane_cache: PlaneCache | None = None,
+                  camera_poses=None) -> SceneResult:
     """Fused cloud (N, 3) + colours (N, 3) in the base frame -> SceneResult.
+
+    timings: filled with seconds per step (crop, voxel, plane, outliers, cluster, fuse_parts,
+    describe). plane_cache + camera_poses (C, 4, 4): reuse the table plane while the cameras
+    have not moved.
 
     Raises PerceptionError(NAN_IN_INPUT | EMPTY_CLOUD | NO_OBJECTS).
     """
+    import time
+
     import open3d as o3d
 
     P = params or SceneParams()
+    T = timings if timings is not None else {}
+    t0 = time.perf_counter()
+
+    def lap(step):
+        nonlocal t0
+        t = time.perf_counter()
+        T[step] = T.get(step, 0.0) + t - t0
+        t0 = t
+
     points = np.asarray(points, float).reshape(-1, 3)
     colors = np.asarray(colors, float).reshape(-1, 3)
     n_fused = len(points)
@@ -103,39 +206,41 @@ def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | 
     if len(points) < 50:
         raise PerceptionError("EMPTY_CLOUD", f"cloud: only {len(points)} points inside the workspace box "
                               f"{tuple(P.box_min)}..{tuple(P.box_max)}")
+    lap("crop")
     pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
     pc.colors = o3d.utility.Vector3dVector(np.clip(colors, 0, 1))
     pc = pc.voxel_down_sample(P.voxel_size)
-    if P.outlier_neighbors > 0 and len(pc.points) > P.outlier_neighbors * 2:
-        pc, _ = pc.remove_statistical_outlier(P.outlier_neighbors, P.outlier_std)
-    o3d.utility.random.seed(P.seed)
+    lap("voxel")
+    if not P.outliers_above_table:
+        pc = _remove_outliers(pc, P)
+        lap("outliers")
     pts = np.asarray(pc.points)
     cols = np.asarray(pc.colors)
-    # RANSAC on the low points only: the table is the dominant plane near z = 0 (paper cell).
-    low = pts[:, 2] < np.percentile(pts[:, 2], 60)
-    plane_pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts[low]))
-    model, inl = plane_pc.segment_plane(P.plane_distance, 3, P.plane_iterations)
-    n = np.asarray(model[:3], float)
-    d = float(model[3])
-    if n[2] < 0:
-        n, d = -n, -d
-    nn = np.linalg.norm(n)
-    n, d = n / nn, d / nn
-    if n[2] < 0.9 or len(inl) < 100:
-        raise PerceptionError("EMPTY_CLOUD", f"no table plane found (normal {n.round(3).tolist()}, {len(inl)} inliers)")
+    n, d = _fit_table(pts, P, plane_cache, camera_poses)
     height = pts @ n + d
     table_height = float(-d / n[2])
     above = height > P.table_clearance
-    obj_pts, obj_cols = pts[above], cols[above]
+    obj_pts, obj_cols, obj_h = pts[above], cols[above], height[above]
+    lap("plane")
+    if P.outliers_above_table and len(obj_pts):
+        opc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(obj_pts))
+        _, keep = _remove_outliers(opc, P, with_index=True)
+        if keep is not None:
+            obj_pts, obj_cols, obj_h = obj_pts[keep], obj_cols[keep], obj_h[keep]
+        lap("outliers")
     res = SceneResult(obj_pts, obj_cols, table_height, n, [], n_fused)
     if len(obj_pts) < P.min_object_points:
         return res
     opc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(obj_pts))
     labels = np.asarray(opc.cluster_dbscan(P.cluster_eps, P.cluster_min_points, print_progress=False))
     labels = merge_fragments(obj_pts, labels, P.fragment_points, P.fragment_merge_dist)
+    lap("cluster")
+    parts_of = set()
+    if P.fuse_parts:
+        labels, parts_of = fuse_parts(obj_pts, obj_cols, obj_h, labels, P, table_height)
+        lap("fuse_parts")
     ids = [l for l in np.unique(labels) if l >= 0]
     ids.sort(key=lambda l: -np.sum(labels == l))
-    obj_h = height[above]
     # The scene cloud (what the executor avoids) keeps only clusters that rise min_object_height
     # above the table. The rest, unclustered points and low clusters, is depth noise on the table
     # 6-13 mm up: kept, it put thousands of phantom obstacles at fingertip height around every
@@ -146,7 +251,8 @@ def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | 
         if np.percentile(obj_h[m], 98) >= P.min_object_height:
             solid |= m
     res.points, res.colors = obj_pts[solid], obj_cols[solid]
-    for k, l in enumerate(i for i in ids if np.sum(labels == i) >= P.min_object_points):
+    # fragments that belong to no neighbour stay in the scene cloud (obstacles), never objects
+    for k, l in enumerate(i for i in ids if np.sum(labels == i) >= P.min_object_points and i not in parts_of):
         m = labels == l
         if np.percentile(obj_h[m], 98) < P.min_object_height:
             continue
@@ -155,26 +261,40 @@ def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | 
     res.objects.sort(key=lambda o: (round(-o.centroid[1], 3), o.centroid[0]))
     for k, o in enumerate(res.objects):
         o.id = k
+    lap("describe")
     return res
+
+
+def _remove_outliers(pc, P: SceneParams, with_index: bool = False):
+    """Statistical outlier removal (mean distance to ``outlier_neighbors`` neighbours beyond
+    ``outlier_std`` sigmas). Returns the cleaned cloud, or with_index: (cloud, kept indices or None)."""
+    if P.outlier_neighbors > 0 and len(pc.points) > P.outlier_neighbors * 2:
+        pc, keep = pc.remove_statistical_outlier(P.outlier_neighbors, P.outlier_std)
+        return (pc, np.asarray(keep, dtype=np.int64)) if with_index else pc
+    return (pc, None) if with_index else pc
 
 
 def merge_fragments(points: np.ndarray, labels: np.ndarray, max_points: int, dist: float) -> np.ndarray:
     """Relabel small clusters that touch (within ``dist``) a cluster at least twice their size.
 
     Depth dropouts on thin parts (a mug handle, a fork's neck) split one object into pieces; a
-    piece that small next to a bigger cluster is part of it.
+    piece that small next to a bigger cluster is part of it. Only clusters whose bounding boxes
+    come within ``dist`` are searched (the nearest point is the same, found sooner).
     """
     from scipy.spatial import cKDTree
 
     labels = labels.copy()
     ids, counts = np.unique(labels[labels >= 0], return_counts=True)
     size = dict(zip(ids.tolist(), counts.tolist()))
+    boxes = {l: (points[labels == l].min(axis=0), points[labels == l].max(axis=0)) for l in size}
     for l in sorted(size, key=size.get):
         if size[l] >= max_points:
             break
         m = labels == l
-        others = (labels >= 0) & ~m
-        if not others.any():
+        lo, hi = points[m].min(axis=0) - dist, points[m].max(axis=0) + dist
+        near = [o for o, (blo, bhi) in boxes.items() if o != l and np.all(blo <= hi) and np.all(bhi >= lo)]
+        others = np.isin(labels, near) & ~m if near else None
+        if others is None or not others.any():
             continue
         tree = cKDTree(points[others])
         d, j = tree.query(points[m], k=1)
@@ -184,7 +304,132 @@ def merge_fragments(points: np.ndarray, labels: np.ndarray, max_points: int, dis
             if size.get(int(target), 0) >= 2 * size[l]:
                 labels[m] = target
                 size[int(target)] += size.pop(l)
+                blo, bhi = boxes.pop(l)
+                tlo, thi = boxes[int(target)]
+                boxes[int(target)] = (np.minimum(blo, tlo), np.maximum(bhi, thi))
     return labels
+
+
+# Largest footprint (m, 1st-99th percentile along the main axis) one object of each family spans,
+# from the sizes real objects have (docs/sim_bridge.md, Objects) plus a margin for depth noise:
+# a fused cluster longer than its family allows is two objects, not one.
+MAX_LENGTH = {"mug": 0.14, "bottle": 0.10, "can": 0.10, "box": 0.13, "fork": 0.24, "hammer": 0.36}
+ACHROMATIC = ("white", "black", "gray")
+
+
+def colours_compatible(a: np.ndarray, b: np.ndarray) -> bool:
+    """Two clusters' colours (N, 3) / (M, 3) 0..1 could be one object's: the same palette name,
+    or, for chromatic ones, hues within 25 degrees (shading changes value, not hue)."""
+    from .color import rgb_to_hsv
+
+    na, nb = color_name(a)[0], color_name(b)[0]
+    if na == nb:
+        return True
+    if na in ACHROMATIC or nb in ACHROMATIC:
+        return False
+
+    def hue(c):
+        h = rgb_to_hsv(c)
+        h = h[h[:, 1] >= 0.35, 0]
+        if len(h) == 0:
+            return None
+        ang = np.deg2rad(h)
+        return np.rad2deg(np.arctan2(np.sin(ang).mean(), np.cos(ang).mean())) % 360
+
+    ha, hb = hue(a), hue(b)
+    return ha is not None and hb is not None and min(abs(ha - hb), 360 - abs(ha - hb)) < 25
+
+
+def fuse_parts(points: np.ndarray, colors: np.ndarray, heights: np.ndarray, labels: np.ndarray,
+               P: SceneParams, table_z: float = 0.0) -> tuple[np.ndarray, set]:
+    """One object, one segment: fuse clusters that are parts of one object, before naming.
+
+    points (N, 3), colors (N, 3), heights (N,) above the table plane, labels (N,) cluster ids
+    (-1 noise). A smaller cluster A is fused into a neighbour B when
+
+    1. adjacency: A's nearest point is within ``fuse_gap`` of B's;
+    2. shape: the merged cloud is one object of one family: the category scorer
+       (``reasoning.categories.family_scores``) gives it a family with score >= 0.5 and its
+       footprint fits that family (``MAX_LENGTH``); and
+    3. either A rests on nothing (its bottom is ``support_gap`` above the table: a handle whose
+       attachments dropped out floats beside its body) and is small or shares B's colour, or
+       both rest on the table, share a colour, and the merged cloud is the larger part's family,
+       scored as high as the parts are (a fork split at its neck is still a fork).
+
+    Returns (labels, parts_of): ``parts_of`` holds the ids of clusters that rest on nothing and
+    found no object to belong to; the caller never names them as objects (their points stay
+    in the scene cloud as obstacles).
+    """
+    from scipy.spatial import cKDTree
+
+    from disco_core.reasoning.categories import family_scores
+    from disco_core.reasoning.geometry import shape_features
+
+    labels = labels.copy()
+    members = {int(l): np.flatnonzero(labels == l) for l in np.unique(labels) if l >= 0}
+    feats: dict = {}
+
+    def family(idx):
+        if len(idx) < 20:
+            return "", 0.0, float("inf")
+        f = shape_features(points[idx], table_z)
+        sc = family_scores(f)
+        best = max(sc, key=sc.get)
+        return best, sc[best], f.length
+
+    def fam_of(l):
+        if l not in feats:
+            feats[l] = family(members[l])
+        return feats[l]
+
+    def bottom(idx):
+        return float(np.percentile(heights[idx], 2))
+
+    def box(idx):
+        p = points[idx]
+        return p.min(axis=0), p.max(axis=0)
+
+    boxes = {l: box(i) for l, i in members.items()}
+    changed = True
+    while changed:
+        changed = False
+        for a in sorted(members, key=lambda l: len(members[l])):
+            ia = members[a]
+            if len(ia) < P.min_object_points:   # depth noise, never an object: merge_fragments' business
+                continue
+            lo, hi = boxes[a][0] - P.fuse_gap, boxes[a][1] + P.fuse_gap
+            cands = [b for b in members if b != a and len(members[b]) >= len(ia)
+                     and np.all(boxes[b][0] <= hi) and np.all(boxes[b][1] >= lo)]
+            if not cands:
+                continue
+            gaps = {b: float(cKDTree(points[members[b]]).query(points[ia], k=1)[0].min()) for b in cands}
+            floating = bottom(ia) > P.support_gap
+            for b in sorted(cands, key=gaps.get):
+                if gaps[b] >= P.fuse_gap:
+                    break
+                merged = np.concatenate([members[b], ia])
+                fam, score, length = family(merged)
+                if score < 0.5 or length > MAX_LENGTH.get(fam, 0.0):
+                    continue
+                same_colour = colours_compatible(colors[ia], colors[members[b]])
+                if floating:
+                    ok = same_colour or len(ia) < P.fragment_points
+                else:
+                    ok = same_colour and bottom(members[b]) <= P.support_gap and fam == fam_of(b)[0] \
+                        and score >= min(fam_of(a)[1], fam_of(b)[1])
+                if ok:
+                    labels[ia] = b
+                    members[b] = merged
+                    boxes[b] = (np.minimum(boxes[a][0], boxes[b][0]), np.maximum(boxes[a][1], boxes[b][1]))
+                    feats.pop(b, None)
+                    del members[a], boxes[a]
+                    feats.pop(a, None)
+                    changed = True
+                    break
+            if changed:
+                break
+    parts_of = {l for l, i in members.items() if bottom(i) > P.support_gap and len(i) < 4 * P.fragment_points}
+    return labels, parts_of
 
 
 def describe_object(oid: int, pts: np.ndarray, cols: np.ndarray) -> SegmentedObject:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .camera import backproject
-from .fusion import SceneParams, SceneResult, fuse, segment_scene
+from .fusion import PlaneCache, SceneParams, SceneResult, fuse, segment_scene
 from .views import CalibratedView, workspace_roi
 
 
@@ -40,13 +40,25 @@ def make_views(frames: list, view_box=VIEW_BOX) -> dict:
     return views
 
 
-def capture(frames: list, params: SceneParams | None = None, stride: int = 2, view_box=VIEW_BOX) -> tuple[SceneResult, dict]:
-    """Frames -> (SceneResult, views dict). Raises PerceptionError on empty/NaN clouds."""
+def capture(frames: list, params: SceneParams | None = None, stride: int = 2, view_box=VIEW_BOX,
+            timings: dict | None = None, plane_cache: PlaneCache | None = None) -> tuple[SceneResult, dict]:
+    """Frames -> (SceneResult, views dict). Raises PerceptionError on empty/NaN clouds.
+
+    timings: filled with seconds per step ("backproject" here, the rest in ``segment_scene``).
+    plane_cache: the table plane of the previous capture, reused while no camera pose moved
+    (the capture node keeps one across captures).
+    """
+    import time
+
     params = params or SceneParams()
+    t0 = time.perf_counter()
     clouds = []
     for f in frames:
         p, c, _ = backproject(f.depth_mm, f.K, f.T_base_optical, f.rgb, stride=stride)
         clouds.append((p, c))
     pts, cols = fuse(clouds)
-    res = segment_scene(pts, cols, params)
+    if timings is not None:
+        timings["backproject"] = timings.get("backproject", 0.0) + time.perf_counter() - t0
+    poses = np.stack([np.asarray(f.T_base_optical, float) for f in frames]) if frames else None
+    res = segment_scene(pts, cols, params, timings, plane_cache, poses)
     return res, make_views(frames, view_box)
