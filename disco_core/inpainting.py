@@ -59,9 +59,13 @@ CENTERS = ("sample", "mean")
 #: 3^-4; for positions our gamma sweep of the grasp model (bound "excess", translation in the
 #: object's normalised frame; docs/diffusion.md) puts the knee at 1e-1: more part matches than
 #: 1e-2 (41.9 vs 37.1 %) at nearly the same lift success (82.5 vs 85.0 %), while 1 drops to 57 %.
-GAMMA_DEFAULTS = {"position": 1e-1, "velocity": 1e-3, "joint": 3.0**-4}
+#: Approach keyframes (beyond the paper) constrain the approach axis, dims 3:6 of a grasp sample
+#: in the "zy" representation (disco_core.grasps.representation), with their own bound; their
+#: default comes from the approach sweep of `disco eval approach` (docs/diffusion.md).
+GAMMA_DEFAULTS = {"position": 1e-1, "velocity": 1e-3, "joint": 3.0**-4, "approach": 1.0}
 #: disco_msgs/msg/Keyframe type constants -> names.
-KEYFRAME_TYPES = {0: "position", 1: "velocity", 2: "joint"}
+KEYFRAME_TYPES = {0: "position", 1: "velocity", 2: "joint", 3: "approach"}
+TYPE_APPROACH = 3
 
 
 # --------------------------------------------------------------------------------------------

@@ -78,8 +78,10 @@ def sample_points(cloud: np.ndarray, n: int, rng) -> np.ndarray:
 
 
 def load_training_set(root: str, split: str = "train", n_points: int = 256, seed: int = 0,
-                      max_instances: int | None = None, canonical: bool = False) -> GraspTrainingSet:
-    """Successful grasps of the instances of `split`, in each instance's normalised frame."""
+                      max_instances: int | None = None, canonical: bool = False,
+                      rotation: str = "zy") -> GraspTrainingSet:
+    """Successful grasps of the instances of `split`, in each instance's normalised frame
+    (rotation columns ``rotation``, see :mod:`.representation`)."""
     man = load_manifest(root)
     rng = np.random.default_rng(seed)
     clouds, grasps, owner, insts = [], [], [], []
@@ -91,7 +93,7 @@ def load_training_set(root: str, split: str = "train", n_points: int = 256, seed
         ok = z["success"].astype(bool)
         k = len(clouds)
         clouds.append(fr.to_norm(sample_points(z["cloud"], n_points, rng)).astype(np.float32))
-        g = grasps_to_vec(z["grasps"][ok], fr, canonical=canonical).astype(np.float32)
+        g = grasps_to_vec(z["grasps"][ok], fr, canonical=canonical, rotation=rotation).astype(np.float32)
         grasps.append(g)
         owner.append(np.full(len(g), k))
         insts.append(rec)

@@ -7,9 +7,18 @@ Normalised frame N of an object's partial cloud P (base frame, (K, 3)):
     scale   s = 95th percentile of |p - c| (robust object radius)
     p_N = R^T (p - c) / s
 A grasp T_base_tcp (z approach, y closing) becomes g = [t_N (3), r1 (3), r2 (3)] with
-t_N = R^T (t - c) / s and r1, r2 the first two columns of R^T R_tcp (the 6D representation);
-back through Gram-Schmidt. The 180-degree symmetry of the parallel gripper about its approach axis
-is left to the model (both versions appear in the data).
+t_N = R^T (t - c) / s and r1, r2 two columns of R_N = R^T R_tcp (the 6D representation of Zhou et
+al. 2019); back through Gram-Schmidt starting from r1. Which two columns (``rotation``):
+
+    "zy" (default for new models)  r1 = approach axis z, r2 = closing axis y.  The approach
+         direction is then dims 3:6 of the sample itself, linear in g (unit at the data level;
+         Gram-Schmidt only normalises it), so an approach keyframe is a keyframe on those dims
+         and reuses the masked constrained step of the position keyframes.
+    "xy" (models trained before)    r1 = x, r2 = y (the approach z = x cross y is not linear in g).
+
+A model's config records its representation (``config["rotation"]``; missing = "xy").
+The 180-degree symmetry of the parallel gripper about its approach axis ((x, y, z) -> (-x, -y, z))
+is either left to the model or collapsed (``canonical``).
 """
 from __future__ import annotations
 
@@ -19,6 +28,11 @@ import numpy as np
 
 DIM = 9
 TRANSLATION = slice(0, 3)
+#: the first rotation column of the sample (dims 3:6): the approach axis z under ROTATION "zy"
+APPROACH = slice(3, 6)
+#: rotation column pairs (r1, r2) -> indices into the columns (x, y, z) of R_N
+ROTATIONS = {"xy": (0, 1), "zy": (2, 1)}
+LEGACY_ROTATION = "xy"
 
 
 @dataclass
@@ -61,12 +75,19 @@ def norm_frame(points: np.ndarray, yaw_align: bool = True) -> NormFrame:
 SYMMETRY_REF = np.array([1.0, 2.0, 3.0]) / np.sqrt(14.0)
 
 
-def grasps_to_vec(T: np.ndarray, frame: NormFrame, canonical: bool = False) -> np.ndarray:
-    """(N, 4, 4) T_base_tcp -> (N, 9) normalised grasp vectors.
+def check_rotation(rotation: str) -> str:
+    if rotation not in ROTATIONS:
+        raise ValueError(f"rotation must be one of {sorted(ROTATIONS)}, got {rotation!r}")
+    return rotation
+
+
+def grasps_to_vec(T: np.ndarray, frame: NormFrame, canonical: bool = False, rotation: str = "zy") -> np.ndarray:
+    """(N, 4, 4) T_base_tcp -> (N, 9) normalised grasp vectors [t_N, r1, r2].
 
     canonical: the parallel gripper is symmetric under a half turn about its approach axis
     ((x, y, z) -> (-x, -y, z)); pick the version whose closing axis y has y . SYMMETRY_REF >= 0
     (in the normalised frame), so the model sees one mode per physical grasp."""
+    i1, i2 = ROTATIONS[check_rotation(rotation)]
     T = np.asarray(T, float).reshape(-1, 4, 4)
     t = frame.to_norm(T[:, :3, 3])
     Rn = np.einsum("ji,njk->nik", frame.R, T[:, :3, :3])
@@ -75,24 +96,40 @@ def grasps_to_vec(T: np.ndarray, frame: NormFrame, canonical: bool = False) -> n
         Rn = Rn.copy()
         Rn[:, :, 0] *= flip
         Rn[:, :, 1] *= flip
-    return np.concatenate([t, Rn[:, :, 0], Rn[:, :, 1]], 1)
+    return np.concatenate([t, Rn[:, :, i1], Rn[:, :, i2]], 1)
 
 
-def sixd_to_matrix(r6: np.ndarray) -> np.ndarray:
-    """(N, 6) -> (N, 3, 3) rotation by Gram-Schmidt (columns x, y, z = x cross y)."""
-    a, b = r6[:, :3], r6[:, 3:6]
-    x = a / np.maximum(np.linalg.norm(a, axis=1, keepdims=True), 1e-9)
-    b = b - (x * b).sum(1, keepdims=True) * x
-    y = b / np.maximum(np.linalg.norm(b, axis=1, keepdims=True), 1e-9)
-    z = np.cross(x, y)
-    return np.stack([x, y, z], 2)
+def gram_schmidt(a: np.ndarray, b: np.ndarray):
+    """(N, 3), (N, 3) -> unit u = a/|a| and unit v, the part of b orthogonal to u."""
+    u = a / np.maximum(np.linalg.norm(a, axis=1, keepdims=True), 1e-9)
+    b = b - (u * b).sum(1, keepdims=True) * u
+    return u, b / np.maximum(np.linalg.norm(b, axis=1, keepdims=True), 1e-9)
 
 
-def vec_to_grasps(g: np.ndarray, frame: NormFrame) -> np.ndarray:
+def sixd_to_matrix(r6: np.ndarray, rotation: str = "zy") -> np.ndarray:
+    """(N, 6) [r1, r2] -> (N, 3, 3) rotation (columns x, y, z) by Gram-Schmidt from r1.
+
+    "xy": x = r1, y = r2 orthogonalised, z = x cross y.
+    "zy": z = r1, y = r2 orthogonalised, x = y cross z (right-handed)."""
+    u, v = gram_schmidt(r6[:, :3], r6[:, 3:6])
+    if check_rotation(rotation) == "xy":
+        return np.stack([u, v, np.cross(u, v)], 2)
+    return np.stack([np.cross(v, u), v, u], 2)
+
+
+def vec_to_grasps(g: np.ndarray, frame: NormFrame, rotation: str = "zy") -> np.ndarray:
     """(N, 9) normalised vectors -> (N, 4, 4) T_base_tcp."""
     g = np.asarray(g, float).reshape(-1, DIM)
-    Rn = sixd_to_matrix(g[:, 3:9])
+    Rn = sixd_to_matrix(g[:, 3:9], rotation)
     T = np.tile(np.eye(4), (len(g), 1, 1))
     T[:, :3, :3] = np.einsum("ij,njk->nik", frame.R, Rn)
     T[:, :3, 3] = frame.from_norm(g[:, :3])
     return T
+
+
+def approach_to_norm(direction: np.ndarray, frame: NormFrame) -> np.ndarray:
+    """(3,) or (N, 3) approach direction in the base frame -> unit vector in the normalised frame,
+    the target of an approach keyframe on dims APPROACH of a "zy" sample."""
+    d = np.asarray(direction, float)
+    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    return d @ frame.R

@@ -4,7 +4,8 @@
     out = s.sample(cloud_base (K, 3), [KeyframeSpec(position, axis_mask, type, part)],
                    mode="disco", n=64, seed=0)
     out.T (n, 4, 4) T_base_tcp ranked best first, out.widths, out.scores, out.dkey (m),
-    out.fallback_steps (reverse steps where the nll bound was empty), out.seconds
+    out.approach_deg (angle to the asked approach), out.fallback_steps (reverse steps where the
+    nll bound was empty), out.seconds
 
 Keyframes live in the base frame; the model in the object's normalised frame (centroid, PCA yaw,
 scale). Because the step covariance is isotropic, the translation block is rotated back to base
@@ -12,6 +13,14 @@ axes (still scaled) before the inpainting step, so a keyframe's axis_mask select
 exactly, and the workspace box / table half-space become per-dimension bounds there (OSQP path
 of :func:`disco_core.inpainting.inpaint_step`, applied on the last few reverse steps).
 With several keyframes, samples are dealt to them round-robin, each with its own gamma.
+
+Approach keyframes (``type=TYPE_APPROACH``, ``direction`` a unit vector in the base frame; beyond
+the paper) need a model in the "zy" representation, whose dims 3:6 are the approach axis: the
+keyframe there is the direction expressed in the normalised frame, and the same masked step
+(Eqs. 11-12) applies to those dims with the approach gamma. They are dealt to the samples
+round-robin independently of the position keyframes, so a sample can carry one of each: the two
+blocks are disjoint, so with the ``excess`` bound the step is exactly two independent balls, one
+per keyframe (each with its own gamma), solved one after the other.
 """
 from __future__ import annotations
 
@@ -28,7 +37,8 @@ from ..diffusion.model import GraspDiffusionModel
 from ..diffusion.sampling import sample
 from ..diffusion.schedule import Schedule
 from ..diffusion.training import denoising_score
-from .representation import DIM, NormFrame, norm_frame, vec_to_grasps
+from .representation import (APPROACH, DIM, LEGACY_ROTATION, NormFrame, approach_to_norm, check_rotation, norm_frame,
+                             vec_to_grasps)
 
 MIN_POINTS = 32
 MAX_WIDTH = 0.08
@@ -48,6 +58,7 @@ class KeyframeSpec:
     axis_mask: tuple = (True, True, True)   # constrained base axes
     type: int = 0                           # disco_msgs/Keyframe TYPE_*
     part: str = ""
+    direction: np.ndarray | None = None     # (3,) unit approach direction, base frame (TYPE_APPROACH)
 
 
 @dataclass
@@ -56,11 +67,13 @@ class SampleResult:
     widths: np.ndarray          # (n,)
     scores: np.ndarray          # (n,) higher = more typical of the training grasps
     dkey: np.ndarray            # (n,) metres, masked-axes distance to the sample's keyframe (0 without)
-    keyframe_index: np.ndarray  # (n,) which keyframe steered each sample (-1: none)
+    keyframe_index: np.ndarray  # (n,) which keyframe steered each sample (-1: none): its position keyframe, else its approach one
     fallback_steps: int
     seconds: float
     solve_seconds: float = 0.0
     stats: dict = field(default_factory=dict)
+    approach_index: np.ndarray | None = None  # (n,) the sample's approach keyframe (-1: none)
+    approach_deg: np.ndarray | None = None    # (n,) angle (deg) between the TCP z and its approach keyframe (nan: none)
 
 
 def estimate_widths(T: np.ndarray, cloud: np.ndarray, margin: float = 0.02) -> np.ndarray:
@@ -89,16 +102,40 @@ def validate_cloud(cloud) -> np.ndarray:
     return c
 
 
+def approach_angle_deg(T: np.ndarray, direction) -> np.ndarray:
+    """(n, 4, 4) grasps, (3,) or (n, 3) unit direction -> (n,) angle in degrees between each TCP's
+    approach axis z and the direction."""
+    c = np.einsum("ni,ni->n", T[:, :3, 2], np.broadcast_to(np.asarray(direction, float), (len(T), 3)))
+    return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
+def validate_direction(direction, field_name: str, unit_tol: float = 1e-3) -> np.ndarray:
+    """An approach direction: 3 finite values of unit norm (within unit_tol), else
+    SamplerInputError(INVALID_ARGUMENT) naming the field."""
+    d = np.asarray(direction if direction is not None else [np.nan] * 3, float).reshape(-1)
+    if d.shape != (3,) or not np.all(np.isfinite(d)):
+        raise SamplerInputError("INVALID_ARGUMENT", f"{field_name}: not 3 finite values ({d.tolist()})")
+    nrm = float(np.linalg.norm(d))
+    if nrm < 1e-9:
+        raise SamplerInputError("INVALID_ARGUMENT", f"{field_name}: zero vector, an approach needs a direction")
+    if abs(nrm - 1.0) > unit_tol:
+        raise SamplerInputError("INVALID_ARGUMENT", f"{field_name}: norm {nrm:.4g}, must be a unit vector")
+    return d / nrm
+
+
 def validate_keyframes(kfs, cloud: np.ndarray, max_dist: float = 0.5):
     for k, kf in enumerate(kfs):
+        if kf.type == ip.TYPE_APPROACH:    # a direction only: its position is not used
+            validate_direction(kf.direction, f"keyframes[{k}].direction")
+            continue
         p = np.asarray(kf.position, float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise SamplerInputError("INVALID_KEYFRAME", f"keyframes[{k}].position: not a finite point")
         if kf.type not in ip.KEYFRAME_TYPES:
             raise SamplerInputError("INVALID_KEYFRAME", f"keyframes[{k}].type: unknown type {kf.type}")
         if kf.type != 0:
-            raise SamplerInputError("INVALID_KEYFRAME",
-                                    f"keyframes[{k}].type: the grasp sampler takes position keyframes (TYPE_POSITION)")
+            raise SamplerInputError("INVALID_KEYFRAME", f"keyframes[{k}].type: the grasp sampler takes position "
+                                    "(TYPE_POSITION) and approach (TYPE_APPROACH) keyframes")
         if not any(bool(m) for m in kf.axis_mask):
             raise SamplerInputError("INVALID_KEYFRAME", f"keyframes[{k}].axis_mask: constrains no axis")
         d = float(np.linalg.norm(p - cloud.mean(0)))
@@ -117,6 +154,8 @@ class GraspSampler:
         self.n_points = int(self.config.get("n_points", 256))
         self.default_steps = self.config.get("sample_steps")
         self.clip_x0 = float(self.config.get("clip_x0", 3.0))
+        # rotation columns of the sample; checkpoints from before the "zy" representation lack it
+        self.rotation = check_rotation(self.config.get("rotation", LEGACY_ROTATION))
 
     # ------------------------------------------------------------------ checkpoint
     @classmethod
@@ -158,6 +197,11 @@ class GraspSampler:
         keyframes = list(keyframes)
         if validate:
             validate_keyframes(keyframes, cloud)
+        pos_j = [j for j, kf in enumerate(keyframes) if kf.type != ip.TYPE_APPROACH]
+        app_j = [j for j, kf in enumerate(keyframes) if kf.type == ip.TYPE_APPROACH]
+        if app_j and self.rotation != "zy":
+            raise SamplerInputError("INVALID_KEYFRAME", f"keyframes[{app_j[0]}].type: TYPE_APPROACH needs a model in the "
+                                    f"'zy' representation (approach axis in the sample); this one is '{self.rotation}'")
         if mode not in ip.MODES:
             raise SamplerInputError("INVALID_ARGUMENT", f"mode: {mode!r} is not one of {ip.MODES}")
         if n <= 0 or n > 4096:
@@ -169,20 +213,32 @@ class GraspSampler:
         frame = norm_frame(cloud)
         feat = self.encode(cloud, frame, seed).expand(n, -1)
         eps_fn = lambda x, t: self.model(x, t, feat)  # noqa: E731
-        kidx = np.full(n, -1)
+        # position keyframes and approach keyframes are dealt round-robin, each kind on its own
+        deal = lambda js: np.asarray(js)[np.arange(n) % len(js)] if js else np.full(n, -1)  # noqa: E731
+        kidx, aidx = deal(pos_j), deal(app_j)
+        gamma_of = lambda kf: (float(gamma) if gamma is not None and gamma > 0  # noqa: E731
+                               else ip.gamma_for_type(kf.type, gamma_by_type))
         hook = None
         if mode != "none" and keyframes:
-            kidx = np.arange(n) % len(keyframes)
             key = torch.zeros(n, DIM)
             mask = torch.zeros(n, DIM, dtype=torch.bool)
             gam = torch.zeros(n, dtype=torch.float64)
-            for j, kf in enumerate(keyframes):
+            gam_app = torch.zeros(n, dtype=torch.float64)
+            for j in pos_j:
+                kf = keyframes[j]
                 sel = torch.as_tensor(kidx == j)
                 # translation block in base-aligned, scaled coordinates: (p - c) / s
                 key[sel, :3] = torch.as_tensor((np.asarray(kf.position, float) - frame.center) / frame.scale,
                                                dtype=torch.float32)
                 mask[sel, :3] = torch.as_tensor([bool(m) for m in kf.axis_mask])
-                gam[sel] = float(gamma) if gamma is not None and gamma > 0 else ip.gamma_for_type(kf.type, gamma_by_type)
+                gam[sel] = gamma_of(kf)
+            for j in app_j:
+                kf = keyframes[j]
+                sel = torch.as_tensor(aidx == j)
+                # approach block: the unit direction in the normalised frame (the data's z column)
+                key[sel, APPROACH] = torch.as_tensor(approach_to_norm(kf.direction, frame), dtype=torch.float32)
+                mask[sel, APPROACH] = True
+                gam_app[sel] = gamma_of(kf)
             lin = None
             if table_z is not None or workspace is not None:
                 lo = np.full(3, -np.inf)
@@ -195,36 +251,50 @@ class GraspSampler:
                 lin = ip.LinearConstraints.box(DIM, [0, 1, 2], lo, hi)
             cfg = ip.InpaintConfig(mode=mode, bound=bound, center=center, noise_known=noise_known,
                                    linear=lin, linear_last_steps=linear_last_steps)
-            hook = _BaseAxesHook(cfg, key, mask, gam, torch.as_tensor(frame.R, dtype=torch.float32), g)
+            hook = _BaseAxesHook(cfg, key, mask, gam, torch.as_tensor(frame.R, dtype=torch.float32), g, gam_app)
         out = sample(eps_fn, self.schedule, n, DIM, steps=steps or self.default_steps, generator=g, hook=hook,
                      clip_x0=self.clip_x0)
         x0 = out.x0
         scores = denoising_score(eps_fn, self.schedule, x0).numpy() if rank else np.zeros(n)
-        T = vec_to_grasps(x0.double().numpy(), frame)
+        T = vec_to_grasps(x0.double().numpy(), frame, self.rotation)
         widths = estimate_widths(T, cloud)
+        if mode == "none":   # D_key and the approach angle still reported against the first keyframes
+            kidx, aidx = np.full(n, pos_j[0] if pos_j else -1), np.full(n, app_j[0] if app_j else -1)
         dkey = np.zeros(n)
-        for j, kf in enumerate(keyframes if mode != "none" else []):
+        for j in pos_j:
             sel = kidx == j
-            m = np.asarray([bool(v) for v in kf.axis_mask])
-            dkey[sel] = np.linalg.norm((T[sel, :3, 3] - np.asarray(kf.position, float))[:, m], axis=1)
-        if keyframes and mode == "none":   # D_key still reported against the first keyframe
-            kf = keyframes[0]
-            m = np.asarray([bool(v) for v in kf.axis_mask])
-            dkey = np.linalg.norm((T[:, :3, 3] - np.asarray(kf.position, float))[:, m], axis=1)
+            m = np.asarray([bool(v) for v in keyframes[j].axis_mask])
+            dkey[sel] = np.linalg.norm((T[sel, :3, 3] - np.asarray(keyframes[j].position, float))[:, m], axis=1)
+        ang = np.full(n, np.nan)
+        for j in app_j:
+            sel = aidx == j
+            ang[sel] = approach_angle_deg(T[sel], validate_direction(keyframes[j].direction, f"keyframes[{j}].direction"))
+        if mode == "none":
+            kidx, aidx = np.full(n, -1), np.full(n, -1)
         order = np.argsort(-scores, kind="stable") if rank else np.arange(n)
         fb = int(hook.fallback_steps.sum()) if hook is not None and hook.fallback_steps is not None else 0
-        return SampleResult(T[order], widths[order], scores[order], dkey[order], kidx[order], fb,
+        steer = np.where(kidx >= 0, kidx, aidx)
+        return SampleResult(T[order], widths[order], scores[order], dkey[order], steer[order], fb,
                             time.perf_counter() - t0, hook.solve_seconds if hook else 0.0,
-                            dict(seed=seed, frame=frame.to_dict()))
+                            dict(seed=seed, frame=frame.to_dict()), aidx[order], ang[order])
 
 
 class _BaseAxesHook(ip.InpaintHook):
     """InpaintHook whose translation block is rotated from the normalised frame to base axes
-    (t_b = R t_N; isotropic Sigma is unchanged by the rotation) before the step and back after."""
+    (t_b = R t_N; isotropic Sigma is unchanged by the rotation) before the step and back after.
 
-    def __init__(self, cfg, key, mask, gamma_vec, R, generator):
+    The step runs on the translation dims (gamma_vec, with the table/workspace rows) and then on
+    the approach dims 3:6 (gamma_app; its keyframe already in the normalised frame): disjoint
+    blocks, each its own bound."""
+
+    def __init__(self, cfg, key, mask, gamma_vec, R, generator, gamma_app=None):
         super().__init__(cfg, key, mask, generator)
         self.gamma_vec, self.R = gamma_vec, R
+        self.gamma_app = gamma_app if gamma_app is not None else torch.zeros_like(gamma_vec)
+        blocks = torch.zeros(DIM, dtype=torch.bool)
+        blocks[:3] = True
+        self.mask_t = self.mask & blocks
+        self.mask_a = self.mask & ~blocks
 
     def __call__(self, info):
         t0 = time.perf_counter()
@@ -246,10 +316,14 @@ class _BaseAxesHook(ip.InpaintHook):
         if self.cfg.linear is not None and (self.cfg.linear_last_steps <= 0
                                             or info.n_steps - info.k <= self.cfg.linear_last_steps):
             lin = self.cfg.linear
-        res = ip.inpaint_step(self.cfg, a_t, mu, info.var, known, self.mask, self.gamma_vec, linear=lin)
-        self.fallback_steps += res.fallback.long()
-        self.active_steps += res.active.long()
+        res = ip.inpaint_step(self.cfg, a_t, mu, info.var, known, self.mask_t, self.gamma_vec, linear=lin)
+        fallback, active = res.fallback, res.active
         a = res.a
+        if bool(self.mask_a.any()):      # approach block: a is already the translation step's output
+            ra = ip.inpaint_step(self.cfg, a, mu, info.var, known, self.mask_a, self.gamma_app)
+            a, fallback, active = ra.a, fallback | ra.fallback, active | ra.active
+        self.fallback_steps += fallback.long()
+        self.active_steps += active.long()
         out = torch.cat([a[:, :3] @ R, a[:, 3:]], 1)
         self.solve_seconds += time.perf_counter() - t0
         self.n_steps += 1

@@ -99,48 +99,61 @@ def _sweep_plot(res, fig_dir, paths):
     return paths
 
 
-def main(args) -> int:
-    import json
+def heldout_cases(data: str, instances: int = 0) -> list:
+    """[(manifest record, shard arrays, GraspTrialRunner)] of the held-out instances (the first
+    ``instances``; 0 = all), each object exactly as its grasps were labelled (pose included: its
+    cloud was taken there). Shared with ``disco eval approach``."""
     import os
-    import time
 
     os.environ.setdefault("MUJOCO_GL", "egl")
+    from disco_core.grasps import dataset as ds
+    from disco_ros.cli.data_generate import shard_object
+    from sim_bridge.trial import GraspTrialRunner
+
+    held = [r for r in ds.load_manifest(data)["instances"] if r.get("split") == "heldout"]
+    held = held[:instances] if instances else held
+    return [(r, z, GraspTrialRunner(shard_object(z)))
+            for r, z in ((r, ds.read_shard(os.path.join(data, r["file"]))) for r in held)]
+
+
+def trial_outcomes(runner, out, rng, idx=None) -> list:
+    """Physics trials of the grasps ``out.T[idx]`` (a SampleResult): [(lifted, part held)]."""
+    from disco_ros.cli.data_generate import part_label
+
+    res = []
+    for k in range(len(out.T)) if idx is None else idx:
+        tr = runner.run(out.T[k], float(out.widths[k]), seed=int(rng.integers(1 << 30)))
+        res.append((bool(tr.success), part_label(tr.parts_touched)))
+    return res
+
+
+def main(args) -> int:
+    import json
+    import time
+
     import numpy as np
     import torch
     from tqdm import tqdm
 
-    from disco_core.grasps import dataset as ds
     from disco_core.grasps import sampler as gs
-    from disco_ros.cli.data_generate import part_label, shard_object
-    from sim_bridge.trial import GraspTrialRunner
 
     torch.set_num_threads(args.threads)
     s = gs.GraspSampler.load(args.model)
-    man = ds.load_manifest(args.data)
-    held = [r for r in man["instances"] if r.get("split") == "heldout"]
-    if args.instances:
-        held = held[: args.instances]
-    if not held:
-        print(f"error: no held-out instances in {args.data}")
-        return 1
     rng = np.random.default_rng(args.seed)
     noises = [float(x) for x in args.noise_cm.split(",")]
     modes = args.modes.split(",")
     gammas = [float(x) for x in args.gammas.split(",")]
     t0 = time.time()
-    cases = []
-    for r in held:
-        z = ds.read_shard(os.path.join(args.data, r["file"]))
-        # the object exactly as its grasps were labelled (pose included): its cloud was taken there
-        cases.append((r, z, GraspTrialRunner(shard_object(z))))
+    cases = heldout_cases(args.data, args.instances)
+    if not cases:
+        print(f"error: no held-out instances in {args.data}")
+        return 1
 
     def trials(runner, out, part=None):
         idx = range(len(out.T)) if not args.top_k else range(min(args.top_k, len(out.T)))
-        ok, pm = [], []
-        for k in idx:
-            tr = runner.run(out.T[k], float(out.widths[k]), seed=int(rng.integers(1 << 30)))
-            ok.append(bool(tr.success))
-            pm.append(bool(tr.success) and part is not None and part_label(tr.parts_touched) == part)
+        tr = trial_outcomes(runner, out, rng, idx)
+        ok = [t[0] for t in tr]
+        pm = [t[0] and part is not None and t[1] == part for t in tr]
         return float(np.mean(ok)), float(np.mean(pm)), float(np.mean(out.dkey[list(idx)]))
 
     res = dict(model=args.model, heldout_instances=len(cases), command="disco eval sampler " + " ".join(
@@ -219,6 +232,8 @@ def main(args) -> int:
         print(f"best conditional success (part match): bound={best['bound']} gamma={best['gamma']:g} "
               f"({best['part_match']:.1%})")
     if args.out_json:
+        import os
+
         os.makedirs(os.path.dirname(args.out_json) or ".", exist_ok=True)
         with open(args.out_json, "w") as f:
             json.dump(res, f, indent=1)

@@ -23,6 +23,9 @@ def add_arguments(p):
     p.add_argument("--loss-plot", default="docs/figures/train_loss.png", help="PNG of the loss curves ('' = none)")
     p.add_argument("--canonical", action="store_true",
                    help="train on one of the two half-turn-symmetric versions of each grasp")
+    p.add_argument("--rotation", default="zy", choices=("zy", "xy"),
+                   help="rotation columns of the grasp vector: zy = [approach z, closing y] (the approach axis is "
+                        "linear in the sample, needed for approach keyframes); xy = [x, y] (models before)")
 
 
 def plot_losses(log: list, path: str, title: str = "") -> str:
@@ -71,12 +74,14 @@ def main(args) -> int:
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
     try:
-        tr = load_training_set(args.data, "train", n_points=1024, seed=args.seed, canonical=args.canonical)
+        tr = load_training_set(args.data, "train", n_points=1024, seed=args.seed, canonical=args.canonical,
+                               rotation=args.rotation)
     except (ValueError, FileNotFoundError) as e:
         print(f"error: {e}")
         return 1
     try:
-        va = load_training_set(args.data, "heldout", n_points=1024, seed=args.seed, canonical=args.canonical)
+        va = load_training_set(args.data, "heldout", n_points=1024, seed=args.seed, canonical=args.canonical,
+                               rotation=args.rotation)
     except ValueError:
         va = None
     print(f"train: {len(tr.clouds)} instances, {len(tr.grasps)} grasps; "
@@ -147,6 +152,7 @@ def main(args) -> int:
     model.eval()
     man = load_manifest(args.data)
     cfg = dict(schedule=sched_cfg, n_points=args.points, clip_x0=3.0, sample_steps=None, canonical=args.canonical,
+               rotation=args.rotation,
                train=dict(iters_done=it + 1, iters_planned=args.iters, batch_instances=args.batch_instances,
                           grasps_per_instance=args.grasps_per_instance, lr=args.lr, seed=args.seed,
                           threads=args.threads, seconds=round(time.time() - t0, 1)),
