@@ -1,10 +1,11 @@
 """Multi-camera fusion and segmentation: clouds in the base frame -> table plane + objects.
 
 Pipeline (open3d): fuse the back-projected views -> crop to the workspace box (kept a little below
-the table so RANSAC sees it) -> voxel downsample -> RANSAC plane (the table; fitted on a sample of
+the table so RANSAC sees it) -> RANSAC plane (the table; fitted on a sample of
 the low points, or reused from the previous capture while the cameras have not moved, see
-``PlaneCache``) -> keep points above it -> statistical outlier removal (on those points only: the
-table is most of the cloud, and RANSAC does not need it cleaned) -> DBSCAN clusters -> fuse the
+``PlaneCache``) -> keep points above it -> voxel downsample and statistical outlier removal of
+those only (the table is most of the cloud, and RANSAC does not need it cleaned; ``table_first``
+False runs the older order: voxels and outliers over the whole cloud first) -> DBSCAN clusters -> fuse the
 parts of one object (``fuse_parts``) -> per cluster: centroid, oriented box, colour name.
 
 ``segment_scene(..., timings={})`` fills the seconds each step took (``disco bench capture``).
@@ -25,7 +26,8 @@ class SceneParams:
     box_max: tuple = (0.85, 0.45, 0.50)
     outlier_neighbors: int = 16
     outlier_std: float = 2.5
-    outliers_above_table: bool = True  # outlier removal on the points above the table only (False: whole cloud, slower)
+    table_first: bool = True         # table plane on the cropped cloud, then voxels + outlier removal only above it
+                                     # (False: voxelise and clean the whole cloud first, 5-10x slower)
     plane_distance: float = 0.006
     plane_iterations: int = 300
     plane_sample: int = 6000         # RANSAC on at most this many of the low points (0: all)
@@ -89,8 +91,10 @@ def fuse(clouds: list) -> tuple[np.ndarray, np.ndarray]:
 
 
 def crop_box(points, colors, box_min, box_max):
-    lo, hi = np.asarray(box_min), np.asarray(box_max)
-    m = np.all((points >= lo) & (points <= hi), axis=1)
+    lo, hi = np.asarray(box_min, float), np.asarray(box_max, float)
+    m = (points[:, 0] >= lo[0]) & (points[:, 0] <= hi[0])   # per column: 3x less temporary memory
+    for k in (1, 2):
+        m &= (points[:, k] >= lo[k]) & (points[:, k] <= hi[k])
     return points[m], colors[m]
 
 
@@ -207,27 +211,36 @@ def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | 
         raise PerceptionError("EMPTY_CLOUD", f"cloud: only {len(points)} points inside the workspace box "
                               f"{tuple(P.box_min)}..{tuple(P.box_max)}")
     lap("crop")
-    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
-    pc.colors = o3d.utility.Vector3dVector(np.clip(colors, 0, 1))
-    pc = pc.voxel_down_sample(P.voxel_size)
-    lap("voxel")
-    if not P.outliers_above_table:
+    if P.table_first:
+        # The table is most of the cloud and only its plane is needed: fit (or reuse) it on the
+        # cropped points, then voxelise and clean only what stands above it. At 2-4 mm pixel
+        # spacing a 4 mm voxel averages 1-3 points, so heights judged before or after the voxel
+        # grid agree to the depth noise.
+        n, d = _fit_table(points, P, plane_cache, camera_poses)
+        keep = points @ n + d > P.table_clearance
+        lap("plane")
+        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points[keep]))
+        pc.colors = o3d.utility.Vector3dVector(np.clip(colors[keep], 0, 1))
+        pc = pc.voxel_down_sample(P.voxel_size)
+        lap("voxel")
         pc = _remove_outliers(pc, P)
         lap("outliers")
+    else:
+        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+        pc.colors = o3d.utility.Vector3dVector(np.clip(colors, 0, 1))
+        pc = pc.voxel_down_sample(P.voxel_size)
+        lap("voxel")
+        pc = _remove_outliers(pc, P)
+        lap("outliers")
+        n, d = _fit_table(np.asarray(pc.points), P, plane_cache, camera_poses)
     pts = np.asarray(pc.points)
     cols = np.asarray(pc.colors)
-    n, d = _fit_table(pts, P, plane_cache, camera_poses)
     height = pts @ n + d
     table_height = float(-d / n[2])
     above = height > P.table_clearance
     obj_pts, obj_cols, obj_h = pts[above], cols[above], height[above]
-    lap("plane")
-    if P.outliers_above_table and len(obj_pts):
-        opc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(obj_pts))
-        _, keep = _remove_outliers(opc, P, with_index=True)
-        if keep is not None:
-            obj_pts, obj_cols, obj_h = obj_pts[keep], obj_cols[keep], obj_h[keep]
-        lap("outliers")
+    if not P.table_first:
+        lap("plane")
     res = SceneResult(obj_pts, obj_cols, table_height, n, [], n_fused)
     if len(obj_pts) < P.min_object_points:
         return res
@@ -239,24 +252,22 @@ def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | 
     if P.fuse_parts:
         labels, parts_of = fuse_parts(obj_pts, obj_cols, obj_h, labels, P, table_height)
         lap("fuse_parts")
-    ids = [l for l in np.unique(labels) if l >= 0]
-    ids.sort(key=lambda l: -np.sum(labels == l))
+    groups = _groups(labels)
+    ids = sorted(groups, key=lambda l: -len(groups[l]))
     # The scene cloud (what the executor avoids) keeps only clusters that rise min_object_height
     # above the table. The rest, unclustered points and low clusters, is depth noise on the table
     # 6-13 mm up: kept, it put thousands of phantom obstacles at fingertip height around every
     # low object (a lying hammer's head could not be grasped without 'touching' them).
+    tall = {l for l in ids if np.percentile(obj_h[groups[l]], 98) >= P.min_object_height}
     solid = np.zeros(len(obj_pts), dtype=bool)
-    for l in ids:
-        m = labels == l
-        if np.percentile(obj_h[m], 98) >= P.min_object_height:
-            solid |= m
+    for l in tall:
+        solid[groups[l]] = True
     res.points, res.colors = obj_pts[solid], obj_cols[solid]
     # fragments that belong to no neighbour stay in the scene cloud (obstacles), never objects
-    for k, l in enumerate(i for i in ids if np.sum(labels == i) >= P.min_object_points and i not in parts_of):
-        m = labels == l
-        if np.percentile(obj_h[m], 98) < P.min_object_height:
-            continue
-        res.objects.append(describe_object(k, obj_pts[m], obj_cols[m]))
+    for k, l in enumerate(i for i in ids if len(groups[i]) >= P.min_object_points and i not in parts_of):
+        if l in tall:
+            idx = np.sort(groups[l])
+            res.objects.append(describe_object(k, obj_pts[idx], obj_cols[idx]))
     # stable ids: left-to-right along base y then x, so ids do not depend on DBSCAN order
     res.objects.sort(key=lambda o: (round(-o.centroid[1], 3), o.centroid[0]))
     for k, o in enumerate(res.objects):
@@ -265,13 +276,20 @@ def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | 
     return res
 
 
-def _remove_outliers(pc, P: SceneParams, with_index: bool = False):
+def _remove_outliers(pc, P: SceneParams):
     """Statistical outlier removal (mean distance to ``outlier_neighbors`` neighbours beyond
-    ``outlier_std`` sigmas). Returns the cleaned cloud, or with_index: (cloud, kept indices or None)."""
+    ``outlier_std`` sigmas) of an open3d cloud."""
     if P.outlier_neighbors > 0 and len(pc.points) > P.outlier_neighbors * 2:
-        pc, keep = pc.remove_statistical_outlier(P.outlier_neighbors, P.outlier_std)
-        return (pc, np.asarray(keep, dtype=np.int64)) if with_index else pc
-    return (pc, None) if with_index else pc
+        pc, _ = pc.remove_statistical_outlier(P.outlier_neighbors, P.outlier_std)
+    return pc
+
+
+def _groups(labels: np.ndarray) -> dict:
+    """Cluster id -> point indices (ids >= 0), by one sort instead of one scan per cluster."""
+    order = np.argsort(labels, kind="stable")
+    ids, start = np.unique(labels[order], return_index=True)
+    parts = np.split(order, start[1:])
+    return {int(l): p for l, p in zip(ids, parts) if l >= 0}
 
 
 def merge_fragments(points: np.ndarray, labels: np.ndarray, max_points: int, dist: float) -> np.ndarray:
@@ -284,29 +302,34 @@ def merge_fragments(points: np.ndarray, labels: np.ndarray, max_points: int, dis
     from scipy.spatial import cKDTree
 
     labels = labels.copy()
-    ids, counts = np.unique(labels[labels >= 0], return_counts=True)
-    size = dict(zip(ids.tolist(), counts.tolist()))
-    boxes = {l: (points[labels == l].min(axis=0), points[labels == l].max(axis=0)) for l in size}
+    groups = _groups(labels)
+    size = {l: len(i) for l, i in groups.items()}
+    order = sorted(groups)
+    row = {l: k for k, l in enumerate(order)}
+    lo = np.array([points[groups[l]].min(axis=0) for l in order]).reshape(-1, 3)
+    hi = np.array([points[groups[l]].max(axis=0) for l in order]).reshape(-1, 3)
+    alive = np.ones(len(order), bool)
     for l in sorted(size, key=size.get):
         if size[l] >= max_points:
             break
-        m = labels == l
-        lo, hi = points[m].min(axis=0) - dist, points[m].max(axis=0) + dist
-        near = [o for o, (blo, bhi) in boxes.items() if o != l and np.all(blo <= hi) and np.all(bhi >= lo)]
-        others = np.isin(labels, near) & ~m if near else None
-        if others is None or not others.any():
+        r = row[l]
+        near = alive & np.all(lo <= hi[r] + dist, axis=1) & np.all(hi >= lo[r] - dist, axis=1)
+        near[r] = False
+        if not near.any():
             continue
+        others = np.concatenate([groups[order[k]] for k in np.flatnonzero(near)])
         tree = cKDTree(points[others])
-        d, j = tree.query(points[m], k=1)
+        d, j = tree.query(points[groups[l]], k=1)
         k = int(np.argmin(d))
         if d[k] < dist:
-            target = labels[others][j[k]]
-            if size.get(int(target), 0) >= 2 * size[l]:
-                labels[m] = target
-                size[int(target)] += size.pop(l)
-                blo, bhi = boxes.pop(l)
-                tlo, thi = boxes[int(target)]
-                boxes[int(target)] = (np.minimum(blo, tlo), np.maximum(bhi, thi))
+            target = int(labels[others[j[k]]])
+            if size.get(target, 0) >= 2 * size[l]:
+                labels[groups[l]] = target
+                groups[target] = np.concatenate([groups[target], groups.pop(l)])
+                size[target] += size.pop(l)
+                t = row[target]
+                lo[t], hi[t] = np.minimum(lo[t], lo[r]), np.maximum(hi[t], hi[r])
+                alive[r] = False
     return labels
 
 
@@ -366,7 +389,7 @@ def fuse_parts(points: np.ndarray, colors: np.ndarray, heights: np.ndarray, labe
     from disco_core.reasoning.geometry import shape_features
 
     labels = labels.copy()
-    members = {int(l): np.flatnonzero(labels == l) for l in np.unique(labels) if l >= 0}
+    members = _groups(labels)
     feats: dict = {}
 
     def family(idx):
