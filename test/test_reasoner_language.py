@@ -30,8 +30,8 @@ def test_rules(text, family, part, intent):
 def test_colours_sides_and_negation():
     p = parse("take the crimson bottle on its left side", use_embedder=False)
     assert p.color == "red" and p.side == "left" and p.side_is_part
-    p = parse("grab the leftmost mug", use_embedder=False)
-    assert p.side == "left" and not p.side_is_part
+    p = parse("grab the leftmost mug", use_embedder=False)  # a ranking among objects, not a part side
+    assert p.reference.rank.by == "left" and p.side is None
     p = parse("pick up the hammer without touching the head", use_embedder=False)
     assert p.negated_parts == ["head"] and not p.part_concepts
     p = parse("hold the fork by the handle, not the tines", use_embedder=False)

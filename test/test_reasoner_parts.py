@@ -79,14 +79,15 @@ def test_lying_tools_head_and_handle(kind, yaw):
         assert spans[part][0] <= s <= spans[part][1], (part, s, spans[part])
 
 
-def test_side_words_pick_the_end_or_the_wall_seen_in_the_front_view():
-    pts, truth, a = lying_tool("hammer", yaw=np.pi / 2)  # head toward +y = right in the front view
+def test_side_words_pick_the_end_or_the_wall_seen_from_behind_the_robot():
+    # REP 103, operator behind the robot: left = base +y (docs/reasoner.md)
+    pts, truth, a = lying_tool("hammer", yaw=np.pi / 2)  # head toward +y = the operator's left
     scene = SceneInput([SceneObject(0, pts, np.full((len(pts), 3), 0.8), "hammer", "red")])
-    r = OfflineReasoner(use_embedder=False).reason("grab the hammer on its right side", scene)
-    assert r.ok and r.part == "head"
     r = OfflineReasoner(use_embedder=False).reason("grab the hammer on its left side", scene)
+    assert r.ok and r.part == "head"
+    r = OfflineReasoner(use_embedder=False).reason("grab the hammer on its right side", scene)
     assert r.ok and r.part == "handle"
     pts, _, _ = mug(c=(0.5, 0.0), yaw=0.0)  # handle toward +x (the front camera)
     scene = SceneInput([SceneObject(0, pts, np.full((len(pts), 3), 0.8), "mug", "white")])
     r = OfflineReasoner(use_embedder=False).reason("hold the cup on its left side", scene)
-    assert r.ok and r.keyframes[0].position[1] < -0.03  # left in the front view = base -y
+    assert r.ok and r.keyframes[0].position[1] > 0.03  # left = base +y

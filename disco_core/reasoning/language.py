@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 
-from . import embedder
+from . import embedder, intents, references
 
 FAMILIES = ("mug", "bottle", "hammer", "fork", "box", "can")
 
@@ -97,29 +97,9 @@ SIDE_WORDS = {
     "back": ["back", "rear", "far", "farthest", "furthest", "behind", "far side"],
 }
 
-# intent rules: (intent, regex over the normalised text), first match in INTENT_ORDER wins
-INTENT_RULES = {
-    "hand_over": r"\b(hand(s|ing|ed)?\b(?!-)|give|gives|giving|pass|passing|bring|fetch|deliver|offer|toss|"
-                 r"let me have|can i have|get me|hand it|over to me|to me|"
-                 r"i (need|want|would like|'d like) (the|a|an|that|this|your|my))\b",
-    "use": r"\b(use|using|utili[sz]e|operate|employ|wield|work with|nail|nails|eat|eating|stab|hammering)\b",
-    "pour": r"\b(pour|pouring|decant|empty out|tip out|serve)\b",
-    "lift": r"\b(lift|lifting|raise|raising|hoist|elevate|heft|hold up|lift up)\b",
-    "pick_up": r"\b(pick|picking|pickup|take|taking|collect|retrieve|remove|get)\b",
-    "grasp": r"\b(grasp|grasping|grab|grabbing|grip|gripping|hold|holding|seize|clutch|clasp|catch|pinch|"
-             r"take hold|squeeze)\b",
-}
-INTENT_ORDER = ("hand_over", "use", "pour", "lift", "pick_up", "grasp")
-INTENT_PROTOTYPES = {
-    "hand_over": ["give it to me", "pass it to a person", "deliver it to someone", "hand it over"],
-    "use": ["use the tool", "operate the tool", "do work with it"],
-    "pour": ["pour the liquid out", "empty its contents"],
-    "lift": ["lift it up", "raise it off the table"],
-    "pick_up": ["pick it up", "take it from the table"],
-    "grasp": ["grasp it", "hold it firmly"],
-}
+INTENT_RULES, INTENT_PROTOTYPES = intents.INTENT_RULES, intents.INTENT_PROTOTYPES
 
-NEGATION_TRIGGERS = ["without", "not", "never", "avoid", "avoiding", "except", "instead of", "rather than",
+NEGATION_TRIGGERS = ["without", "not", "never", "neither", "avoid", "avoiding", "except", "instead of", "rather than",
                      "other than", "away from", "no", "nor", "excluding", "apart from", "keep off", "stay off",
                      "keep clear of", "stay clear of", "anything but", "everything but", "all but",
                      "any but", "something other than", "besides", "except for"]
@@ -163,6 +143,10 @@ class ParsedInstruction:
     intent: str = "grasp"
     intent_source: str = "default"     # "rule" | "embedding" | "default"
     intent_score: float = 0.0
+    intent_why: str = ""               # which rule or similarity decided the intent
+    negated_mentions: list = field(default_factory=list)  # (family | None, colour | None) per excluded phrase
+    reference: references.Reference = field(default_factory=references.Reference)
+    notes: list = field(default_factory=list)  # why each candidate object was kept or dropped (reasoner)
 
     def summary(self) -> str:
         bits = [f"intent={self.intent} ({self.intent_source})"]
@@ -176,6 +160,14 @@ class ParsedInstruction:
             bits.append(f"negated={self.negated_parts + self.negated_families}")
         if self.side:
             bits.append(f"side={self.side} ({'part' if self.side_is_part else 'object'})")
+        r = self.reference
+        if r.relation:
+            bits.append(f"relation={r.relation.kind} {r.relation.anchor_color or ''} {r.relation.anchor_family} "
+                        f"('{r.relation.words}')".replace("  ", " "))
+        if r.rank:
+            bits.append(f"rank={r.rank.by} #{r.rank.k} ('{r.rank.words}')")
+        if r.plural:
+            bits.append(f"plural ({r.plural})")
         return ", ".join(bits)
 
 
@@ -240,6 +232,55 @@ def _match_at(tokens, i, index):
     return None, 0
 
 
+def _object_at(toks, i):
+    """(family, n tokens) of an object noun starting at i, or (None, 0); the modal 'can' is no noun."""
+    key, m = _match_at(toks, i, _OBJ_IDX)
+    if key == "can" and m == 1 and toks[i] == "can":
+        prev, nxt = (toks[i - 1] if i else ""), (toks[i + 1] if i + 1 < len(toks) else "")
+        is_noun = (prev in DETERMINERS or prev in {c for v in COLOR_WORDS.values() for c in v}
+                   or prev in ("soda", "tin", "metal", "drink", "beer")) and nxt not in ("you", "i", "we")
+        if not is_noun:
+            return None, 0
+    return key, m
+
+
+def _nouns(toks):
+    """({position: (family, n tokens)}, {position: colour}) over the whole token list."""
+    objects, colors = {}, {}
+    i = 0
+    while i < len(toks):
+        key, m = _match_at(toks, i, _COL_IDX)
+        if key:
+            colors[i] = key
+            i += m
+            continue
+        key, m = _object_at(toks, i)
+        if key:
+            objects[i] = (key, m)
+            i += m
+            continue
+        i += 1
+    return objects, colors
+
+
+def _negated_mentions(toks, negated, consumed):
+    """(family | None, colour | None) per negated noun phrase: "not the blue bottle" excludes blue
+    bottles only, "not the mug" every mug, "the mug that isn't red" red objects."""
+    objects, colors = _nouns(toks)
+    out, paired = [], set()
+    for p, col in sorted(colors.items()):
+        if not negated[p] or p in consumed:
+            continue
+        q = next((q for q in range(p + 1, min(len(toks), p + 3)) if q in objects and negated[q]), None)
+        if q is not None and all(k in colors or toks[k] in ("coloured", "colored") for k in range(p + 1, q)):
+            out.append((objects[q][0], col))
+            paired.add(q)
+        else:
+            out.append((None, col))
+    out += [(f, None) for q, (f, _) in sorted(objects.items()) if negated[q] and q not in paired and q not in consumed]
+    return out
+
+
 def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
     """Parse an instruction. Never raises on odd wording; unknown pieces stay None."""
     if not isinstance(text, str) or not text.strip():
@@ -279,11 +320,19 @@ def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
         else:
             i += 1
     used = [False] * n
+    # --- composed references first: their anchors and spatial words are not the target's ----------
+    object_at, color_at = _nouns(toks)
+    P.reference = references.find(toks, object_at, color_at, negated)
+    for k in P.reference.consumed:
+        used[k] = True
     # --- colours, objects, parts, sides ---------------------------------------------------------
     i = 0
     while i < n:
         t = toks[i]
         prev = toks[i - 1] if i else ""
+        if i in P.reference.consumed:
+            i += 1
+            continue
         key, m = _match_at(toks, i, _COL_IDX)
         if key and not (key == "orange" and i + 1 < n and toks[i + 1] in ("juice",)):
             (P.negated_colors if negated[i] else [None]).append(key)
@@ -292,13 +341,7 @@ def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
             used[i:i + m] = [True] * m
             i += m
             continue
-        key, m = _match_at(toks, i, _OBJ_IDX)
-        if key == "can" and m == 1 and t == "can":
-            nxt = toks[i + 1] if i + 1 < n else ""
-            is_noun = (prev in DETERMINERS or prev in {c for v in COLOR_WORDS.values() for c in v}
-                       or prev in ("soda", "tin", "metal", "drink", "beer")) and nxt not in ("you", "i", "we")
-            if not is_noun:
-                key = None
+        key, m = _object_at(toks, i)
         if key:
             if negated[i]:
                 P.negated_families.append(key)
@@ -361,21 +404,18 @@ def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
                     P.unknown_object = noun
             else:
                 P.unknown_object = noun
-    # --- intent ------------------------------------------------------------------------------
+    P.negated_mentions = _negated_mentions(toks, negated, P.reference.consumed)
+    # --- intent: rules, then meaning (intents.py) ----------------------------------------------
     joined = " " + " ".join(t for k, t in enumerate(toks) if not negated[k] and k not in receiver_scope) + " "
     joined = re.sub(r"\b(left|right)-hand\b", r"\1", joined)
-    for intent in INTENT_ORDER:
-        if re.search(INTENT_RULES[intent], joined):
-            # "hold"/"grip"/"take" as part of another intent phrase does not override it
-            P.intent, P.intent_source, P.intent_score = intent, "rule", 1.0
-            break
-    else:
-        if use_embedder and embedder.available():
-            content = " ".join(t for k, t in enumerate(toks) if not used[k] and not negated[k])
-            if content.strip():
-                intent, score, margin = embedder.nearest(content, INTENT_PROTOTYPES)
-                if score >= 0.35:
-                    P.intent, P.intent_source, P.intent_score = intent, "embedding", score
+    rest = [t for k, t in enumerate(toks) if not used[k] and not negated[k] and k not in receiver_scope
+            and k not in trigger_words and t not in STOPWORDS and t not in GENERIC_OBJECT_WORDS and t not in ",;"]
+    obj = ""
+    if P.object_word:  # the object with the preposition before it: "with the hammer", "from the mug"
+        k = next((k for k in range(n) if " ".join(toks[k:k + len(P.object_word.split())]) == P.object_word), 0)
+        obj = " ".join(([toks[k - 2]] if k >= 2 and toks[k - 1] in DETERMINERS and toks[k - 2] in
+                        ("with", "from", "using", "into", "out") else []) + [P.object_word])
+    P.intent, P.intent_source, P.intent_score, P.intent_why = intents.decide(joined, rest, use_embedder, obj)
     return P
 
 

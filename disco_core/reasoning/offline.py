@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import categories, language, parts
+from . import categories, language, parts, references, resolve
 from .types import (AMBIGUOUS_OBJECT, NO_OBJECTS, NO_SUCH_OBJECT, SUCCESS, UNSUPPORTED_INSTRUCTION,
                     KeyframeOut, ReasonError, ReasonResult, SceneInput)
 
@@ -33,7 +33,6 @@ CONVENTIONS = {
               "fork": ["handle", "head"]},
 }
 GENERIC_PARTS = ["body", "top", "bottom"]
-NEAR_COLORS = {"white": ("gray",), "black": ("gray",), "gray": ("white", "black")}
 SIDE_END = "<side end>"  # lying tools: the end on the named side, decided from the geometry
 WHY = {
     "hand_over": "to hand it over, hold the end the receiver does not want so the grip part is offered",
@@ -64,14 +63,22 @@ class OfflineReasoner:
         try:
             return self._reason(instruction, scene, object_hint)
         except ReasonError as e:
-            return ReasonResult(e.code, e.message, backend=self.name)
+            return ReasonResult(e.code, e.message, backend=self.name, excluded=getattr(e, "excluded", {}))
 
     # ---------------------------------------------------------------- step 1: target + part
     def resolve_target(self, P: language.ParsedInstruction, scene: SceneInput, hint: str = ""):
+        """The one object the instruction means. Notes on why each candidate was kept or dropped go
+        to ``P.notes`` (the reasoning text). Order: hint, plural check, family, colour, exclusions,
+        relation, ranking / side word, "the other one"."""
         objs = list(scene.objects)
+        P.notes = []
         if not objs:
             raise ReasonError(NO_OBJECTS, "snapshot.objects is empty: nothing segmented on the table")
         seen = ", ".join(o.describe() for o in objs)
+        ref = P.reference
+        if ref.plural:
+            raise ReasonError(UNSUPPORTED_INSTRUCTION, f"the cell grasps one object at a time and {ref.plural}; "
+                              f"ask for one of them (seen: {seen})")
         cands = objs
         h = hint.strip().lower()
         if h:
@@ -82,74 +89,73 @@ class OfflineReasoner:
                 cands = [o for o in cands if o.label in words or o.color in words] or []
             if not cands:
                 raise ReasonError(NO_SUCH_OBJECT, f"object_hint {hint!r} matches no object (seen: {seen})")
-        if P.family is None and P.unknown_object and not P.color:
+        family = P.family
+        if family is None and (ref.other or "one" in P.tokens):
+            # "not the blue bottle, the other one": the other one is another bottle
+            family = next((f for f, c in P.negated_mentions if f and c), None)
+        if family is None and P.unknown_object and not P.color:
             raise ReasonError(NO_SUCH_OBJECT, f"'{P.unknown_object}' names no object family the cell knows "
                               f"({', '.join(language.FAMILIES)}); seen: {seen}")
-        if P.family:
-            fam = [o for o in cands if o.label == P.family]
-            if not fam:
-                raise ReasonError(NO_SUCH_OBJECT, f"no {P.family} in the scene (seen: {seen})")
-            cands = fam
+        cands = self._keep(P, cands, lambda o: family is None or o.label == family, f"not a {family}")
+        if family and not cands:
+            raise ReasonError(NO_SUCH_OBJECT, f"no {family} in the scene (seen: {seen})")
         if P.color:
-            col = [o for o in cands if o.color == P.color]
-            if not col and P.color in NEAR_COLORS:
-                # shading moves white and black objects toward gray; accept gray as the nearest reading
-                col = [o for o in cands if o.color in NEAR_COLORS[P.color]]
-            if not col:
-                what = P.family or "object"
-                raise ReasonError(NO_SUCH_OBJECT, f"no {P.color} {what} in the scene (seen: {seen})")
-            cands = col
+            cands = self._keep(P, cands, lambda o: resolve.matches_mention(o, None, P.color, cands), f"not {P.color}")
+            if not cands:
+                raise ReasonError(NO_SUCH_OBJECT, f"no {P.color} {family or 'object'} in the scene (seen: {seen})")
         excluded = self.excluded_objects(P, objs)
         if excluded:
-            kept = [o for o in cands if o.id not in excluded]
-            if not kept:
+            before = cands
+            cands = [o for o in cands if o.id not in excluded]
+            P.notes += [f"dropped {o.describe()}: {excluded[o.id]}" for o in before if o.id in excluded]
+            if not cands:
                 raise ReasonError(NO_SUCH_OBJECT, "every object the instruction could mean is excluded by it: "
-                                  + "; ".join(f"{o.describe()} ({excluded[o.id]})" for o in cands))
-            cands = kept
+                                  + "; ".join(f"{o.describe()} ({excluded[o.id]})" for o in before))
         P.side_selected_object = False
-        if len(cands) > 1 and P.side and not P.side_is_part:
-            cands = [self._pick_side(cands, P.side, scene)]
+        rank = ref.rank
+        if ref.relation:
+            cands, notes = resolve.apply_relation(cands, ref.relation, objs, scene.table_height, self.robot_xy, seen)
+            P.notes += notes
+        if rank is None and P.side and not P.side_is_part and len(cands) > 1:
+            rank = references.Rank(P.side, 1, f"the {P.side} one")  # "the left mug"
             P.side_selected_object = True
+        if rank is not None and len(cands) > 1:
+            chosen, notes = resolve.apply_rank(cands, rank, scene.table_height, self.robot_xy)
+            P.notes += notes
+            cands = [chosen]
         if len(cands) > 1:
-            raise ReasonError(AMBIGUOUS_OBJECT, f"{len(cands)} objects match "
-                              f"'{' '.join(w for w in (P.color, P.family) if w) or 'the instruction'}': "
-                              f"{', '.join(o.describe() for o in cands)}; name a colour or a side")
+            what = " ".join(w for w in (P.color, family) if w) or "the instruction"
+            raise ReasonError(AMBIGUOUS_OBJECT, f"{len(cands)} objects match '{what}'"
+                              + (" after the exclusions" if excluded else "") + ": "
+                              + resolve.tell_apart(cands, scene.table_height, self.robot_xy))
+        P.notes.append(f"kept {cands[0].describe()}: the only candidate left")
         return cands[0]
 
     @staticmethod
+    def _keep(P, cands, pred, why):
+        kept = [o for o in cands if pred(o)]
+        P.notes += [f"dropped {o.describe()}: {why}" for o in cands if not pred(o)]
+        return kept
+
+    @staticmethod
     def excluded_objects(P: language.ParsedInstruction, objs) -> dict:
-        """{object id: why} for the objects the instruction rules out: a negated family ("anything
-        but the mug", "not the bottle") or a negated colour ("the mug that isn't red") that is not
-        also the colour asked for. The orchestrator refuses to grasp these (a second check)."""
+        """{object id: why} for the objects the instruction rules out, one noun phrase at a time:
+        "anything but the mug" every mug, "not the blue bottle" blue bottles only, "the mug that
+        isn't red" red objects (not the colour asked for). The orchestrator refuses to grasp these."""
         out = {}
-        for o in objs:
-            if o.label and o.label in P.negated_families:
-                out[o.id] = f"the instruction excludes the {o.label}"
-            elif o.color and o.color in P.negated_colors and o.color != P.color:
-                out[o.id] = f"the instruction excludes {o.color} objects"
+        for fam, col in P.negated_mentions:
+            if col is not None and col == P.color and fam is None:
+                continue
+            what = " ".join(w for w in (col, fam) if w)
+            for o in objs:
+                if o.id not in out and resolve.matches_mention(o, fam, col, objs):
+                    out[o.id] = (f"the instruction excludes the {what}" if fam else
+                                 f"the instruction excludes {col} objects")
         return out
 
-    def _front_axes(self, scene: SceneInput):
-        """Base-frame horizontal unit vectors of the front image's right and of 'toward the viewer'."""
-        v = scene.views.get("front")
-        if v is not None:
-            right, _ = v.image_axes_in_base()
-            fwd = v.T_base_optical[:3, 2]
-        else:  # the paper cell: front camera across the table, looking at the robot
-            right, fwd = np.array([0, 1.0, 0]), np.array([-1.0, 0, 0])
-        right = np.array([right[0], right[1]])
-        right /= max(np.linalg.norm(right), 1e-9)
-        toward = -np.array([fwd[0], fwd[1]])
-        toward /= max(np.linalg.norm(toward), 1e-9)
-        return right, toward
-
     def side_dir(self, side: str, scene: SceneInput) -> np.ndarray:
-        right, toward = self._front_axes(scene)
-        return {"left": -right, "right": right, "front": toward, "back": -toward}[side]
-
-    def _pick_side(self, cands, side, scene):
-        d = self.side_dir(side, scene)
-        return max(cands, key=lambda o: float(o.centroid[:2] @ d))
+        """Base-frame (2,) direction of a side word: REP 103 seen from behind the robot (resolve.py)."""
+        return resolve.side_dir(side)
 
     def choose_part(self, P: language.ParsedInstruction, family: str) -> tuple[str, str]:
         """(part, why) for the family, from named parts, negation and the intent's convention."""
@@ -190,8 +196,12 @@ class OfflineReasoner:
             raise ReasonError("INVALID_ARGUMENT", "instruction is empty")
         P = language.parse(instruction, self.use_embedder)
         self.label_objects(scene)
-        target = self.resolve_target(P, scene, hint)
         excluded = self.excluded_objects(P, scene.objects)
+        try:
+            target = self.resolve_target(P, scene, hint)
+        except ReasonError as e:  # an error still says what the instruction excludes and why
+            e.excluded = excluded
+            raise
         family = target.label
         part, why = self.choose_part(P, family)
         geo = parts.analyse(target.points, family, scene.table_height, self.robot_xy)
@@ -228,6 +238,8 @@ class OfflineReasoner:
                       if top_scores else f"labelled '{target.label}' with the snapshot")
         steps = [
             f"Parse: {P.summary()}.",
+            f"Intent: {P.intent} ({P.intent_why}).",
+            "Candidates: " + "; ".join(P.notes) + ".",
             f"Target: {target.describe()} ({recognised}).",
             f"Part: the {part}{side_txt}; {why}.",
             f"Locate: {est.evidence}; {'; '.join(geo.notes)}.",
@@ -241,6 +253,6 @@ class OfflineReasoner:
                          f"move the gripper to the {target.color} {family}'s {part}{side_txt} and grasp")
         conf = float(np.clip(est.confidence * (0.5 + 0.5 * max(target.label_scores.values(), default=0.5)), 0, 1))
         if excluded:
-            steps.insert(2, "Excluded: " + "; ".join(f"#{i} ({why})" for i, why in excluded.items()) + ".")
+            steps.insert(3, "Excluded: " + "; ".join(f"#{i} ({why})" for i, why in excluded.items()) + ".")
         return ReasonResult(SUCCESS, f"{part} of {target.describe()}", target, [kf], "\n".join(
             f"{i + 1}. {s}" for i, s in enumerate(steps)), conf, self.name, "", part, excluded=excluded)

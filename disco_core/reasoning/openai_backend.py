@@ -43,12 +43,14 @@ import numpy as np
 
 from ..perception.views import PaperFrame, triangulate
 from ..text import log_safe
+from . import language
+from .offline import OfflineReasoner
 from .types import (INVALID_KEYFRAME, NO_SUCH_OBJECT, REASONER_BACKEND_FAILURE, SUCCESS, TIMEOUT,
-                    KeyframeOut, ReasonError, ReasonResult, SceneInput)
+                    UNSUPPORTED_INSTRUCTION, KeyframeOut, ReasonError, ReasonResult, SceneInput)
 
 log = logging.getLogger("disco.reasoner.openai")
 
-SYSTEM_PROMPT = (
+PAPER_SYSTEM_PROMPT = (
     "You need to finish a robot manipulation task using a gripper hand. "
     "I will give you a [task description] and [multi-view images] to finish the task. "
     "The [task description] includes the main target and conditions, and you should consider both "
@@ -56,6 +58,23 @@ SYSTEM_PROMPT = (
     "left is 0, and the upper right is 1. The x-axis points to the right, the y-axis points up, and the "
     "z-axis points outside. The coordinate from the other view will change according to the front view."
 )
+# Beyond the paper: how to read composed references and report what the task excludes. Spatial words
+# follow REP 103 as seen by an operator standing behind the robot (docs/reasoner.md); the front
+# camera faces the robot, so the operator's left is the front view's right.
+REFERENCE_RULES = (
+    "The task names exactly one target object. Read spatial words as seen by a person standing behind "
+    "the robot and looking where it looks: their left is the right of the front view, \"behind\" or "
+    "\"at the back\" is farther from the robot (nearer the front camera), \"in front of\" is nearer the "
+    "robot, and \"you\" is the robot. Resolve composed references before choosing the target: negated "
+    "attributes (\"the mug that isn't red\"), exclusions (\"anything but the mug\", \"the other one\"), "
+    "relations to another object (\"the fork left of the hammer\"), superlatives and ordinals (\"the "
+    "leftmost fork\", \"the bigger mug\", \"the second bottle from the right\"). List every object the "
+    "task rules out in excluded_objects with the reason, never put a key point on one, and say in "
+    "reference how the target was singled out. The gripper takes one object at a time: if the task asks "
+    "for several objects (\"both mugs\", \"the mug and the fork\"), answer with no keypoints and say so "
+    "in reference."
+)
+SYSTEM_PROMPT = PAPER_SYSTEM_PROMPT + " " + REFERENCE_RULES
 ACTION_PROMPTS = (
     "1. According to [task description], and content in the [multi-view images], write the [key steps] "
     "to finish the task.",
@@ -64,11 +83,12 @@ ACTION_PROMPTS = (
     "in the front view and write the position (x,y,z).",
 )
 ANSWER_FORMAT = (
-    "Answer with one JSON object: {\"key_steps\": [str], \"target_object\": str, \"keypoints\": "
+    "Answer with one JSON object: {\"key_steps\": [str], \"target_object\": str, \"reference\": str, "
+    "\"excluded_objects\": [{\"object\": str, \"reason\": str}], \"keypoints\": "
     "[{\"step\": str, \"part\": str, \"front\": {\"x\": num, \"y\": num}, \"left\": {\"x\": num, \"y\": num}, "
     "\"top\": {\"x\": num, \"y\": num}, \"position\": {\"x\": num, \"y\": num, \"z\": num}}]}. "
     "In each view, x and y are that image's horizontal and vertical coordinates in the convention above; "
-    "position is (x, y, z) in the front-view frame."
+    "position is (x, y, z) in the front-view frame. Name objects as listed (\"#2 red mug\")."
 )
 
 _XY = {"type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}},
@@ -78,7 +98,11 @@ RESPONSE_SCHEMA = {
     "properties": {
         "key_steps": {"type": "array", "items": {"type": "string"}},
         "target_object": {"type": "string"},
-        "keypoints": {"type": "array", "minItems": 1, "items": {
+        "reference": {"type": "string"},
+        "excluded_objects": {"type": "array", "items": {
+            "type": "object", "properties": {"object": {"type": "string"}, "reason": {"type": "string"}},
+            "required": ["object", "reason"], "additionalProperties": False}},
+        "keypoints": {"type": "array", "items": {
             "type": "object",
             "properties": {"step": {"type": "string"}, "part": {"type": "string"},
                            "front": _XY, "left": _XY, "top": _XY,
@@ -88,7 +112,7 @@ RESPONSE_SCHEMA = {
                                         "required": ["x", "y", "z"], "additionalProperties": False}},
             "required": ["step", "part", "front", "left", "top", "position"], "additionalProperties": False}},
     },
-    "required": ["key_steps", "target_object", "keypoints"],
+    "required": ["key_steps", "target_object", "reference", "excluded_objects", "keypoints"],
     "additionalProperties": False,
 }
 
@@ -197,7 +221,7 @@ class OpenAIReasoner:
                             "image_url": {"url": "data:image/png;base64," + encode_png(crop)}})
         if not sizes:
             raise ReasonError(REASONER_BACKEND_FAILURE, "snapshot.views: no view images to send to the VLM")
-        names = ", ".join(f"{o.color} {o.label}".strip() for o in scene.objects if o.label or o.color)
+        names = ", ".join(o.describe() for o in scene.objects)
         if names:
             content.append({"type": "text", "text": f"Objects segmented on the table: {names}."})
         content.append({"type": "text", "text": "\n".join(ACTION_PROMPTS) + "\n" + ANSWER_FORMAT})
@@ -395,8 +419,8 @@ class OpenAIReasoner:
                 d = json.loads(c)
             except (json.JSONDecodeError, ValueError):
                 continue
-            if isinstance(d, dict) and isinstance(d.get("keypoints"), list) and d["keypoints"]:
-                return d
+            if isinstance(d, dict) and isinstance(d.get("keypoints"), list):
+                return d  # an empty list: the model found no single target (see _reason)
         pts = re.findall(r"<point[^>]*?x\s*=\s*\"?([-\d.]+)\"?[^>]*?y\s*=\s*\"?([-\d.]+)\"?", t)
         if pts:
             x, y = map(float, pts[0])
@@ -434,6 +458,12 @@ class OpenAIReasoner:
             self._call_deadline = None
 
     def _reason(self, instruction, scene, object_hint) -> ReasonResult:
+        # the word rules catch what the cell cannot do and what the task excludes, whatever the VLM says
+        P = language.parse(instruction, use_embedder=False)
+        if P.reference.plural:
+            raise ReasonError(UNSUPPORTED_INSTRUCTION, f"the cell grasps one object at a time and "
+                              f"{P.reference.plural}; ask for one of them")
+        excluded = OfflineReasoner.excluded_objects(P, scene.objects)
         msgs, sizes = self.build_messages(instruction, scene)
         modes = {"json_schema": ["json_schema", "json_object", "text"], "json_object": ["json_object", "text"],
                  "text": ["text"]}[self.cfg.structured]
@@ -451,11 +481,42 @@ class OpenAIReasoner:
             raise ReasonError(REASONER_BACKEND_FAILURE, "endpoint rejected every structured-output mode")
         log.info("VLM raw reply (%s): %s", log_safe(self.cfg.model, 80), log_safe(text, 4000))
         reply = self.parse_reply(text)
+        excluded.update({i: why for i, why in self.reply_exclusions(reply, scene).items() if i not in excluded})
+        if not reply["keypoints"]:
+            raise ReasonError(NO_SUCH_OBJECT, f"the VLM marked no key point: "
+                              f"{log_safe(str(reply.get('reference', '')), 300) or 'no reason given'}")
         kfs, target = self.validate(reply, scene, sizes)
+        if target is not None and target.id in excluded:
+            raise ReasonError(INVALID_KEYFRAME, f"the key point lies on {target.describe()}, which the instruction "
+                              f"excludes ({excluded[target.id]})")
         steps = reply.get("key_steps") or []
         reasoning = "\n".join(f"{i + 1}. {s}" for i, s in enumerate(steps)) if isinstance(steps, list) else str(steps)
+        if reply.get("reference"):
+            reasoning += f"\nReference: {log_safe(str(reply['reference']), MAX_STEP_CHARS)}"
         return ReasonResult(SUCCESS, f"{len(kfs)} keyframe(s) from {self.cfg.model}", target, kfs, reasoning,
-                            0.6, self.name, text, kfs[0].part)
+                            0.6, self.name, text, kfs[0].part, excluded=excluded)
+
+    @staticmethod
+    def reply_exclusions(reply: dict, scene: SceneInput) -> dict:
+        """{object id: reason} for the reply's excluded_objects, each named "#id ..." or by colour + family
+        words that match exactly one object (anything else is ignored: a name is no proof)."""
+        out = {}
+        items = reply.get("excluded_objects")
+        for it in items if isinstance(items, list) else []:
+            if not isinstance(it, dict):
+                continue
+            name = str(it.get("object", "")).lower()[:200]
+            why = "the VLM: " + log_safe(str(it.get("reason", "")) or "excluded by the task", MAX_STEP_CHARS)
+            m = re.search(r"#\s*(\d+)", name)
+            if m:
+                hits = [o for o in scene.objects if o.id == int(m.group(1))]
+            else:
+                words = set(re.findall(r"[a-z]+", name))
+                hits = [o for o in scene.objects if o.label in words and (o.color in words or not
+                                                                           words & set(language.COLOR_WORDS))]
+            if len(hits) == 1:
+                out[hits[0].id] = why
+        return out
 
     def validate(self, reply: dict, scene: SceneInput, sizes: dict):
         views = scene.views

@@ -206,3 +206,146 @@ def summarise(report: dict) -> tuple[str, dict]:
         figures["negatives"] = dict(n=len(negs), ok=ok, rate=ok / len(negs))
         lines.append(f"{'negatives (clear error, no keyframe)':52} {len(negs):5d} {100.0 * ok / len(negs):11.1f}%")
     return "\n".join(lines), figures
+
+
+# ------------------------------------------------------------------ composed-reference sets
+# Ground-truth selectors of `composed:` tasks (config/eval/reasoner_composed.yaml). They read the
+# simulator's ground truth only; the reasoner never sees them. Spatial words: REP 103 base frame
+# seen from behind the robot (left = +y, back = +x), "you" = the robot base at the origin.
+CLEAR_M = 0.03      # a position ranking must separate the meant object by this much
+CLEAR_SIZE = 0.10   # a size ranking by this fraction
+
+
+def _gt_centre(g) -> np.ndarray:
+    return np.concatenate(list(g.part_points.values())).mean(axis=0)
+
+
+def _gt_size(g, by: str) -> float:
+    from scipy.spatial import ConvexHull
+
+    p = np.concatenate(list(g.part_points.values()))
+    h = float(p[:, 2].max() - p[:, 2].min())
+    if by == "tall":
+        return h
+    return h * float(ConvexHull(p[:, :2]).volume)
+
+
+_RANK_KEY = {"left": lambda c: c[1], "right": lambda c: -c[1], "back": lambda c: c[0], "front": lambda c: -c[0],
+             "near": lambda c: -float(np.hypot(c[0], c[1])), "far": lambda c: float(np.hypot(c[0], c[1]))}
+_REL_DIR = {"left_of": (1, 1.0), "right_of": (1, -1.0), "behind": (0, 1.0), "in_front_of": (0, -1.0)}
+
+
+def _gt_filter(gt, sel: dict) -> list:
+    out = [g for g in gt if "family" not in sel or g.family == sel["family"]]
+    out = [g for g in out if "color" not in sel or g.color == sel["color"]]
+    out = [g for g in out if g.color not in sel.get("not_color", ()) and g.family not in sel.get("not_family", ())]
+    return out
+
+
+def gt_target(gt, sel: dict):
+    """(GroundTruth or None, why): the one object the selector means, None when the scene does not
+    separate it clearly (then the trial is 'unclear', not scored)."""
+    cands = _gt_filter(gt, sel)
+    if "relation" in sel:
+        rel = sel["relation"]
+        anchors = [g for g in _gt_filter(gt, rel["anchor"]) if g not in cands]
+        if len(anchors) != 1:
+            return None, f"{len(anchors)} anchors"
+        a = _gt_centre(anchors[0])
+        if rel["kind"] == "next_to":
+            d = sorted((float(np.linalg.norm((_gt_centre(g) - a)[:2])), k) for k, g in enumerate(cands))
+            if len(d) > 1 and d[1][0] - d[0][0] < CLEAR_M:
+                return None, "two candidates about as near the anchor"
+            return cands[d[0][1]], ""
+        ax, sign = _REL_DIR[rel["kind"]]
+        off = [sign * float(_gt_centre(g)[ax] - a[ax]) for g in cands]
+        if sum(o > CLEAR_M for o in off) != 1 or sum(o > -CLEAR_M for o in off) != 1:
+            return None, f"offsets {np.round(off, 3).tolist()} do not single one out"
+        return cands[int(np.argmax(off))], ""
+    if "rank" in sel:
+        by, k = sel["rank"]["by"], int(sel["rank"].get("k", 1))
+        if len(cands) < k:
+            return None, "fewer candidates than the rank"
+        if by in ("big", "small", "tall"):
+            v = [_gt_size(g, by) * (-1 if by == "small" else 1) for g in cands]
+            order = np.argsort(v)[::-1]
+            gaps = [abs(v[order[i]] - v[order[j]]) / max(abs(v[order[i]]), 1e-9)
+                    for i, j in ((k - 1, k - 2), (k - 1, k)) if 0 <= j < len(v)]
+            if any(gp < CLEAR_SIZE for gp in gaps):
+                return None, "sizes too close"
+        else:
+            v = [_RANK_KEY[by](_gt_centre(g)) for g in cands]
+            order = np.argsort(v)[::-1]
+            gaps = [abs(v[order[k - 1]] - v[order[j]]) for j in (k - 2, k) if 0 <= j < len(v)]
+            if any(gp < CLEAR_M for gp in gaps):
+                return None, "positions too close"
+        return cands[int(order[k - 1])], ""
+    if len(cands) != 1:
+        return None, f"{len(cands)} objects match the selector"
+    return cands[0], ""
+
+
+def evaluate_composed(eval_set: dict, scenes_per_task: int = 4, base_seed: int = 120000, noise: bool = True,
+                      tol: float = 0.03, progress: bool = True) -> dict:
+    """Every `composed:` task on `scenes_per_task` seeds of its scene spec (scenes shared between
+    tasks with the same spec). Trial: the expected error with no keyframe, or the meant object with a
+    keyframe within `tol` of an expected part."""
+    from tqdm import tqdm
+
+    from disco_core.reasoning.offline import OfflineReasoner
+    from sim_bridge import SceneSpec
+
+    reasoner = OfflineReasoner()
+    tasks = eval_set["composed"]
+    specs = {}
+    for t in tasks:
+        specs.setdefault(repr(sorted(t["scene"].items())), t["scene"])
+    trials = []
+    bar = tqdm(total=len(specs) * scenes_per_task, desc="scenes", disable=not progress)
+    for si_k, (key, sc) in enumerate(specs.items()):
+        done, j = 0, 0
+        while done < scenes_per_task and j < 5 * scenes_per_task:
+            seed = base_seed + 100 * si_k + j
+            j += 1
+            try:
+                si, gt, _ = sim_scene_input(seed, SceneSpec(num_objects=len(sc["families"]), **sc), noise=noise)
+            except RuntimeError:  # placement failure in a crowded draw: next seed
+                continue
+            done += 1
+            bar.update(1)
+            gt_by_id = match_gt(si, gt)
+            for t in (t for t in tasks if repr(sorted(t["scene"].items())) == key):
+                want, unclear = (None, "") if "error" in t else gt_target(gt, t["target"])
+                for instr in t["instructions"]:
+                    row = dict(category=t["category"], seed=seed, instruction=instr, ok=False, reason="",
+                               dist=float("nan"), nearest_part="", expect=list(t.get("expect", ())))
+                    if "error" not in t and want is None:
+                        trials.append(row | dict(unclear=True, reason=f"unclear scene: {unclear}"))
+                        continue
+                    res = reasoner.reason(instr, si)
+                    if "error" in t:
+                        row["ok"] = res.error_code == t["error"] and not res.keyframes
+                        row["reason"] = "" if row["ok"] else f"expected {t['error']}, got {res.error_code}: {res.message}"
+                    else:
+                        row.update(score_trial(res, si, gt_by_id, want, t["expect"], None, reasoner, tol))
+                    trials.append(row)
+    bar.close()
+    return dict(trials=trials, tol=tol, composed=True)
+
+
+def summarise_composed(report: dict) -> tuple[str, dict]:
+    """Per category: scored trials, correct share, unclear scenes left out."""
+    from collections import defaultdict
+
+    rows = defaultdict(list)
+    for t in report["trials"]:
+        rows[t["category"]].append(t)
+    lines = [f"{'category':28} {'n':>5} {'correct':>9} {'unclear':>8}"]
+    figures = {}
+    for cat, ts in list(rows.items()) + [("ALL", report["trials"])]:
+        scored = [t for t in ts if not t.get("unclear")]
+        ok = sum(t["ok"] for t in scored)
+        n = len(scored)
+        figures[cat] = dict(n=n, ok=ok, rate=ok / n if n else 0.0, unclear=len(ts) - n)
+        lines.append(f"{cat:28} {n:5d} {100.0 * ok / max(n, 1):8.1f}% {len(ts) - n:8d}")
+    return "\n".join(lines), figures

@@ -26,15 +26,22 @@ def main(args) -> int:
     from . import _reasoner_common as C
 
     es = C.load_eval_set(args.instructions)
-    rep = C.evaluate(es, args.scenes, args.seed, args.max_objects, not args.no_noise, args.tolerance,
-                     families=args.families)
-    text, figures = C.summarise(rep)
+    if "composed" in es:  # scene-per-task sets (composed references): --scenes seeds per scene spec
+        rep = C.evaluate_composed(es, args.scenes, args.seed, not args.no_noise, args.tolerance)
+        text, figures = C.summarise_composed(rep)
+        rep["negatives"] = []
+    else:
+        rep = C.evaluate(es, args.scenes, args.seed, args.max_objects, not args.no_noise, args.tolerance,
+                         families=args.families)
+        text, figures = C.summarise(rep)
     print(text)
     fails = [t for t in rep["trials"] if not t["ok"]]
     if args.failures and fails:
         print("\nfailures:")
         for t in fails:
-            print(f"  seed {t['seed']} {t['family']:6} {t['instruction']!r}: {t['reason']}")
+            if not t.get("unclear"):
+                print(f"  seed {t['seed']} {t.get('family') or t.get('category'):6} {t['instruction']!r}: "
+                      f"{t['reason']}")
     for n in rep["negatives"]:
         if not n["ok"] or args.failures:
             print(f"  negative {n['instruction']!r} (seed {n['seed']}): expected {n['expected']}, got {n['got']}: "
