@@ -25,4 +25,8 @@ capture:
     table_clearance: 0.006
     cluster_eps: 0.0095
     min_object_points: 40
+    plane_sample: 6000       # RANSAC on at most this many low points (0: all); the plane is reused while no camera moves
+    fuse_parts: true         # one object, one segment: fuse a floating handle bar / a split fork into its object
+    fuse_gap: 0.035          # m: parts farther apart than this are separate objects
+    support_gap: 0.015       # m: a cluster whose bottom is this far above the table rests on nothing (a part, never an object)
     label_objects: true      # fill Object.label from the cloud's geometry

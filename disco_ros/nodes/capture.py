@@ -15,7 +15,12 @@ Freshness heals itself (docs/faults.md): a clock that jumps back (the node clock
 more than ``max_future_stamp`` ahead of the node clock are dropped and counted; a message on
 ``scene_reset_topic`` (std_msgs/Header, stamp = the new scene's first time) makes every older frame
 stale. A capture is never older than the last reset or clock jump: until fresh frames arrive it
-answers STALE_CAMERA_DATA, and the next fresh frames serve again without a restart.
+answers STALE_CAMERA_DATA, and the next fresh frames serve again without a restart. A reset that
+arrived but was not dispatched yet is taken before frames are chosen (``_take_pending_resets``),
+so a Capture sent right after ResetScene answered never serves the previous scene.
+
+The table plane is fitted once and reused while no camera pose changes (``PlaneCache``);
+over-segmented parts of one object are fused before naming (``fuse_parts``, issue #13).
 """
 from __future__ import annotations
 
@@ -34,7 +39,7 @@ from sensor_msgs.msg import CameraInfo, Image, PointCloud2, RegionOfInterest
 from std_msgs.msg import Header
 from tf2_msgs.msg import TFMessage
 
-from disco_core.perception.fusion import PerceptionError, SceneParams
+from disco_core.perception.fusion import PerceptionError, PlaneCache, SceneParams
 from disco_core.perception.pipeline import VIEW_BOX, Frame, capture
 from disco_core.perception.sync import ACCEPTED, DROPPED_FUTURE, ApproximateSync
 from disco_core.text import log_safe
@@ -133,6 +138,10 @@ class CaptureNode(Node):
         d("table_clearance", P.table_clearance)
         d("cluster_eps", P.cluster_eps)
         d("min_object_points", P.min_object_points)
+        d("plane_sample", P.plane_sample)
+        d("fuse_parts", P.fuse_parts)
+        d("fuse_gap", P.fuse_gap)
+        d("support_gap", P.support_gap)
         d("label_objects", True)
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self.cameras = [str(c) for c in g("cameras")]
@@ -150,7 +159,11 @@ class CaptureNode(Node):
                                   box_max=tuple(g("box_max")), outlier_neighbors=int(g("outlier_neighbors")),
                                   outlier_std=float(g("outlier_std")), plane_distance=float(g("plane_distance")),
                                   table_clearance=float(g("table_clearance")), cluster_eps=float(g("cluster_eps")),
-                                  min_object_points=int(g("min_object_points")))
+                                  min_object_points=int(g("min_object_points")), plane_sample=int(g("plane_sample")),
+                                  fuse_parts=bool(g("fuse_parts")), fuse_gap=float(g("fuse_gap")),
+                                  support_gap=float(g("support_gap")))
+        # the table plane of the last capture, reused while no camera pose changed (issue #14)
+        self.plane_cache = PlaneCache()
         self.view_box = (tuple(g("view_box_min")), tuple(g("view_box_max")))
         streams = [f"{c}/{k}" for c in self.cameras for k in ("color", "depth", "info")]
         self.sync = ApproximateSync(streams, slop=float(g("sync_slop")), queue_size=5,
@@ -172,10 +185,12 @@ class CaptureNode(Node):
                                  callback_group=self.group)
         self.create_subscription(TFMessage, "/tf", lambda m: self._on_tf(m, False), 100, callback_group=self.group)
         reset_topic = str(g("scene_reset_topic"))
+        self._reset_sub = None
         if reset_topic:
             reset_qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                                    reliability=ReliabilityPolicy.RELIABLE)
-            self.create_subscription(Header, reset_topic, self._on_scene_reset, reset_qos, callback_group=self.group)
+            self._reset_sub = self.create_subscription(Header, reset_topic, self._on_scene_reset, reset_qos,
+                                                       callback_group=self.group)
         self.pub_cloud = self.create_publisher(PointCloud2, "~/scene_cloud", 1)
         self.pub_objects = self.create_publisher(ObjectArray, "~/objects", 1)
         self.create_service(Capture, "~/capture", self.on_capture, callback_group=self.group)
@@ -235,6 +250,30 @@ class CaptureNode(Node):
             self.sync.reset(since if since > 0 else None,
                             reason=f"scene reset at {since:.3f} s" if since > 0 else "scene reset")
             self._log_resets()
+
+    def _take_pending_resets(self) -> int:
+        """Apply scene resets that reached this node but were not dispatched yet; returns how many.
+
+        The simulator publishes the reset Header before it answers ResetScene, so by the time a
+        client's Capture request (sent after that answer) is served, the Header has arrived, but
+        the executor may run the request first (or concurrently): the capture would then serve
+        the previous scene's frames. Taking the reset here, before choosing frames, makes the
+        capture's stamps check see it; frames of the old scene are then refused (stamped before
+        the reset) and the answer is STALE_CAMERA_DATA until the new scene's frames arrive."""
+        sub, n = self._reset_sub, 0
+        if sub is None:
+            return 0
+        for _ in range(8):   # depth 1: one is all there is; a bound against a storm of resets
+            try:
+                with sub.handle:
+                    got = sub.handle.take_message(sub.msg_type, sub.raw)
+            except Exception:  # handle gone (shutdown) or an rclpy without take_message
+                return n
+            if got is None:
+                return n
+            self._on_scene_reset(got[0])
+            n += 1
+        return n
 
     # ------------------------------------------------------------------ snapshot
     def frames(self, max_age: float):
@@ -305,9 +344,10 @@ class CaptureNode(Node):
             max_age = float(req.max_age) if req.max_age > 0 else self.max_age
             if not np.isfinite(max_age):
                 raise CaptureError("INVALID_ARGUMENT", "max_age is not finite")
+            self._take_pending_resets()
             frames, msgs, synced, summary = self.frames(max_age)
             try:
-                scene, views = capture(frames, self.params, self.stride, self.view_box)
+                scene, views = capture(frames, self.params, self.stride, self.view_box, plane_cache=self.plane_cache)
             except PerceptionError as e:
                 raise CaptureError(e.code, str(e)) from None
             snap = self.snapshot(scene, views, msgs, synced, bool(req.include_images))
