@@ -16,24 +16,11 @@ import pytest
 pytest.importorskip("mujoco")
 
 from _cell_procs import Cell  # noqa: E402
+from test_bags import ros_node  # noqa: E402,F401  (the module's spinning observer node)
 
 pytestmark = pytest.mark.slow
 
 SUCCESS, NO_DATA, STALE, NO_OBJECTS = 0, 10, 11, 14
-
-
-@pytest.fixture(scope="module")
-def ros_node(ros_domain):
-    from rclpy.node import Node
-
-    from disco_ros import runtime as rt
-
-    rt.init(args=[])
-    node = Node("test_capture_reset_observer")
-    rt.background_spin(node)
-    yield node
-    node.destroy_node()
-    rt.shutdown()
 
 
 def _far_apart_scenes(families=("hammer", "bottle"), min_gap=0.15):
