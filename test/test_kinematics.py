@@ -215,3 +215,87 @@ def test_planner_rejects_collisions_and_unreachable(kin, planner):
     assert not far.ok and far.error == "unreachable"
     bad = planner.plan(np.full((4, 4), np.nan), 0.05, kin.home)
     assert bad.error == "invalid"
+
+
+# ------------------------------------------------------------------ screening and speed-ups (#14)
+def test_flange_reach_bound_holds_and_screens_out_of_reach(kin):
+    """No configuration inside the limits puts the flange beyond PANDA_FLANGE_REACH (re-measured
+    here); a pose beyond it is screened out, and IK agrees there is no solution."""
+    from disco_core.kinematics.panda import PANDA_FLANGE_REACH
+
+    rng = np.random.default_rng(3)
+    reach = [np.linalg.norm(kin.fk(kin.random_q(rng, 0.0), "panda_link8")[:3, 3] - kin.shoulder) for _ in range(3000)]
+    assert max(reach) <= PANDA_FLANGE_REACH
+    assert max(reach) > PANDA_FLANGE_REACH - 0.05           # the bound is not loose either
+    for q in (kin.home, kin.random_q(rng)):
+        assert kin.may_reach(kin.fk(q))                     # every reachable pose passes
+    far = top_grasp(1.05, 0.0, 0.10)
+    assert not kin.may_reach(far)
+    assert not kin.ik(far, rng=rng, restarts=4).success
+
+
+def test_hand_check_agrees_with_the_full_arm_check(kin):
+    """The hand placed from the TCP pose alone collides exactly where the arm model's hand does."""
+    cc = CollisionChecker(kin, margin=0.003)
+    rng = np.random.default_rng(5)
+    box = rng.uniform([0.45, -0.05, 0.0], [0.55, 0.05, 0.08], size=(1500, 3))
+    cc.set_scene(box, 0.0)
+    seen = {True: 0, False: 0}
+    for _ in range(40):
+        T = top_grasp(*rng.uniform([0.42, -0.08, 0.01], [0.58, 0.08, 0.16]), yaw=rng.uniform(-1.5, 1.5))
+        r = kin.ik(T, rng=rng)
+        if not r.success:
+            continue
+        hand = [h for h in cc.check(r.q, 0.06) if h.startswith(CollisionChecker.HAND_LINKS)]
+        assert set(cc.check_hand(kin.fk(r.q), 0.06, first_hit=False)) == set(hand)
+        seen[bool(hand)] += 1
+    assert seen[True] >= 3 and seen[False] >= 3              # both outcomes were exercised
+
+
+def test_broad_phase_changes_no_answer(kin, monkeypatch):
+    """Skipping geometries by bounding spheres gives the same hits as testing every geometry."""
+    cc = CollisionChecker(kin, margin=0.003)
+    rng = np.random.default_rng(8)
+    cc.set_scene(rng.uniform([0.3, -0.3, 0.0], [0.7, 0.3, 0.3], size=(800, 3)), 0.0)
+    Q = [kin.random_q(rng) for _ in range(60)]
+    fast = [cc.check(q, 0.04) for q in Q]
+    everything = lambda placements, table, cloud_geoms: (set(placements), set(placements))  # noqa: E731
+    monkeypatch.setattr(cc, "_candidates", everything)
+    assert [cc.check(q, 0.04) for q in Q] == fast
+    assert any(fast) and not all(fast)
+
+
+def test_planner_screens_colliding_hands_before_any_ik(kin, monkeypatch):
+    """A grasp whose hand would sit inside the cloud is refused without calling IK."""
+    planner = GraspPlanner(kin)
+    calls = []
+    real_ik = kin.ik
+    monkeypatch.setattr(kin, "ik", lambda *a, **k: calls.append(1) or real_ik(*a, **k))
+    slab = np.random.default_rng(0).uniform([0.40, -0.10, 0.0], [0.60, 0.10, 0.10], size=(3000, 3))
+    p = planner.plan(top_grasp(0.5, 0.0, 0.05), 0.04, kin.home, slab, 0.0)   # palm inside the slab
+    assert not p.ok and p.error == "collision" and "hand" in p.message
+    assert calls == []
+    p = planner.plan(top_grasp(1.05, 0.0, 0.10), 0.04, kin.home, None, 0.0)   # out of reach
+    assert not p.ok and p.error == "unreachable" and calls == []
+
+
+def test_toppra_is_never_slower_and_stays_within_the_limits(kin):
+    """On curved joint paths TOPP-RA is at most as long as the one-trapezoid profile and every
+    sample sent is within the scaled limits; an unknown method is refused."""
+    from disco_core.kinematics import parametrize_segment
+
+    rng = np.random.default_rng(2)
+    gains = []
+    for _ in range(6):
+        Q = np.linspace(kin.home, kin.home + rng.uniform(-0.4, 0.4, 7), 11) + 0.01 * rng.standard_normal((11, 7))
+        a = parametrize_segment(Q, kin.vmax, kin.amax, 0.05, 0.3, 0.3, method="trapezoid")
+        b = parametrize_segment(Q, kin.vmax, kin.amax, 0.05, 0.3, 0.3, method="toppra")
+        assert b.duration <= a.duration + 0.05
+        assert np.all(np.abs(b.qd) <= 0.3 * kin.vmax * (1 + 1e-9))
+        assert np.all(np.abs(b.qdd) <= 0.3 * kin.amax * (1 + 1e-9))
+        assert np.all(np.abs(np.diff(b.q, axis=0)) / np.diff(b.t)[:, None] <= 0.3 * kin.vmax * (1 + 1e-9))
+        assert np.allclose(b.q[[0, -1]], Q[[0, -1]])
+        gains.append(a.duration / b.duration)
+    assert np.median(gains) > 1.1
+    with pytest.raises(ValueError, match="method"):
+        parametrize_segment(Q, kin.vmax, kin.amax, method="fastest")

@@ -7,6 +7,11 @@ finger boxes (meshes replaced by their convex hulls, solid for GJK) are placed b
     cc = CollisionChecker(kin)
     cc.set_scene(cloud_xyz, table_height=0.0)
     hits = cc.check(q_arm, finger_width=0.08)          # [] when free, else names of colliding links
+    hits = cc.check_hand(T_base_tcp, finger_width)     # the hand alone at a TCP pose, no IK needed
+
+Broad phase: a geometry whose bounding sphere lies above the table plane (plus margin), or farther
+from the cloud's bounding box than the margin, cannot touch it, so its narrow-phase coal call is
+skipped; most arm links, most of the time. The answer is the same as without the broad phase.
 """
 from __future__ import annotations
 
@@ -68,9 +73,16 @@ class CollisionChecker:
         self.hand_geoms = [i for i, n in enumerate(self.names) if n.startswith(self.HAND_LINKS)]
         self.arm_geoms = [i for i, n in enumerate(self.names) if not n.startswith(self.HAND_LINKS)
                           and not n.startswith("panda_link0")]
+        # bounding sphere of each geometry in its own frame (centre (3,), radius) for the broad phase
+        for g in self.gm.geometryObjects:
+            g.geometry.computeLocalAABB()
+        self._sphere_c = np.array([g.geometry.aabb_center for g in self.gm.geometryObjects], float)   # (G, 3)
+        self._sphere_r = np.array([g.geometry.aabb_radius for g in self.gm.geometryObjects], float)   # (G,)
+        self._hand_offsets: dict = {}        # finger width (mm) -> [(geom index, T_tcp_geom (4, 4))]
         self.table = None
         self.octree = None
         self.cloud = np.zeros((0, 3))
+        self.cloud_lo = self.cloud_hi = None
         self.set_scene(None, 0.0)
 
     def set_scene(self, cloud: np.ndarray | None, table_height: float = 0.0) -> None:
@@ -84,31 +96,83 @@ class CollisionChecker:
         pts = pts[np.all(np.isfinite(pts), axis=1)]
         self.cloud = pts
         self.octree = coal.makeOctree(pts, self.resolution) if len(pts) else None
+        # the octree's cells reach half a cell beyond the points
+        pad = self.resolution
+        self.cloud_lo = pts.min(axis=0) - pad if len(pts) else None
+        self.cloud_hi = pts.max(axis=0) + pad if len(pts) else None
 
-    def _collide(self, i: int, other, req) -> bool:
+    def _collide(self, i: int, other, req, M=None) -> bool:
         res = coal.CollisionResult()
-        return bool(coal.collide(self.gm.geometryObjects[i].geometry, self.gd.oMg[i], other,
+        return bool(coal.collide(self.gm.geometryObjects[i].geometry, self.gd.oMg[i] if M is None else M, other,
                                  coal.Transform3s(), req, res))
 
+    def _candidates(self, placements: dict, table: bool, cloud_geoms) -> tuple:
+        """Broad phase: (geometries that may touch the table, geometries that may touch the cloud),
+        from their bounding spheres, all at once."""
+        idx = list(placements)
+        H = np.array([placements[i].homogeneous for i in idx])                  # (G, 4, 4)
+        centres = np.einsum("gij,gj->gi", H[:, :3, :3], self._sphere_c[idx]) + H[:, :3, 3]
+        r = self._sphere_r[idx] + self.margin
+        near_table = set()
+        if table:
+            near_table = {i for i, ok in zip(idx, centres[:, 2] - r <= self.table_height) if ok}
+        near_cloud = set()
+        if self.octree is not None and len(cloud_geoms):
+            gap = np.maximum(0.0, np.maximum(self.cloud_lo - centres, centres - self.cloud_hi))
+            near_cloud = {i for i, ok in zip(idx, np.linalg.norm(gap, axis=1) <= r) if ok}
+        return near_table, near_cloud
+
+    def _hits(self, placements, req, table: bool, cloud_geoms, first_hit: bool) -> list:
+        """placements: {geom index: SE3}; table: check self.table_check; cloud_geoms: indices vs the cloud."""
+        near_table, near_cloud = self._candidates(placements, table, cloud_geoms)
+        hits = []
+        for i in self.table_check if table else []:
+            if i in near_table and self._collide(i, self.table, req, placements[i]):
+                hits.append(f"{self.names[i]}~table")
+                if first_hit:
+                    return hits
+        for i in cloud_geoms:
+            if i in near_cloud and self._collide(i, self.octree, req, placements[i]):
+                hits.append(f"{self.names[i]}~cloud")
+                if first_hit:
+                    return hits
+        return hits
+
+    def _request(self) -> "coal.CollisionRequest":
+        req = coal.CollisionRequest()
+        req.security_margin = self.margin
+        return req
+
     def check(self, q_arm: np.ndarray, finger_width: float = 0.08, *, cloud: bool = True,
-              table: bool = True, hand_cloud: bool = True) -> list:
+              table: bool = True, hand_cloud: bool = True, first_hit: bool = False) -> list:
         """Names of geometries in collision at q_arm (7,) ([] when free).
 
         hand_cloud=False skips hand/finger geometries against the cloud (used while the hand
-        carries the object during the lift, where its own points move with it).
+        carries the object during the lift, where its own points move with it). first_hit: stop
+        at the first collision (a feasibility check needs no more).
         """
         q = self.kin.full_q(q_arm, finger_width)
         pin.updateGeometryPlacements(self.kin.model, self.kin.data, self.gm, self.gd, q)
-        req = coal.CollisionRequest()
-        req.security_margin = self.margin
-        hits = []
-        if table:
-            for i in self.table_check:
-                if self._collide(i, self.table, req):
-                    hits.append(f"{self.names[i]}~table")
-        if cloud and self.octree is not None:
-            idx = self.arm_geoms + (self.hand_geoms if hand_cloud else [])
-            for i in idx:
-                if self._collide(i, self.octree, req):
-                    hits.append(f"{self.names[i]}~cloud")
-        return hits
+        placements = {i: self.gd.oMg[i] for i in range(len(self.names))}
+        cloud_geoms = (self.arm_geoms + (self.hand_geoms if hand_cloud else [])) if cloud else []
+        return self._hits(placements, self._request(), table, cloud_geoms, first_hit)
+
+    def hand_offsets(self, finger_width: float) -> list:
+        """[(geom index, T_tcp_geom (4, 4))] of the hand and finger geometries at this opening
+        (fixed relative to the TCP for a given width), cached per millimetre of width."""
+        key = int(round(finger_width * 1000))
+        if key not in self._hand_offsets:
+            q = self.kin.full_q(self.kin.home, key / 1000.0)
+            pin.framesForwardKinematics(self.kin.model, self.kin.data, q)
+            pin.updateGeometryPlacements(self.kin.model, self.kin.data, self.gm, self.gd, q)
+            tcp = self.kin.data.oMf[self.kin.tcp_id]
+            self._hand_offsets[key] = [(i, (tcp.actInv(self.gd.oMg[i])).homogeneous.copy()) for i in self.hand_geoms]
+        return self._hand_offsets[key]
+
+    def check_hand(self, T_base_tcp: np.ndarray, finger_width: float, *, table: bool = True,
+                   first_hit: bool = True) -> list:
+        """Collisions of the hand alone placed at the TCP pose T_base_tcp (4, 4), against the table
+        and the cloud: the arm's joint configuration is not needed, so this screens grasps before IK."""
+        T = np.asarray(T_base_tcp, float)
+        placements = {i: pin.SE3(T @ off) for i, off in self.hand_offsets(finger_width)}
+        return self._hits(placements, self._request(), table, list(placements), first_hit)

@@ -22,6 +22,10 @@ from disco_core.robot_description import panda_description
 # Velocity limits agree with the URDF; acceleration and jerk are not in the URDF.
 PANDA_ACC_LIMITS = np.array([15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0])      # rad/s^2
 PANDA_JERK_LIMITS = np.array([7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 10000.0])  # rad/s^3
+# Farthest the flange (panda_link8) gets from the shoulder (joint 2's axis, on the base z axis):
+# 0.858 m, the maximum over 20 000 uniform configurations inside the joint limits (the test
+# test_kinematics.py::test_flange_reach_bound re-measures it). A pose beyond it has no IK solution.
+PANDA_FLANGE_REACH = 0.87   # m, with 1 cm to spare
 
 
 @dataclass
@@ -64,6 +68,9 @@ class PandaKinematics:
         self.amax = PANDA_ACC_LIMITS.copy()
         self.home = np.array(d.home, dtype=float)
         self.joint_names = list(d.arm_joints)
+        # fixed transforms for the reach screen: the shoulder point and the TCP in the flange frame
+        self.shoulder = self.fk(self.home, "panda_link2")[:3, 3].copy()
+        self.T_tcp_flange = np.linalg.inv(self.fk(self.home)) @ self.fk(self.home, "panda_link8")
 
     # ------------------------------------------------------------------ configuration helpers
     def full_q(self, q_arm: np.ndarray, finger_width: float = 0.08) -> np.ndarray:
@@ -93,6 +100,12 @@ class PandaKinematics:
         """(N, 4, 4) TCP poses for (N, 7) configurations."""
         return np.stack([self.fk(q) for q in np.atleast_2d(Q)])
 
+    def may_reach(self, T_tcp: np.ndarray) -> bool:
+        """False when the TCP pose (4, 4) puts the flange beyond PANDA_FLANGE_REACH from the
+        shoulder: no IK solution exists (a necessary condition only; True promises nothing)."""
+        flange = (np.asarray(T_tcp, float) @ self.T_tcp_flange)[:3, 3]
+        return bool(np.linalg.norm(flange - self.shoulder) <= PANDA_FLANGE_REACH)
+
     # ------------------------------------------------------------------ inverse kinematics
     def _solve(self, oMdes: pin.SE3, q0: np.ndarray, finger_width: float, max_iter: int,
                damping: float, pos_tol: float, rot_tol: float):
@@ -121,10 +134,12 @@ class PandaKinematics:
     def ik(self, T_target: np.ndarray, q_seed: np.ndarray | None = None, *,
            rng: np.random.Generator | None = None, restarts: int = 12, max_iter: int = 150,
            damping: float = 1e-2, pos_tol: float = 5e-4, rot_tol: float = 5e-3,
-           finger_width: float = 0.08, max_seed_distance: float | None = None) -> IKResult:
+           finger_width: float = 0.08, max_seed_distance: float | None = None,
+           extra_seeds: list | None = None) -> IKResult:
         """Damped least-squares IK of panda_hand_tcp to T_target (4, 4), base frame.
 
-        Tries the seed (default home), then home, then `restarts` random configurations; returns the
+        Tries the seed (default home), then `extra_seeds` (e.g. a neighbouring target's solution),
+        then home, then `restarts` random configurations; returns the
         first converged solution, preferring the one closest to the seed among the first two that
         converge from random starts. With `max_seed_distance` (rad, inf-norm) only solutions that
         close to the seed count (used to follow a Cartesian line continuously).
@@ -137,7 +152,8 @@ class PandaKinematics:
         if not np.allclose(oMdes.rotation.T @ oMdes.rotation, np.eye(3), atol=1e-6):
             raise ValueError("T_target rotation is not orthonormal")
         seed = self.home if q_seed is None else np.asarray(q_seed, dtype=float)
-        starts = [seed] if max_seed_distance is not None else [seed, self.home]
+        extra = [np.asarray(q, dtype=float) for q in (extra_seeds or [])]
+        starts = [seed] if max_seed_distance is not None else [seed, *extra, self.home]
         n_random = 0 if max_seed_distance is not None else restarts
         best = None
         total_it = 0

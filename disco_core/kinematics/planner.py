@@ -4,14 +4,20 @@ For one grasp T_base_tcp (4, 4) and opening width:
 1. pre-grasp = grasp backed off `pregrasp_distance` along the approach axis (TCP -z):
    T_pre = T_grasp @ Trans(0, 0, -d). The Franka hand is symmetric under a 180-degree turn about
    the approach axis, so the turned grasp is tried too.
-2. IK (damped least squares, restarts, joint limits) for the pre-grasp from the current state,
-   then along the straight approach line to the grasp and up the lift line (base +z), each point
-   seeded by the previous one and kept close to it (no flips).
-3. collisions (coal): the whole motion against the table; the transfer and approach against the
+2. screening before any IK, cheapest first (most rejected candidates end here, in about a
+   millisecond instead of the ~0.1 s of IK + collision checks): the TCP path inside the workspace,
+   the flange within the arm's reach from the shoulder, and the hand alone (no arm needed: its
+   placement follows from the TCP pose) free of the table and of the cloud at the grasp and along
+   the approach line.
+3. IK (damped least squares, restarts, joint limits) for the pre-grasp from the current state,
+   seeded also by the last pre-grasp solution (neighbouring candidates have neighbouring
+   solutions), then along the straight approach line to the grasp and up the lift line (base
+   +z), each point seeded by the previous one and kept close to it (no flips).
+4. collisions (coal): the whole motion against the table; the transfer and approach against the
    scene cloud, minus the points inside the finger closing region of this grasp; the lift checks
    the arm (not the hand carrying the object) against the cloud.
-4. time parametrisation within vel_scale * vmax and acc_scale * amax, and the safety filter on
-   every point.
+5. time parametrisation within vel_scale * vmax and acc_scale * amax (TOPP-RA by default, see
+   timing.py), and the safety filter on every point.
 
     planner = GraspPlanner(kin, CollisionChecker(kin), config)
     plan = planner.plan(T_grasp, width, q_start, cloud, table_height)   # GraspPlan
@@ -47,6 +53,8 @@ class PlannerConfig:
     workspace_lo: tuple = (0.0, -0.7, 0.0)
     workspace_hi: tuple = (0.9, 0.7, 0.9)
     try_flipped: bool = True
+    timing: str = "toppra"              # "toppra" | "trapezoid" (timing.py)
+    hand_screen_step: float = 0.02      # m between hand poses screened on the approach line
 
 
 @dataclass
@@ -85,6 +93,7 @@ class GraspPlanner:
         self.cfg = config or PlannerConfig()
         self.cc = checker or CollisionChecker(kin, margin=self.cfg.collision_margin)
         self.limits = SafetyLimits.for_panda(kin, self.cfg.workspace_lo, self.cfg.workspace_hi)
+        self.warm_q: np.ndarray | None = None   # last pre-grasp IK solution: a seed for the next candidate
 
     # -------------------------------------------------------------------------------- helpers
     def _line(self, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray, width: float):
@@ -103,10 +112,24 @@ class GraspPlanner:
 
     def _collides(self, Q: np.ndarray, width: float, **kw) -> list:
         for q in Q:
-            hits = self.cc.check(q, width, **kw)
+            hits = self.cc.check(q, width, first_hit=True, **kw)
             if hits:
                 return hits
         return []
+
+    def _screen(self, T_pre: np.ndarray, T_grasp: np.ndarray, open_w: float) -> str:
+        """Checks that need no IK ("" when passed): reach, then the hand along the approach line
+        (pre-grasp -> grasp) against table and cloud (the cloud already set for this grasp)."""
+        if not self.kin.may_reach(T_pre) or not self.kin.may_reach(T_grasp):
+            return "unreachable: the flange is beyond the arm's reach from the shoulder"
+        n = max(2, int(np.ceil(self.cfg.pregrasp_distance / self.cfg.hand_screen_step)) + 1)
+        for a in np.linspace(1.0, 0.0, n):          # the grasp first: where collisions are likeliest
+            T = T_grasp.copy()
+            T[:3, 3] = a * T_grasp[:3, 3] + (1 - a) * T_pre[:3, 3]
+            hits = self.cc.check_hand(T, open_w)
+            if hits:
+                return "in collision: " + ", ".join(hits) + (" at the grasp" if a == 1.0 else " on the approach")
+        return ""
 
     # -------------------------------------------------------------------------------- main
     def plan(self, T_grasp: np.ndarray, width: float, q_start: np.ndarray,
@@ -150,7 +173,20 @@ class GraspPlanner:
             if v:
                 plan.error, plan.message = "unreachable", v[0]
                 return plan
-        r = self.kin.ik(T_pre, q_start, rng=rng, restarts=cfg.ik_restarts, finger_width=open_w)
+        # the collision scene of this grasp: table + cloud minus what the fingers close on
+        self.cc.set_scene(None, table_height)
+        cloud_pts = np.zeros((0, 3)) if cloud is None else np.asarray(cloud, float).reshape(-1, 3)
+        if len(cloud_pts):
+            keep = ~grasp_region_mask(cloud_pts, T_grasp, open_w)
+            self.cc.set_cloud(cloud_pts[keep])
+        why = self._screen(T_pre, T_grasp, open_w)
+        if why:
+            plan.error, plan.message = ("unreachable" if why.startswith("unreachable") else "collision"), why
+            return plan
+        seeds = [] if self.warm_q is None else [self.warm_q]
+        r = self.kin.ik(T_pre, q_start, rng=rng, restarts=cfg.ik_restarts, finger_width=open_w, extra_seeds=seeds)
+        if r.success:
+            self.warm_q = r.q
         if not r.success:
             plan.error = "unreachable"
             plan.message = f"no IK solution for the pre-grasp (best error {r.pos_err * 1000:.1f} mm, {r.rot_err:.3f} rad)"
@@ -166,11 +202,6 @@ class GraspPlanner:
         plan.q_pre, plan.q_grasp, plan.q_lift = approach[0], approach[-1], lift[-1]
 
         # collisions: transfer (joint-space interpolation start -> pre-grasp, densely) + approach
-        self.cc.set_scene(None, table_height)
-        cloud_pts = np.zeros((0, 3)) if cloud is None else np.asarray(cloud, float).reshape(-1, 3)
-        if len(cloud_pts):
-            keep = ~grasp_region_mask(cloud_pts, T_grasp, open_w)
-            self.cc.set_cloud(cloud_pts[keep])
         n_tr = max(2, int(np.ceil(np.max(np.abs(plan.q_pre - q_start)) / 0.05)) + 1)
         transfer = np.linspace(q_start, plan.q_pre, n_tr)
         hits = self._collides(transfer[1:], open_w) or self._collides(approach, open_w)
@@ -182,8 +213,9 @@ class GraspPlanner:
 
         try:
             plan.approach = parametrize([np.stack([q_start, plan.q_pre]), approach], self.kin.vmax,
-                                        self.kin.amax, cfg.dt, cfg.vel_scale, cfg.acc_scale)
-            plan.lift = parametrize([lift], self.kin.vmax, self.kin.amax, cfg.dt, cfg.vel_scale, cfg.acc_scale)
+                                        self.kin.amax, cfg.dt, cfg.vel_scale, cfg.acc_scale, cfg.timing)
+            plan.lift = parametrize([lift], self.kin.vmax, self.kin.amax, cfg.dt, cfg.vel_scale, cfg.acc_scale,
+                                    cfg.timing)
         except (RuntimeError, ValueError) as e:
             plan.error, plan.message = "rejected", f"time parametrisation failed: {e}"
             return plan
