@@ -2,16 +2,24 @@
 
 A segment is a joint path through waypoints Q (K, 7), rest to rest. The path is q(s), s in [0, 1]:
 linear for K = 2, a natural cubic spline over chord-length s for K > 2 (the dense IK points of a
-Cartesian line). s(t) follows a trapezoidal velocity profile whose peak speed and acceleration are
-chosen so that, with the chain rule
+Cartesian line). With the chain rule
 
     qd  = q'(s) sd,            qdd = q''(s) sd^2 + q'(s) sdd,
 
-every joint stays within `vel_scale * vmax` and `acc_scale * amax`; the sampled result is checked
-numerically and slowed down (time scaled by 1/0.9, velocity by 0.9, acceleration by 0.81) until it
-passes, so the bound holds on the samples actually sent.
+every joint must stay within `vel_scale * vmax` and `acc_scale * amax`. Two ways to choose s(t):
 
-    traj = parametrize([Q_approach, Q_lift], vmax, amax, dt=0.05)
+- "trapezoid": one trapezoidal velocity profile for the whole segment, its peak speed and
+  acceleration set by the worst point of the path. Time-optimal for a straight joint-space line
+  (K = 2, q' constant); conservative on a curved path.
+- "toppra" (default for K > 2): TOPP-RA (Pham & Pham 2018, the `toppra` library), the
+  time-optimal s(t) under the same joint velocity and acceleration bounds, point by point along
+  the path. K = 2 stays a trapezoid, which is already time-optimal there.
+
+Either result is sampled every `dt` and checked numerically (velocity, finite-difference velocity,
+acceleration); one that exceeds a bound is slowed down (time scaled by 1/0.9, velocity by 0.9,
+acceleration by 0.81) until it passes, so the bound holds on the samples actually sent.
+
+    traj = parametrize([Q_approach, Q_lift], vmax, amax, dt=0.05, method="toppra")
     traj.t (N,), traj.q (N, 7), traj.qd (N, 7), traj.qdd (N, 7)
 """
 from __future__ import annotations
@@ -65,10 +73,63 @@ def _trapezoid(V: float, A: float, t: np.ndarray):
     return s, sd, sdd, T
 
 
+METHODS = ("toppra", "trapezoid")
+
+
+def _within(t, q, qd, qdd, vlim, alim) -> bool:
+    """The sampled trajectory keeps every joint within vlim (also by finite differences) and alim."""
+    fd_v = np.abs(np.diff(q, axis=0)) / np.diff(t)[:, None]
+    return bool(np.all(np.abs(qd) <= vlim * (1 + 1e-9)) and np.all(fd_v <= vlim * (1 + 1e-9))
+                and np.all(np.abs(qdd) <= alim * (1 + 1e-9)))
+
+
+def _toppra_segment(Q: np.ndarray, vlim: np.ndarray, alim: np.ndarray, dt: float,
+                    min_duration: float) -> Trajectory | None:
+    """TOPP-RA on the chord-length spline through Q (K > 2, n); None if it finds no profile.
+
+    TOPP-RA meets its bounds at its grid points only: the bounds handed to it start 2 % inside the
+    limits and shrink (x 0.9) until the samples sent are within the limits themselves."""
+    import toppra
+    import toppra.algorithm
+    import toppra.constraint
+
+    toppra.setup_logging("WARNING")
+    seg = np.maximum(np.linalg.norm(np.diff(Q, axis=0), axis=1), 1e-9)
+    ss = np.concatenate([[0.0], np.cumsum(seg)]) / np.sum(seg)
+    ss[-1] = 1.0
+    path = toppra.SplineInterpolator(ss, Q, bc_type="natural")
+    grid = np.linspace(0.0, 1.0, 101)
+    inner = 0.98
+    for _ in range(20):
+        cons = [toppra.constraint.JointVelocityConstraint(np.stack([-inner * vlim, inner * vlim], axis=1)),
+                toppra.constraint.JointAccelerationConstraint(np.stack([-inner * alim, inner * alim], axis=1))]
+        algo = toppra.algorithm.TOPPRA(cons, path, gridpoints=grid,
+                                       parametrizer="ParametrizeConstAccel")
+        traj = algo.compute_trajectory(0.0, 0.0)
+        if traj is None:
+            return None
+        T = max(float(traj.duration), min_duration)
+        k = float(traj.duration) / T                  # time stretch when min_duration binds
+        t = np.linspace(0.0, T, max(2, int(np.ceil(T / dt)) + 1))
+        q = traj(t * k)
+        qd, qdd = traj(t * k, 1) * k, traj(t * k, 2) * k * k
+        q[0], q[-1] = Q[0], Q[-1]
+        qd[0] = qd[-1] = 0.0
+        if _within(t, q, qd, qdd, vlim, alim):
+            return Trajectory(t, q, qd, qdd)
+        inner *= 0.9
+    return None
+
+
 def parametrize_segment(Q: np.ndarray, vmax: np.ndarray, amax: np.ndarray, dt: float = 0.05,
                         vel_scale: float = 0.5, acc_scale: float = 0.5,
-                        min_duration: float = 0.2) -> Trajectory:
-    """Rest-to-rest time parametrisation of the joint path through Q (K, n), K >= 2."""
+                        min_duration: float = 0.2, method: str = "toppra") -> Trajectory:
+    """Rest-to-rest time parametrisation of the joint path through Q (K, n), K >= 2.
+
+    method: "toppra" (time-optimal along the path; a K = 2 line is a trapezoid either way) or
+    "trapezoid" (one trapezoidal profile in s)."""
+    if method not in METHODS:
+        raise ValueError(f"method {method!r} is not one of {', '.join(METHODS)}")
     Q = np.asarray(Q, dtype=float)
     if Q.ndim != 2 or len(Q) < 2:
         raise ValueError("Q must be (K >= 2, n)")
@@ -78,6 +139,10 @@ def parametrize_segment(Q: np.ndarray, vmax: np.ndarray, amax: np.ndarray, dt: f
         t = np.array([0.0, min_duration])
         z = np.zeros((2, Q.shape[1]))
         return Trajectory(t, np.stack([Q[0], Q[0]]), z, z.copy())
+    if method == "toppra" and len(Q) > 2:
+        tr = _toppra_segment(Q, vlim, alim, dt, min_duration)
+        if tr is not None:
+            return tr
     q, dq, ddq = _path(Q)
     sg = np.linspace(0.0, 1.0, 401)
     d1 = np.max(np.abs(dq(sg)), axis=0) + 1e-12    # max |q'(s)| per joint
@@ -97,9 +162,7 @@ def parametrize_segment(Q: np.ndarray, vmax: np.ndarray, amax: np.ndarray, dt: f
         qs, d1s, d2s = q(s), dq(s), ddq(s)
         qd = d1s * sd[:, None]
         qdd = d2s * (sd**2)[:, None] + d1s * sdd[:, None]
-        fd_v = np.abs(np.diff(qs, axis=0)) / np.diff(t)[:, None]
-        if (np.all(np.abs(qd) <= vlim * (1 + 1e-9)) and np.all(fd_v <= vlim * (1 + 1e-9))
-                and np.all(np.abs(qdd) <= alim * (1 + 1e-9))):
+        if _within(t, qs, qd, qdd, vlim, alim):
             qs[0], qs[-1] = Q[0], Q[-1]
             qd[0] = qd[-1] = 0.0
             return Trajectory(t, qs, qd, qdd)
@@ -109,11 +172,11 @@ def parametrize_segment(Q: np.ndarray, vmax: np.ndarray, amax: np.ndarray, dt: f
 
 
 def parametrize(segments: list, vmax: np.ndarray, amax: np.ndarray, dt: float = 0.05,
-                vel_scale: float = 0.5, acc_scale: float = 0.5) -> Trajectory:
+                vel_scale: float = 0.5, acc_scale: float = 0.5, method: str = "toppra") -> Trajectory:
     """Concatenate rest-to-rest segments (each (K, n) waypoints; each starts where the last ended)."""
     out = None
     for Q in segments:
-        seg = parametrize_segment(Q, vmax, amax, dt, vel_scale, acc_scale)
+        seg = parametrize_segment(Q, vmax, amax, dt, vel_scale, acc_scale, method=method)
         if out is None:
             out = seg
             continue
