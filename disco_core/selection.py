@@ -56,13 +56,16 @@ class Selection:
         return f"{len(self.order)} kept" + (f"; rejected: {rej}" if rej else "")
 
 
-def _angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
-    """Rotation angle between two grasps, modulo the hand's 180-degree symmetry about z."""
-    best = np.inf
-    for flip in (np.eye(3), np.diag([-1.0, -1.0, 1.0])):
-        c = (np.trace(Ra.T @ Rb @ flip) - 1.0) / 2.0
-        best = min(best, float(np.arccos(np.clip(c, -1.0, 1.0))))
-    return best
+def _angles(R: np.ndarray, Rs: np.ndarray) -> np.ndarray:
+    """Rotation angles (K,) between R (3, 3) and each of Rs (K, 3, 3), modulo the hand's
+    180-degree symmetry about its approach axis z."""
+    if not len(Rs):
+        return np.zeros(0)
+    rel = np.einsum("ji,kjl->kil", R, Rs)                        # R^T Rs_k
+    tr = np.trace(rel, axis1=1, axis2=2)
+    tr_flip = tr - 2.0 * (rel[:, 0, 0] + rel[:, 1, 1])           # trace(rel @ diag(-1, -1, 1))
+    c = (np.maximum(tr, tr_flip) - 1.0) / 2.0
+    return np.arccos(np.clip(c, -1.0, 1.0))
 
 
 def contact_objects(T: np.ndarray, object_points: list, max_distance: float = 0.04) -> np.ndarray:
@@ -101,25 +104,25 @@ def select_candidates(T: np.ndarray, widths: np.ndarray, scores: np.ndarray | No
     lo = np.asarray(cfg.workspace_lo, float)
     hi = np.asarray(cfg.workspace_hi, float)
     excluded = np.zeros(n, bool) if excluded is None else np.asarray(excluded, bool).reshape(n)
-    for i in range(n):
-        R = T[i, :3, :3]
-        if excluded[i]:
-            rejected[i] = "on an excluded object"
-        elif not (np.all(np.isfinite(T[i])) and np.isfinite(widths[i])):
-            rejected[i] = "non-finite"
-        elif not np.allclose(R.T @ R, np.eye(3), atol=1e-3):
-            rejected[i] = "non-orthonormal rotation"
-        elif not (0.0 <= widths[i] <= cfg.max_width + 1e-6):
-            rejected[i] = "width outside stroke"
-        elif T[i, 2, 3] < table_height + cfg.min_tcp_height:
-            rejected[i] = "below table"
-        elif np.any(T[i, :3, 3] < lo) or np.any(T[i, :3, 3] > hi):
-            rejected[i] = "outside workspace"
-        elif R[2, 2] > cfg.max_approach_z:
-            rejected[i] = "approach from below"
-    ok = [i for i in range(n) if i not in rejected]
+    finite = np.all(np.isfinite(T.reshape(n, 16)), axis=1) & np.isfinite(widths)
+    Tf = np.where(finite[:, None, None], T, np.eye(4))              # keeps the tests below finite
+    R, p = Tf[:, :3, :3], Tf[:, :3, 3]
+    orthonormal = np.all(np.abs(np.einsum("nji,njk->nik", R, R) - np.eye(3)) <= 1e-3, axis=(1, 2))
+    # the first failed test names the reason, in this order
+    tests = [(excluded, "on an excluded object"), (~finite, "non-finite"),
+             (~orthonormal, "non-orthonormal rotation"),
+             (~((widths >= 0.0) & (widths <= cfg.max_width + 1e-6)), "width outside stroke"),
+             (p[:, 2] < table_height + cfg.min_tcp_height, "below table"),
+             (np.any(p < lo, axis=1) | np.any(p > hi, axis=1), "outside workspace"),
+             (R[:, 2, 2] > cfg.max_approach_z, "approach from below")]
+    bad = np.zeros(n, bool)
+    for mask, reason in tests:
+        for i in np.flatnonzero(mask & ~bad):
+            rejected[int(i)] = reason
+        bad |= mask
+    ok = np.flatnonzero(~bad)
     rank = np.full(n, -np.inf)
-    if ok:
+    if len(ok):
         s = np.where(np.isfinite(scores[ok]), scores[ok], np.nan)
         s = np.nan_to_num(s, nan=np.nanmin(s) if np.any(np.isfinite(s)) else 0.0)
         span = s.max() - s.min()
@@ -127,13 +130,14 @@ def select_candidates(T: np.ndarray, widths: np.ndarray, scores: np.ndarray | No
         dk = np.nan_to_num(dkeys[ok], nan=1.0, posinf=1.0)
         az = T[ok, 2, 2]
         rank[ok] = s_norm - cfg.w_dkey * dk / cfg.dkey_scale - cfg.w_approach * (1.0 + az) / 2.0
-    order = []
-    for i in sorted(ok, key=lambda k: (-rank[k], k)):
-        dup = next((j for j in order if np.linalg.norm(T[i, :3, 3] - T[j, :3, 3]) < cfg.dedupe_distance
-                    and _angle(T[i, :3, :3], T[j, :3, :3]) < cfg.dedupe_angle), None)
-        if dup is not None:
-            rejected[i] = "duplicate"
-            continue
+    order: list = []
+    for i in sorted(ok.tolist(), key=lambda k: (-rank[k], k)):
+        if order:
+            kept = np.asarray(order)
+            near = np.linalg.norm(p[kept] - p[i], axis=1) < cfg.dedupe_distance
+            if np.any(near) and np.any(_angles(R[i], R[kept[near]]) < cfg.dedupe_angle):
+                rejected[i] = "duplicate"
+                continue
         if len(order) >= cfg.max_candidates:
             rejected[i] = "beyond max_candidates"
             continue
