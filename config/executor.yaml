@@ -14,6 +14,8 @@ executor:
     velocity_scale: 0.3            # fraction of the URDF joint velocity limits
     acceleration_scale: 0.3        # fraction of the Franka datasheet acceleration limits
     trajectory_dt: 0.05            # s between trajectory points
+    time_parametrization: toppra   # toppra (time-optimal along each path, the toppra library) | trapezoid
+    plan_reuse_tolerance: 0.001    # rad; an execute right after its plan_only, from this close, runs that plan
     collision_margin: 0.003        # m
     cloud_resolution: 0.005        # m, octree cell of the scene cloud
     workspace_min: [0.0, -0.7, 0.0]   # TCP safety box in panda_link0 (m)

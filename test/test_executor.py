@@ -206,3 +206,26 @@ def test_nothing_held_and_failing_arm_open_the_gripper(cell):
     goals = fake_goals(cell)
     assert [g["kind"] for g in goals][-3:] == ["gripper", "fjt", "gripper"]
     assert goals[-1]["position"] >= 0.0395
+
+
+def test_execute_right_after_plan_only_runs_that_plan(cell):
+    """plan_only keeps its plan: executing the same first candidate from the same state sends
+    that plan without planning again; another candidate is planned afresh."""
+    E = codes(cell)
+    cell.kill("fake")                            # a well-behaved arm again (the test before broke it)
+    cell.fake_log.unlink(missing_ok=True)
+    cell.start_fake("--object-width", "0.03")
+    time.sleep(2.0)
+    a, b = top_grasp(0.5, 0.1, 0.05), top_grasp(0.45, -0.1, 0.05)
+    p = request(cell, [a], plan_only=True)
+    assert p.error_code == E.SUCCESS, p.message
+    r = request(cell, [top_grasp(0.5, 0.1, 0.05)])
+    assert r.error_code == E.SUCCESS, r.message
+    assert "preceding plan_only" in r.message
+    sent = fake_goals(cell)[-3]                 # gripper open, approach, close, lift: the approach
+    assert np.allclose(np.array(sent["positions"]), [list(pt.positions) for pt in p.trajectory.points[:len(sent["positions"])]])
+    p = request(cell, [a], plan_only=True)
+    assert p.error_code == E.SUCCESS, p.message
+    r = request(cell, [b])
+    assert r.error_code == E.SUCCESS, r.message
+    assert "preceding plan_only" not in r.message

@@ -9,6 +9,10 @@ Panda's limits, safety filter); the first feasible one is executed:
     -> close gripper (max_effort)   ->  FollowJointTrajectory grasp -> lift
     -> success iff the fingers stopped on something (width > empty_width) and still hold it after the lift
 
+A plan_only request keeps its plan: an execute request right after it whose first candidate is
+the planned one, from the same joint state (within ``plan_reuse_tolerance``), runs that plan
+instead of planning again, so motion starts as soon as the orchestrator has chosen.
+
 Any failure after motion started opens the gripper (and, with ``retreat_on_failure``, nothing
 else moves: the arm stays where it stopped). Action names are parameters so a franka_ros2 /
 ros2_control cell plugs in by configuration (config/executor.yaml).
@@ -104,6 +108,8 @@ class ExecutorNode(Node):
         P("velocity_scale", 0.3)
         P("acceleration_scale", 0.3)
         P("trajectory_dt", 0.05)
+        P("time_parametrization", "toppra")   # toppra (time-optimal along the path) | trapezoid
+        P("plan_reuse_tolerance", 1e-3)        # rad; a plan_only plan is executed as is from within this
         P("collision_margin", 0.003)
         P("cloud_resolution", 0.005)
         P("workspace_min", [0.0, -0.7, 0.0])
@@ -127,9 +133,12 @@ class ExecutorNode(Node):
         cfg = PlannerConfig(pregrasp_distance=float(g("pregrasp_distance")), lift_height=float(g("lift_height")),
                             vel_scale=float(g("velocity_scale")), acc_scale=float(g("acceleration_scale")),
                             dt=float(g("trajectory_dt")), collision_margin=float(g("collision_margin")),
-                            ik_restarts=int(g("ik_restarts")),
+                            ik_restarts=int(g("ik_restarts")), timing=str(g("time_parametrization")),
                             workspace_lo=tuple(float(x) for x in g("workspace_min")),
                             workspace_hi=tuple(float(x) for x in g("workspace_max")))
+        from disco_core.kinematics.timing import METHODS
+        if cfg.timing not in METHODS:
+            raise ValueError(f"parameter time_parametrization: '{cfg.timing}' is not one of {', '.join(METHODS)}")
         cc = CollisionChecker(self.kin, margin=cfg.collision_margin, resolution=float(g("cloud_resolution")))
         self.planner = GraspPlanner(self.kin, cc, cfg)
         self.limits = SafetyLimits.for_panda(self.kin, cfg.workspace_lo, cfg.workspace_hi,
@@ -138,7 +147,11 @@ class ExecutorNode(Node):
         self.planner.limits = self.limits
         self.p = {n: g(n) for n in ("base_frame", "max_candidates", "gripper_max_effort", "gripper_position_per_width",
                                     "empty_width", "server_timeout", "motion_timeout_margin", "gripper_timeout",
-                                    "joint_state_timeout", "seed", "goal_tolerance", "goal_time_tolerance")}
+                                    "joint_state_timeout", "seed", "goal_tolerance", "goal_time_tolerance",
+                                    "plan_reuse_tolerance")}
+        self._last_plan = None                 # (key, q_start, GraspPlan) of the last plan_only success
+        if cfg.timing == "toppra":             # its first import takes seconds: not in the first goal
+            import toppra.algorithm  # noqa: F401
         self._lock = threading.Lock()          # one execution at a time
         self._js_lock = threading.Lock()
         self._q = None
@@ -290,7 +303,15 @@ class ExecutorNode(Node):
         rng = np.random.default_rng(int(self.p["seed"]))
         plan, counts, first_err = None, {}, None
         t0 = time.monotonic()
+        key = self._plan_key(poses[0], widths[0], eff, req.lift_height, cloud)
+        last, self._last_plan = self._last_plan, None
+        if (not req.plan_only and last is not None and last[0] == key
+                and np.max(np.abs(last[1] - q0)) <= float(self.p["plan_reuse_tolerance"])):
+            plan, res.chosen_index = last[2], 0          # planned moments ago from this very state
+            plan.details["reused"] = True
         for i, (T, w) in enumerate(zip(poses, widths)):
+            if plan is not None:
+                break
             if i >= int(self.p["max_candidates"]):
                 break
             if self._stop.is_set():
@@ -311,6 +332,8 @@ class ExecutorNode(Node):
             res.message = (f"none of {tried} candidates is feasible ({summary}); first: {first_err.message}"
                            if first_err else "no candidates")
             return res
+        if plan.details.get("reused"):
+            plan.message = plan.message.split(" [")[0] + " [the plan of the preceding plan_only request]"
         self.get_logger().info(f"candidate {res.chosen_index} feasible after {tried} tried "
                                f"({time.monotonic() - t0:.2f} s; {summary or 'none rejected'}): {plan.message}")
         chosen = cands[res.chosen_index]
@@ -321,9 +344,18 @@ class ExecutorNode(Node):
         res.chosen = chosen
         res.trajectory = trajectory_to_msg(plan.full(), self.kin.joint_names)
         if req.plan_only:
+            plan.details.pop("reused", None)
+            self._last_plan = (self._plan_key(poses[res.chosen_index], widths[res.chosen_index], eff,
+                                              req.lift_height, cloud), q0.copy(), plan)
             res.error_code, res.message = ErrorCode.SUCCESS, f"planned (not executed): {plan.message}"
             return res
         return self._run(plan, res, eff)
+
+    @staticmethod
+    def _plan_key(T, width, eff, lift_height, cloud) -> tuple:
+        """What a plan depends on besides the start state: grasp, width, limits, lift, scene."""
+        scene = (0,) if cloud is None else (len(cloud), float(np.sum(cloud)))
+        return (np.round(T, 9).tobytes(), round(float(width), 9), float(eff.table_height), float(lift_height), scene)
 
     # ------------------------------------------------------------------------------ motion
     def _action(self, client, goal, timeout: float, what: str):
@@ -451,7 +483,7 @@ class ExecutorNode(Node):
         res.lifted = bool(closed_w > empty and width_after > empty)
         if res.lifted:
             res.error_code = ErrorCode.SUCCESS
-            res.message = f"grasped and lifted (gripper width {width_after * 1000:.1f} mm)"
+            res.message = f"grasped and lifted (gripper width {width_after * 1000:.1f} mm; {plan.message})"
         else:
             self._open_safely()
             res.error_code = ErrorCode.GRASP_NOT_HELD
