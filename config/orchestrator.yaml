@@ -17,10 +17,10 @@ orchestrator:
     capture_max_age: 5.0        # s; frames older are stale (0: the capture node's default); stale/missing
                                 # frames are retried until capture_timeout
     lift_height: 0.0            # 0: the executor's default
-    max_candidates: 64          # candidates handed to the executor after selection (IK + collisions ~0.3 s each)
+    max_candidates: 64          # candidates handed to the executor after selection (screened in ~1 ms, planned ~50 ms)
     selection_w_dkey: 0.5       # rank = score - w_dkey * D_key / 5 cm - w_approach * (1 + a_z) / 2
     selection_w_approach: 0.2
-    keyframe_tolerance: 0.02    # m; best feasible grasp farther from the keyframe -> another round
+    keyframe_tolerance: 0.05    # m; best feasible grasp farther from the keyframe -> another round (docs/cell.md: why 5 cm)
     gamma_escalation: [1.0, 1.0]  # next gamma when the best feasible grasp is beyond keyframe_tolerance (stronger pull)
     gamma_relaxation: [0.001]     # next gamma when no candidate is feasible (weaker pull); new seed each round
     max_sample_rounds: 3          # sampling rounds per goal in all; a request gamma > 0 gets one round

@@ -131,7 +131,7 @@ class OrchestratorNode(Node):
         P("max_candidates", 64)
         P("selection_w_dkey", 0.5)
         P("selection_w_approach", 0.2)
-        P("keyframe_tolerance", 0.02)
+        P("keyframe_tolerance", 0.05)
         P("gamma_escalation", [1.0, 1.0])
         P("gamma_relaxation", [1e-3])
         P("max_sample_rounds", 3)
