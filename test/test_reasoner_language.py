@@ -79,11 +79,14 @@ def test_no_eval_instruction_appears_verbatim_in_vocabulary_or_rules():
 
     sets = [load_eval_set(f"config/eval/{n}.yaml") for n in
             ("reasoner_instructions", "reasoner_heldout", "reasoner_heldout2")]
+    composed = load_eval_set("config/eval/reasoner_composed.yaml")["composed"]
     vocab = [v.lower() for v in language.vocabulary()]
-    src = open(language.__file__).read().lower() + open(__import__("disco_core.reasoning.offline",
-                                                                   fromlist=["x"]).__file__).read().lower()
+    import importlib
+
+    src = "".join(open(importlib.import_module(f"disco_core.reasoning.{m}").__file__).read().lower()
+                  for m in ("language", "offline", "references", "resolve", "intents"))
     sentences = [s for es in sets for t in es["tasks"] for s in t["instructions"]] + \
-        [n["instruction"] for es in sets for n in es["negatives"]]
+        [n["instruction"] for es in sets for n in es["negatives"]] + [s for t in composed for s in t["instructions"]]
     assert len(sentences) >= 150
     for s in sentences:
         norm = re.sub(r"\s+", " ", s.lower().replace("{color}", "").strip(" ?!.,"))

@@ -217,3 +217,33 @@ def test_molmo_point_tags_are_parsed_in_percent():
     r = OpenAIReasoner(OpenAIConfig(model="allenai/Molmo-7B-D"))
     assert r.convention == "percent"
     assert np.allclose(r.to_unit({"x": 61.5, "y": 40.2}, (640, 480)), [0.615, 0.598])
+
+
+def test_prompt_tells_the_vlm_how_to_read_composed_references(server, scene):
+    from disco_core.reasoning.openai_backend import PAPER_SYSTEM_PROMPT, REFERENCE_RULES, RESPONSE_SCHEMA
+
+    assert SYSTEM_PROMPT.startswith(PAPER_SYSTEM_PROMPT) and REFERENCE_RULES in SYSTEM_PROMPT
+    for words in ("behind the robot", "excluded_objects", "one object at a time", "second bottle from the right"):
+        assert words in SYSTEM_PROMPT
+    assert {"excluded_objects", "reference"} <= set(RESPONSE_SCHEMA["required"])
+
+
+def test_vlm_exclusions_are_reported_and_a_key_point_on_an_excluded_object_is_refused(server, scene):
+    stub, url = server
+    bottle = next(o for o in scene.objects if o.label == "bottle")
+    reply = marks_for(scene, target_point(scene)) | {
+        "reference": "the bottle", "excluded_objects": [{"object": f"#{bottle.id} bottle", "reason": "asked"}]}
+    stub.script = [(200, chat(json.dumps(reply)))]
+    r = make(url).reason("grasp the bottle", scene)
+    assert r.error_code == "INVALID_KEYFRAME" and "excludes" in r.message
+    # the word rules exclude it too, whatever the reply says
+    stub.script = [(200, chat(json.dumps(marks_for(scene, target_point(scene)))))]
+    r = make(url).reason("grasp anything except the bottle", scene)
+    assert r.error_code == "INVALID_KEYFRAME" and "bottle" in r.message
+
+
+def test_a_plural_request_is_refused_before_any_call(server, scene):
+    stub, url = server
+    n = len(stub.requests)
+    r = make(url).reason("grasp both bottles", scene)
+    assert r.error_code == "UNSUPPORTED_INSTRUCTION" and not r.keyframes and len(stub.requests) == n

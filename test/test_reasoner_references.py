@@ -215,6 +215,18 @@ def test_a_purpose_clause_with_another_person_is_a_hand_over():
     assert p.intent == "hand_over" and p.intent_why.startswith("rule")
 
 
+@pytest.mark.parametrize("text", ["loan me the hammer", "let my sister have the fork", "could we borrow the mug"])
+def test_giving_constructions_are_a_hand_over(text):
+    assert language.parse(text, False).intent == "hand_over", text
+
+
+def test_a_side_phrase_with_no_target_before_it_is_a_part_not_a_relation():
+    p = language.parse("hold the right-hand side of the tall bottle", False)
+    assert p.family == "bottle" and p.side == "right" and p.side_is_part and p.reference.relation is None
+    sc = scene(("mug", "red", (0.5, 0.1)), ("bottle", "green", (0.5, -0.1)))
+    assert target("choose any item except the bottle", sc).label == "mug"
+
+
 def test_an_object_noun_alone_is_no_purpose():
     if not embedder.available():
         pytest.skip(f"text embedder unavailable: {embedder.failure()}")

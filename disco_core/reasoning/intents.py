@@ -17,15 +17,19 @@ from . import embedder
 
 INTENT_RULES = {
     "hand_over": r"\b(hand(s|ing|ed)?\b(?!-)|give|gives|giving|pass|passing|bring|fetch|deliver|offer|toss|"
-                 r"let me have|can i have|get me|hand it|over to me|to me|"
+                 r"let me have|(can|could|may|might) (i|we) (have|get|borrow)|get me|hand it|over to me|to me|"
                  r"so (that )?(the|my|a|our|your) \w+ (can|could|may) (have|take|get|hold)|"
+                 # "<verb> me the X" (lend me, throw me, toss us): the speaker receives the object;
+                 # "let <someone> have it": another person does
+                 r"\b(?!show\b|tell\b|help\b|teach\b)[a-z]+ (me|us) (the|a|an|that|this|your|my|one)|"
+                 r"let (the|my|a|an|your|our|his|her|him|them|that) ?\w* (have|hold|take|keep)|"
                  r"i (need|want|would like|'d like) (the|a|an|that|this|your|my))\b",
     "use": r"\b(use|using|utili[sz]e|operate|employ|wield|work with|nail|nails|eat|eating|stab|hammering)\b",
     "pour": r"\b(pour|pouring|decant|empty out|tip out|serve)\b",
     "lift": r"\b(lift|lifting|raise|raising|hoist|elevate|heft|hold up|lift up)\b",
     "pick_up": r"\b(pick|picking|pickup|take|taking|collect|retrieve|remove|get)\b",
     "grasp": r"\b(grasp|grasping|grab|grabbing|grip|gripping|hold|holding|seize|clutch|clasp|catch|pinch|"
-             r"take hold|squeeze)\b",
+             r"take hold|squeeze|clamp|clamping|hook|cradle|wrap|grasps|grabs|holds)\b",
 }
 INTENT_ORDER = ("hand_over", "use", "pour", "lift", "pick_up", "grasp")
 SPECIFIC = ("hand_over", "use", "pour")

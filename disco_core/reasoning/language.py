@@ -37,7 +37,7 @@ OBJECT_PROTOTYPES = {
 }
 GENERIC_OBJECT_WORDS = {"object", "thing", "item", "one", "it", "that", "this", "them", "stuff", "tool",
                         "utensil", "container", "piece", "anything", "everything", "something", "other",
-                        "another", "else", "whatever"}
+                        "another", "else", "whatever", "any", "whichever", "either", "each"}
 
 COLOR_WORDS = {
     "red": ["red", "crimson", "scarlet", "maroon", "ruby", "cherry"],
@@ -390,7 +390,9 @@ def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
         verbs = set()
         for rx in INTENT_RULES.values():
             verbs.update(w for w in toks if re.fullmatch(rx.replace(r"\b", ""), w))
+        # the first word of an imperative is its verb ("choose any item ..."), never the object
         cands = [t for k, t in enumerate(toks) if not used[k] and not negated[k] and k not in trigger_words
+                 and (k > 0 or n == 1)
                  and t not in STOPWORDS
                  and t not in verbs and t not in GENERIC_OBJECT_WORDS and t not in NEGATION_TRIGGERS
                  and not t.isdigit() and len(t) > 2 and t != "'s"]
@@ -430,6 +432,9 @@ def vocabulary() -> list[str]:
         for v in d.values():
             out.extend(v)
     out.extend(INTENT_RULES.values())
+    for d in (references.RELATION_PHRASES, references.RANK_WORDS):
+        for v in d.values():
+            out.extend(v)
     out.extend(NEGATION_TRIGGERS)
     out.extend(RECEIVER_TRIGGERS)
     out.extend(STOPWORDS)

@@ -91,7 +91,7 @@ class OfflineReasoner:
                 raise ReasonError(NO_SUCH_OBJECT, f"object_hint {hint!r} matches no object (seen: {seen})")
         family = P.family
         if family is None and (ref.other or "one" in P.tokens):
-            # "not the blue bottle, the other one": the other one is another bottle
+            # "not the green cup - the other one": the other one is another mug
             family = next((f for f, c in P.negated_mentions if f and c), None)
         if family is None and P.unknown_object and not P.color:
             raise ReasonError(NO_SUCH_OBJECT, f"'{P.unknown_object}' names no object family the cell knows "

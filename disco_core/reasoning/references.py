@@ -28,6 +28,7 @@ RELATION_PHRASES = {
                     "in front"],
 }
 ANCHOR_SPAN = 4
+TARGET_WORDS = {"one", "object", "thing", "item", "anything", "something", "whatever", "whichever"}
 ANCHOR_STARTS = {"the", "that", "this", "a", "an", "your", "my", "to"}  # "nearest the bottle", not "nearest mug"
 # words that name the robot / the speaker as the reference point ("closest to you")
 SELF_WORDS = {"you", "me", "robot", "yourself", "us", "base", "myself", "gripper", "arm"}
@@ -125,7 +126,10 @@ def find(tokens: list, object_at: dict, color_at: dict, negated: list) -> Refere
             i += 1
             continue
         hit = next(((ph, k) for ph, k in _REL if _at(tokens, i, ph)), None)
-        if hit and ref.relation is None:
+        # a relation relates a target named before it ("the fork left of the hammer"); with no noun
+        # before, "the left-hand side of the bottle" names a part of the target
+        if hit and ref.relation is None and (any(k < i for k in object_at) or
+                                             any(t in TARGET_WORDS for t in tokens[:i])):
             ph, kind = hit
             j = i + len(ph)
             a = _anchor(tokens, j, object_at, color_at) if j < n and (tokens[j] in ANCHOR_STARTS or
