@@ -15,6 +15,7 @@ grasp_sampler:
     gamma_position: 0.1            # knee of our gamma sweep (docs/diffusion.md); the paper uses 1e-2
     gamma_velocity: 0.001          # 1e-3 for velocities
     gamma_joint: 0.012345679       # 3^-4 for joint values
+    gamma_approach: 1.0            # TYPE_APPROACH keyframes on the approach axis (disco eval approach, docs/diffusion.md)
     sample_steps: 0                # 0 = all diffusion steps; fewer = strided (DDIM-style, eta 1)
     noise_known: true              # Eq. 9 noise on the known part
     table_height: 0.0

@@ -22,7 +22,7 @@ def cell(tmp_path_factory, ros_domain):
     torch.manual_seed(0)
     model_dir = str(tmp_path_factory.mktemp("model"))
     GraspSampler(GraspDiffusionModel(feat=32, width=64, depth=2), Schedule.make(20),
-                 dict(schedule=dict(n_steps=20, kind="cosine"), n_points=64)).save(model_dir)
+                 dict(schedule=dict(n_steps=20, kind="cosine"), n_points=64, rotation="zy")).save(model_dir)
     node = start_node_process("disco_ros.nodes.grasp_sampler", "--params-file",
                               os.path.join(ROOT, "config", "grasp_sampler.yaml"),
                               "-p", f"model_path:={model_dir}", "-p", "torch_threads:=1",
@@ -108,3 +108,31 @@ def test_sample_grasps_over_the_wire(cell):
     assert proc.alive()                                          # still serving
     res = _call(rt, client, _cloud(), [], mode="none", num_samples=4, seed=1)
     assert res.error_code == EC.SUCCESS and res.fallback_steps == 0
+
+
+def _approach(rt, direction, frame="panda_link0"):
+    KF = rt.get_interface("disco_msgs/msg/Keyframe")
+    V = rt.get_interface("geometry_msgs/msg/Vector3")
+    k = KF(type=KF.TYPE_APPROACH, direction=V(x=float(direction[0]), y=float(direction[1]), z=float(direction[2])))
+    k.header.frame_id = frame
+    return k
+
+
+def test_approach_keyframes_over_the_wire(cell):
+    """TYPE_APPROACH: a unit direction steers the TCP z; zero / NaN / non-unit directions answer
+    INVALID_ARGUMENT naming keyframes[k].direction."""
+    rt, client, proc = cell
+    EC = rt.get_interface("disco_msgs/msg/ErrorCode")
+    res = _call(rt, client, _cloud(), [_kf(rt, (0.52, 0.12, 0.09)), _approach(rt, (0.0, 0.0, -1.0))],
+                mode="vanilla", num_samples=8, seed=2)
+    assert res.error_code == EC.SUCCESS, res.message
+    for c in res.grasps.grasps:
+        q = c.pose.pose.orientation
+        z_axis = [2 * (q.x * q.z + q.w * q.y), 2 * (q.y * q.z - q.w * q.x), 1 - 2 * (q.x * q.x + q.y * q.y)]
+        assert np.allclose(z_axis, [0, 0, -1], atol=1e-4)                 # vanilla: on the asked approach
+        assert c.keyframe_deviation < 1e-4 and c.part == "rim"
+    for direction, why in (((0.0, 0.0, 0.0), "zero"), ((float("nan"), 0.0, 1.0), "finite"), ((0.0, 0.0, 3.0), "unit")):
+        res = _call(rt, client, _cloud(), [_kf(rt, (0.52, 0.12, 0.09)), _approach(rt, direction)], num_samples=4)
+        assert res.error_code == EC.INVALID_ARGUMENT, (direction, res.error_code, res.message)
+        assert "keyframes[1].direction" in res.message and why in res.message, res.message
+    assert proc.alive()

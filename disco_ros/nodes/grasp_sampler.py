@@ -7,7 +7,8 @@ Bad input never raises: empty / NaN / too-small clouds, frames other than the ba
 keyframes answer with a disco_msgs/ErrorCode and a message naming the field. Every numeric
 request field is range-checked (docs/faults.md): num_samples (1..max_num_samples after the
 default), gamma (finite, 0..max_gamma; 0 = the per-type default), seed (any int64: < 0 random),
-keyframe positions (finite) and the cloud's claimed size (max_cloud_points). Malformed requests
+keyframe positions (finite), approach directions (TYPE_APPROACH: finite, unit; INVALID_ARGUMENT
+naming keyframes[k].direction otherwise) and the cloud's claimed size (max_cloud_points). Malformed requests
 get a rate-limited warning; user-controlled text reaches logs and messages through log_safe.
 """
 from __future__ import annotations
@@ -61,6 +62,7 @@ class GraspSamplerNode(Node):
         p("gamma_position", ip.GAMMA_DEFAULTS["position"])
         p("gamma_velocity", ip.GAMMA_DEFAULTS["velocity"])
         p("gamma_joint", ip.GAMMA_DEFAULTS["joint"])
+        p("gamma_approach", ip.GAMMA_DEFAULTS["approach"])   # TYPE_APPROACH keyframes (approach axis dims)
         p("sample_steps", 0)                 # 0: all diffusion steps; < N: strided (DDIM-style)
         p("noise_known", True)
         p("table_height", 0.0)
@@ -107,6 +109,11 @@ class GraspSamplerNode(Node):
             if len(mask) != 3:
                 raise self.gs.SamplerInputError("INVALID_KEYFRAME", f"keyframes[{k}].axis_mask: need 3 entries")
             pos = np.array([kf.position.x, kf.position.y, kf.position.z], float)
+            if int(kf.type) == ip.TYPE_APPROACH:      # a direction; its position is not used
+                d = self.gs.validate_direction([kf.direction.x, kf.direction.y, kf.direction.z],
+                                               f"keyframes[{k}].direction")
+                out.append(self.gs.KeyframeSpec(pos, tuple(mask), int(kf.type), str(kf.part), direction=d))
+                continue
             if not np.all(np.isfinite(pos)):
                 raise self.gs.SamplerInputError("INVALID_KEYFRAME", f"keyframes[{k}].position: not finite "
                                                 f"({pos.tolist()})")
@@ -188,7 +195,7 @@ class GraspSamplerNode(Node):
             out = self.sampler.sample(
                 cloud, kfs, mode=mode, n=n, seed=int(req.seed), gamma=gamma if gamma > 0 else None,
                 gamma_by_type={"position": float(g("gamma_position")), "velocity": float(g("gamma_velocity")),
-                               "joint": float(g("gamma_joint"))},
+                               "joint": float(g("gamma_joint")), "approach": float(g("gamma_approach"))},
                 bound=str(g("bound")), center=str(g("center")), steps=steps, noise_known=bool(g("noise_known")),
                 table_z=float(g("table_height")) if bool(g("use_table_constraint")) else None,
                 clearance=float(g("table_clearance")), workspace=ws)
