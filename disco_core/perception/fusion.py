@@ -114,6 +114,7 @@ class PlaneCache:
         self.poses: np.ndarray | None = None   # (C, 4, 4)
         self.plane: tuple[np.ndarray, float] | None = None
         self.inlier_share = 0.0
+        self.outlier_distance: float | None = None   # the whole cloud's outlier bound (density_bound)
         self.hits = self.misses = 0
 
     def valid_for(self, poses) -> bool:
@@ -133,7 +134,7 @@ class PlaneCache:
         self.inlier_share = float(inlier_share)
 
     def invalidate(self) -> None:
-        self.poses, self.plane = None, None
+        self.poses, self.plane, self.outlier_distance = None, None, None
 
 
 def _fit_table(pts: np.ndarray, P: SceneParams, cache: PlaneCache | None, poses) -> tuple[np.ndarray, float]:
@@ -223,7 +224,13 @@ def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | 
         pc.colors = o3d.utility.Vector3dVector(np.clip(colors[keep], 0, 1))
         pc = pc.voxel_down_sample(P.voxel_size)
         lap("voxel")
-        pc = _remove_outliers(pc, P)
+        if P.outlier_neighbors > 0:
+            bound = plane_cache.outlier_distance if plane_cache is not None and plane_cache.plane is not None else None
+            if bound is None:
+                bound = density_bound(points, P)
+                if plane_cache is not None and plane_cache.plane is not None:
+                    plane_cache.outlier_distance = bound
+            pc = _remove_sparse(pc, P.outlier_neighbors, bound)
         lap("outliers")
     else:
         pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
@@ -274,6 +281,39 @@ def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | 
         o.id = k
     lap("describe")
     return res
+
+
+def density_bound(points: np.ndarray, P: SceneParams, sample: int = 4000) -> float:
+    """The statistical outlier bound of the whole voxelised cloud: mean + ``outlier_std`` sigmas of
+    the mean distance to ``outlier_neighbors`` neighbours, estimated on a sample of the voxels.
+
+    The table is most of the cloud, so this is the table's sampling density, set by the cameras
+    and the voxel grid: judged against it, a stray pixel beside an object is an outlier, as it
+    was when the whole cloud was cleaned. Judged against the objects' points alone (sparser,
+    grazing views) the bound is ~40 % looser and the strays a can's rim leaves read as a handle.
+    The capture node computes it once per camera placement (``PlaneCache``)."""
+    import open3d as o3d
+    from scipy.spatial import cKDTree
+
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points)).voxel_down_sample(P.voxel_size)
+    v = np.asarray(pc.points)
+    k = P.outlier_neighbors
+    q = v if len(v) <= sample else v[np.random.default_rng(P.seed).choice(len(v), sample, replace=False)]
+    d, _ = cKDTree(v).query(q, k=k + 1)
+    m = d[:, 1:].mean(axis=1)
+    return float(m.mean() + P.outlier_std * m.std())
+
+
+def _remove_sparse(pc, k: int, bound: float):
+    """Points of an open3d cloud whose mean distance to their k neighbours is within ``bound``."""
+    from scipy.spatial import cKDTree
+
+    v = np.asarray(pc.points)
+    if len(v) <= k * 2:
+        return pc
+    d, _ = cKDTree(v).query(v, k=k + 1)
+    keep = np.flatnonzero(d[:, 1:].mean(axis=1) <= bound)
+    return pc.select_by_index(keep.tolist())
 
 
 def _remove_outliers(pc, P: SceneParams):
