@@ -1,4 +1,11 @@
-"""disco bench sampler: grasp sampling latency per mode and inpainting solve time vs CVXPY."""
+"""disco bench sampler: grasp sampling latency per mode and inpainting solve time vs CVXPY.
+
+With --grid: the cost curve instead, disco latency over samples x reverse steps x torch threads
+(medians of --repeats, interleaved so that a change of load hits every cell alike), as a table,
+JSON and a PNG:
+
+    disco bench sampler --grid --json --png docs/figures/bench_sampler_grid.png
+"""
 from __future__ import annotations
 
 HELP = "median latency for 64 grasps per mode; inpainting solve time vs a CVXPY-per-sample reference"
@@ -13,6 +20,58 @@ def add_arguments(p):
     p.add_argument("--cvxpy-steps", type=int, default=3, help="reverse steps solved by the CVXPY reference")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--json", action="store_true")
+    p.add_argument("--grid", action="store_true", help="latency over --grid-samples x --grid-steps x --grid-threads")
+    p.add_argument("--grid-samples", default="16,32,64,128")
+    p.add_argument("--grid-steps", default="10,20,30,50")
+    p.add_argument("--grid-threads", default="1,2")
+    p.add_argument("--png", default="", help="with --grid: write the latency curves to this PNG")
+
+
+def grid(s, cloud, kf, args) -> dict:
+    """{(samples, steps, threads): median seconds} of disco requests (ranking included)."""
+    import itertools
+    import statistics
+    import time
+
+    import torch
+
+    cells = list(itertools.product([int(x) for x in args.grid_samples.split(",")],
+                                   [int(x) for x in args.grid_steps.split(",")],
+                                   [int(x) for x in args.grid_threads.split(",")]))
+    ts = {c: [] for c in cells}
+    for r in range(args.repeats):
+        for n, st, th in cells:
+            torch.set_num_threads(th)
+            t0 = time.perf_counter()
+            s.sample(cloud, [kf], mode="disco", n=n, seed=r, steps=st)
+            ts[(n, st, th)].append(time.perf_counter() - t0)
+    torch.set_num_threads(args.threads)
+    return {c: statistics.median(v) for c, v in ts.items()}
+
+
+def _grid_plot(path: str, lat: dict) -> None:
+    import os
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+    threads = sorted({c[2] for c in lat})
+    fig, axes = plt.subplots(1, len(threads), figsize=(5 * len(threads), 3.6), sharey=True, squeeze=False)
+    for ax, th in zip(axes[0], threads):
+        for n in sorted({c[0] for c in lat}):
+            steps = sorted({c[1] for c in lat})
+            ax.plot(steps, [1000 * lat[(n, st, th)] for st in steps], marker="o", label=f"{n} samples")
+        ax.set_title(f"{th} torch thread{'s' if th > 1 else ''}")
+        ax.set_xlabel("reverse steps")
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("ms per disco request (ranking included)")
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def _cloud(args):
@@ -57,6 +116,20 @@ def main(args) -> int:
     steps = args.steps or None
     n = args.num_samples
     s.sample(cloud, [kf], mode="disco", n=n, seed=0)          # warm-up
+    if args.grid:
+        lat = grid(s, cloud, kf, args)
+        if args.png:
+            _grid_plot(args.png, lat)
+        rows = [dict(samples=c[0], steps=c[1], threads=c[2], latency_median_s=round(v, 4)) for c, v in lat.items()]
+        if args.json:
+            print(json.dumps(dict(device="cpu", cloud=what, repeats=args.repeats, grid=rows), indent=1))
+            return 0
+        print(f"disco request latency (ms, median of {args.repeats}), cloud: {what}")
+        threads = sorted({c[2] for c in lat})
+        print(f"{'samples':>7} {'steps':>5} " + " ".join(f"{f'{th} thr':>8}" for th in threads))
+        for n, st in sorted({(c[0], c[1]) for c in lat}):
+            print(f"{n:>7} {st:>5} " + " ".join(f"{1000 * lat[(n, st, th)]:>8.1f}" for th in threads))
+        return 0
     # modes interleaved round by round, so a change of load on shared cores hits all of them alike
     modes = ("none", "vanilla", "disco")
     ts = {m: [] for m in modes}
