@@ -124,3 +124,26 @@ def test_a_reused_plane_that_no_longer_fits_is_refitted():
     lifted = pts + (0.0, 0.0, 0.03)              # the table (and all on it) 3 cm higher, cameras unchanged
     res = segment_scene(lifted, cols, SceneParams(), plane_cache=cache, camera_poses=poses)
     assert cache.misses == 2 and res.table_height == pytest.approx(first.table_height + 0.03, abs=0.002)
+
+
+@pytest.mark.parametrize("seed,num_objects", [(50305, 2), (50263, 4)])
+def test_a_sim_mug_split_at_its_handle_is_fused_and_named_mug(seed, num_objects):
+    """Seeded sim scenes (RealSense noise) in which `disco eval segmentation` found the split: the
+    handle's low end is a 3 cm cluster 2 cm from the body, named "fork", the body "can"."""
+    pytest.importorskip("mujoco")
+    from disco_ros.cli.eval_segmentation import render, score_scene, truth_cloud
+
+    fr, seg, truth = render(seed, num_objects)
+    gp, gl = truth_cloud(fr, seg, 2)
+
+    def segments(params):
+        res, _ = capture(fr, params)
+        return score_scene(res, truth, gp, gl)
+
+    before = segments(NO_FUSION)
+    split = [o for o in before["objects"] if o["segments"] >= 2]
+    assert [o["family"] for o in split] == ["mug"] and split[0]["label"] == "can"   # the split issue #13 describes
+    assert split[0]["fragment_labels"] == ["fork"]
+    sc = segments(SceneParams())
+    assert [o["label"] for o in sc["objects"] if o["gt"] == split[0]["gt"]] == ["mug"]
+    assert not sc["split"] and sc["merged"] == 0 and sc["missed"] == 0

@@ -377,6 +377,10 @@ def merge_fragments(points: np.ndarray, labels: np.ndarray, max_points: int, dis
 # from the sizes real objects have (docs/sim_bridge.md, Objects) plus a margin for depth noise:
 # a fused cluster longer than its family allows is two objects, not one.
 MAX_LENGTH = {"mug": 0.14, "bottle": 0.10, "can": 0.10, "box": 0.13, "fork": 0.24, "hammer": 0.36}
+# ... and the smallest (footprint length, height above the table) one spans, with margins for a
+# partial view: a 3 cm "fork" or a 2 cm high "can" is a piece of something, not an object.
+MIN_SIZE = {"mug": (0.06, 0.065), "bottle": (0.04, 0.15), "can": (0.05, 0.08), "box": (0.035, 0.03),
+            "fork": (0.12, 0.0), "hammer": (0.20, 0.0)}
 ACHROMATIC = ("white", "black", "gray")
 
 
@@ -416,8 +420,9 @@ def fuse_parts(points: np.ndarray, colors: np.ndarray, heights: np.ndarray, labe
        footprint fits that family (``MAX_LENGTH``); and
     3. either A rests on nothing (its bottom is ``support_gap`` above the table: a handle whose
        attachments dropped out floats beside its body) and is small or shares B's colour, or
-       both rest on the table, share a colour, and the merged cloud is the larger part's family,
-       scored as high as the parts are (a fork split at its neck is still a fork).
+       both rest on the table, share a colour, and either A alone is too small for the family it
+       would be named (``MIN_SIZE``: a handle's low end read as a 3 cm "fork") or the merged cloud
+       is the larger part's family, scored as high as the parts are (a fork split at its neck).
 
     Returns (labels, parts_of): ``parts_of`` holds the ids of clusters that rest on nothing and
     found no object to belong to; the caller never names them as objects (their points stay
@@ -433,12 +438,14 @@ def fuse_parts(points: np.ndarray, colors: np.ndarray, heights: np.ndarray, labe
     feats: dict = {}
 
     def family(idx):
+        """(family, score, footprint length, plausible as an object of that family on its own)"""
         if len(idx) < 20:
-            return "", 0.0, float("inf")
+            return "", 0.0, float("inf"), False
         f = shape_features(points[idx], table_z)
         sc = family_scores(f)
         best = max(sc, key=sc.get)
-        return best, sc[best], f.length
+        lo_len, lo_h = MIN_SIZE.get(best, (0.0, 0.0))
+        return best, sc[best], f.length, f.length >= lo_len and f.height >= lo_h
 
     def fam_of(l):
         if l not in feats:
@@ -471,15 +478,17 @@ def fuse_parts(points: np.ndarray, colors: np.ndarray, heights: np.ndarray, labe
                 if gaps[b] >= P.fuse_gap:
                     break
                 merged = np.concatenate([members[b], ia])
-                fam, score, length = family(merged)
+                fam, score, length, _ = family(merged)
                 if score < 0.5 or length > MAX_LENGTH.get(fam, 0.0):
                     continue
                 same_colour = colours_compatible(colors[ia], colors[members[b]])
                 if floating:
                     ok = same_colour or len(ia) < P.fragment_points
                 else:
-                    ok = same_colour and bottom(members[b]) <= P.support_gap and fam == fam_of(b)[0] \
-                        and score >= min(fam_of(a)[1], fam_of(b)[1])
+                    # a piece too small for the family it alone would be named (a mug's handle
+                    # read as a 3 cm fork), or a split that leaves the bigger part's family
+                    ok = same_colour and bottom(members[b]) <= P.support_gap and (
+                        not fam_of(a)[3] or (fam == fam_of(b)[0] and score >= min(fam_of(a)[1], fam_of(b)[1])))
                 if ok:
                     labels[ia] = b
                     members[b] = merged
