@@ -147,3 +147,15 @@ def test_a_sim_mug_split_at_its_handle_is_fused_and_named_mug(seed, num_objects)
     sc = segments(SceneParams())
     assert [o["label"] for o in sc["objects"] if o["gt"] == split[0]["gt"]] == ["mug"]
     assert not sc["split"] and sc["merged"] == 0 and sc["missed"] == 0
+
+
+def test_the_cached_outlier_bound_follows_the_camera_placement():
+    _, pts, cols, poses = _table_scene()
+    cache = PlaneCache()
+    segment_scene(pts, cols, SceneParams(), plane_cache=cache, camera_poses=poses)
+    assert cache.outlier_distance is not None
+    cache.outlier_distance = -1.0                        # a stale value: every point would be an outlier
+    moved = poses.copy()
+    moved[0, :3, 3] += (0.01, 0.0, 0.0)
+    res = segment_scene(pts, cols, SceneParams(), plane_cache=cache, camera_poses=moved)
+    assert cache.outlier_distance > 0 and len(res.objects) == 1

@@ -132,6 +132,7 @@ class PlaneCache:
         self.poses = np.array(poses, float)
         self.plane = (np.asarray(n, float).copy(), float(d))
         self.inlier_share = float(inlier_share)
+        self.outlier_distance = None     # belongs to the old placement: recomputed on the next use
 
     def invalidate(self) -> None:
         self.poses, self.plane, self.outlier_distance = None, None, None
@@ -139,7 +140,8 @@ class PlaneCache:
 
 def _fit_table(pts: np.ndarray, P: SceneParams, cache: PlaneCache | None, poses) -> tuple[np.ndarray, float]:
     """Table plane (unit normal n (3,) with n_z > 0, offset d: n . p + d = 0) from the low points
-    of the voxelised cloud pts (N, 3): reused from ``cache`` when valid, else RANSAC.
+    of the cropped cloud pts (N, 3) (voxelised first when ``table_first`` is off): reused from
+    ``cache`` when valid for ``poses`` (C, 4, 4), else RANSAC.
 
     Raises PerceptionError(EMPTY_CLOUD) when no table-like plane is found."""
     import open3d as o3d
