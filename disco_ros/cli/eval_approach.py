@@ -8,7 +8,7 @@ the robot sees them; disco_core.reasoning.approach), two requests:
   to the face of the cloud the hand meets first (the mean of the points within 1 cm of the
   cloud's extreme along -direction);
 - ``position+approach``: the same position keyframe plus a TYPE_APPROACH keyframe on the
-  direction (gamma ``--gamma-approach``, default the sampler's).
+  direction (gamma ``--gamma-approach``, default the sampler's; a comma list gives one row each).
 
 Measured per row: share of grasps whose approach axis is within ``--within-deg`` (30) of the asked
 direction, lift success in the physics trial ``disco eval sampler`` uses, and both at once. A
@@ -26,7 +26,8 @@ def add_arguments(p):
     p.add_argument("--instances", type=int, default=0, help="limit held-out instances (0 = all)")
     p.add_argument("--directions", default="top,side")
     p.add_argument("--samples", type=int, default=16, help="grasps sampled and trialled per instance x direction x row")
-    p.add_argument("--gamma-approach", type=float, default=0.0, help="0 = the sampler's default for approach keyframes")
+    p.add_argument("--gamma-approach", default="0", help="comma list, one position+approach row each (with physics); "
+                   "0 = the sampler's default for approach keyframes")
     p.add_argument("--sweep-gammas", default="0.01,0.1,1,10,100", help="geometry-only sweep ('' = none)")
     p.add_argument("--sweep-samples", type=int, default=32)
     p.add_argument("--within-deg", type=float, default=30.0)
@@ -78,7 +79,8 @@ def main(args) -> int:
         return 1
     dirs = [d.strip() for d in args.directions.split(",") if d.strip()]
     rng = np.random.default_rng(args.seed)
-    gam_a = args.gamma_approach if args.gamma_approach > 0 else ip.GAMMA_DEFAULTS["approach"]
+    gams = [float(x) if float(x) > 0 else ip.GAMMA_DEFAULTS["approach"] for x in str(args.gamma_approach).split(",")]
+    reqs = [("position", None)] + [(f"position+approach g={g:g}", g) for g in gams]
 
     def asked(name, cloud):
         ask = approach_from_instruction(f"grasp it from the {name}", object_position=cloud.mean(0))
@@ -96,9 +98,9 @@ def main(args) -> int:
     for r, z, runner in tqdm(cases, desc="approach", unit="inst"):
         for name in dirs:
             d, pk, ak = requests(z, name)
-            for label, kfs in (("position", [pk]), ("position+approach", [pk, ak])):
-                out = s.sample(z["cloud"], kfs, mode="disco", n=args.samples, seed=args.seed + 13 * r["idx"],
-                               gamma_by_type={"approach": gam_a})
+            for label, gm in reqs:
+                out = s.sample(z["cloud"], [pk] if gm is None else [pk, ak], mode="disco", n=args.samples,
+                               seed=args.seed + 13 * r["idx"], gamma_by_type={"approach": gm or 1.0})
                 ang = gs.approach_angle_deg(out.T, d)
                 within = ang <= args.within_deg
                 row = dict(idx=r["idx"], family=r["family"], direction=name, request=label,
@@ -126,11 +128,11 @@ def main(args) -> int:
 
     summary = []
     print(f"\nheld-out instances: {len(cases)}, {args.samples} grasps per instance x direction x request; "
-          f"model {args.model}; gamma_approach {gam_a:g}")
-    print(f"{'direction':9s} {'request':18s} {'within %g deg' % args.within_deg:>14s} {'mean deg':>9s} "
+          f"model {args.model}")
+    print(f"{'direction':9s} {'request':24s} {'within %g deg' % args.within_deg:>14s} {'mean deg':>9s} "
           f"{'lift success':>13s} {'lifted+within':>14s} {'D_key cm':>9s}")
     for name in dirs:
-        for label in ("position", "position+approach"):
+        for label, _ in reqs:
             rs = [x for x in rows if x["direction"] == name and x["request"] == label]
             line = dict(direction=name, request=label, **{k: mean(rs, k) for k in
                                                           ("within", "mean_deg", "success", "success_within", "dkey_cm")})
@@ -139,14 +141,14 @@ def main(args) -> int:
             line["per_family_success"] = {f: mean([x for x in rs if x["family"] == f], "success")
                                           for f in sorted({x["family"] for x in rs})}
             summary.append(line)
-            print(f"{name:9s} {label:18s} {line['within']:14.1%} {line['mean_deg']:9.1f} {line['success']:13.1%} "
+            print(f"{name:9s} {label:24s} {line['within']:14.1%} {line['mean_deg']:9.1f} {line['success']:13.1%} "
                   f"{line['success_within']:14.1%} {line['dkey_cm']:9.2f}")
     if sweep:
         print(f"\ngeometry-only sweep (position + approach, {args.sweep_samples} samples per case)")
         print(f"{'gamma_approach':>14s} {'direction':9s} {'within':>8s} {'mean deg':>9s}")
         for w in sweep:
             print(f"{w['gamma_approach']:14g} {w['direction']:9s} {w['within']:8.1%} {w['mean_deg']:9.1f}")
-    res = dict(model=args.model, heldout_instances=len(cases), gamma_approach=gam_a, within_deg=args.within_deg,
+    res = dict(model=args.model, heldout_instances=len(cases), gamma_approach=gams, within_deg=args.within_deg,
                command="disco eval approach " + " ".join(
                    f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items()
                    if k not in ("_module", "command", "subcommand") and not isinstance(v, bool)),

@@ -23,6 +23,8 @@ def add_arguments(p):
     p.add_argument("--loss-plot", default="docs/figures/train_loss.png", help="PNG of the loss curves ('' = none)")
     p.add_argument("--canonical", action="store_true",
                    help="train on one of the two half-turn-symmetric versions of each grasp")
+    p.add_argument("--init", default="", help="start from this checkpoint's weights (same network sizes); e.g. "
+                   "a model of the other rotation representation: its cloud encoder carries over")
     p.add_argument("--rotation", default="zy", choices=("zy", "xy"),
                    help="rotation columns of the grasp vector: zy = [approach z, closing y] (the approach axis is "
                         "linear in the sample, needed for approach keyframes); xy = [x, y] (models before)")
@@ -89,6 +91,10 @@ def main(args) -> int:
     sched_cfg = dict(n_steps=args.diffusion_steps, kind="cosine")
     sched = Schedule.make(**sched_cfg)
     model = GraspDiffusionModel(feat=args.feat, width=args.width, depth=args.depth)
+    if args.init:
+        init = GraspSampler.load(args.init).model
+        model.load_state_dict({k: v.float() for k, v in init.state_dict().items()})
+        print(f"initialised from {args.init}")
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-5)
     # cosine decay over whichever ends first: the iterations or the wall-clock budget
     lr_at = lambda it: args.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(  # noqa: E731
@@ -152,7 +158,7 @@ def main(args) -> int:
     model.eval()
     man = load_manifest(args.data)
     cfg = dict(schedule=sched_cfg, n_points=args.points, clip_x0=3.0, sample_steps=None, canonical=args.canonical,
-               rotation=args.rotation,
+               rotation=args.rotation, init=args.init or None,
                train=dict(iters_done=it + 1, iters_planned=args.iters, batch_instances=args.batch_instances,
                           grasps_per_instance=args.grasps_per_instance, lr=args.lr, seed=args.seed,
                           threads=args.threads, seconds=round(time.time() - t0, 1)),
