@@ -71,6 +71,7 @@ class CollisionChecker:
         self.names = [g.name for g in self.gm.geometryObjects]
         self.table_check = [i for i, n in enumerate(self.names) if not n.startswith(table_skip)]
         self.hand_geoms = [i for i, n in enumerate(self.names) if n.startswith(self.HAND_LINKS)]
+        self._hand_set = set(self.hand_geoms)
         self.arm_geoms = [i for i, n in enumerate(self.names) if not n.startswith(self.HAND_LINKS)
                           and not n.startswith("panda_link0")]
         # bounding sphere of each geometry in its own frame (centre (3,), radius) for the broad phase
@@ -83,6 +84,7 @@ class CollisionChecker:
         self.octree = None
         self.cloud = np.zeros((0, 3))
         self.cloud_lo = self.cloud_hi = None
+        self._hand = None                    # (points, octree, lo, hi) for the hand geometries, or None
         self.set_scene(None, 0.0)
 
     def set_scene(self, cloud: np.ndarray | None, table_height: float = 0.0) -> None:
@@ -91,15 +93,26 @@ class CollisionChecker:
         self.table = coal.Halfspace(np.array([0.0, 0.0, 1.0]), self.table_height)
         self.set_cloud(cloud)
 
-    def set_cloud(self, cloud: np.ndarray | None) -> None:
+    def _octree(self, cloud) -> tuple:
+        """(points (M, 3) finite, coal OcTree or None, bounding box lo (3,), hi (3,)) of a cloud."""
         pts = np.zeros((0, 3)) if cloud is None else np.asarray(cloud, dtype=float).reshape(-1, 3)
         pts = pts[np.all(np.isfinite(pts), axis=1)]
-        self.cloud = pts
-        self.octree = coal.makeOctree(pts, self.resolution) if len(pts) else None
-        # the octree's cells reach half a cell beyond the points
-        pad = self.resolution
-        self.cloud_lo = pts.min(axis=0) - pad if len(pts) else None
-        self.cloud_hi = pts.max(axis=0) + pad if len(pts) else None
+        if not len(pts):
+            return pts, None, None, None
+        pad = self.resolution               # the octree's cells reach half a cell beyond the points
+        return pts, coal.makeOctree(pts, self.resolution), pts.min(axis=0) - pad, pts.max(axis=0) + pad
+
+    def set_cloud(self, cloud: np.ndarray | None) -> None:
+        """The scene cloud (N, 3) every geometry is checked against (the hand too, unless
+        `set_hand_cloud` gave it a cloud of its own)."""
+        self.cloud, self.octree, self.cloud_lo, self.cloud_hi = self._octree(cloud)
+        self._hand = None
+
+    def set_hand_cloud(self, cloud: np.ndarray | None) -> None:
+        """A separate cloud (K, 3) for the hand and finger geometries: the planner gives the hand
+        the scene near one grasp minus the points its fingers are meant to close on, and keeps the
+        whole scene (one octree per scene) for the arm. None: the hand uses the scene cloud."""
+        self._hand = None if cloud is None else self._octree(cloud)
 
     def _collide(self, i: int, other, req, M=None) -> bool:
         res = coal.CollisionResult()
@@ -117,10 +130,19 @@ class CollisionChecker:
         if table:
             near_table = {i for i, ok in zip(idx, centres[:, 2] - r <= self.table_height) if ok}
         near_cloud = set()
-        if self.octree is not None and len(cloud_geoms):
-            gap = np.maximum(0.0, np.maximum(self.cloud_lo - centres, centres - self.cloud_hi))
-            near_cloud = {i for i, ok in zip(idx, np.linalg.norm(gap, axis=1) <= r) if ok}
+        if len(cloud_geoms):
+            hand = np.array([i in self._hand_set for i in idx]) if self._hand is not None else np.zeros(len(idx), bool)
+            for sel, (_, tree, lo, hi) in ((~hand, self._cloud_for(-1)), (hand, self._hand or (None,) * 4)):
+                if tree is None or not sel.any():
+                    continue
+                gap = np.maximum(0.0, np.maximum(lo - centres[sel], centres[sel] - hi))
+                near_cloud |= {i for i, ok in zip(np.asarray(idx)[sel], np.linalg.norm(gap, axis=1) <= r[sel]) if ok}
         return near_table, near_cloud
+
+    def _cloud_for(self, i: int) -> tuple:
+        if self._hand is not None and i in self._hand_set:
+            return self._hand
+        return self.cloud, self.octree, self.cloud_lo, self.cloud_hi
 
     def _hits(self, placements, req, table: bool, cloud_geoms, first_hit: bool) -> list:
         """placements: {geom index: SE3}; table: check self.table_check; cloud_geoms: indices vs the cloud."""
@@ -132,7 +154,7 @@ class CollisionChecker:
                 if first_hit:
                     return hits
         for i in cloud_geoms:
-            if i in near_cloud and self._collide(i, self.octree, req, placements[i]):
+            if i in near_cloud and self._collide(i, self._cloud_for(i)[1], req, placements[i]):
                 hits.append(f"{self.names[i]}~cloud")
                 if first_hit:
                     return hits

@@ -55,6 +55,7 @@ class PlannerConfig:
     try_flipped: bool = True
     timing: str = "toppra"              # "toppra" | "trapezoid" (timing.py)
     hand_screen_step: float = 0.02      # m between hand poses screened on the approach line
+    screen: bool = True                 # the no-IK screening of step 2 (off: every candidate gets IK)
 
 
 @dataclass
@@ -95,7 +96,19 @@ class GraspPlanner:
         self.limits = SafetyLimits.for_panda(kin, self.cfg.workspace_lo, self.cfg.workspace_hi)
         self.warm_q: np.ndarray | None = None   # last pre-grasp IK solution: a seed for the next candidate
 
+    # the hand and fingers lie within this distance (m) of the TCP on each axis (hand ~21 x 6 cm,
+    # 6.5 cm from the TCP to the palm's back): the cloud beyond cannot touch them
+    HAND_REACH = 0.15
+
     # -------------------------------------------------------------------------------- helpers
+    def _set_scene(self, cloud, table_height: float) -> None:
+        """Table + the scene cloud's octree, rebuilt only when the cloud or the table changed."""
+        cached = getattr(self, "_scene", None)
+        if (cached is None or cached[0] is not cloud or cached[1] != float(table_height)
+                or cached[2] is not self.cc.octree):          # (someone else may have set the checker's scene)
+            self.cc.set_scene(cloud, table_height)
+            self._scene = (cloud, float(table_height), self.cc.octree)
+
     def _line(self, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray, width: float):
         """IK along the straight line T0 -> T1 (same rotation), seeded point to point."""
         dist = float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
@@ -167,19 +180,20 @@ class GraspPlanner:
         T_pre = translate(T_grasp, np.array([0.0, 0.0, -cfg.pregrasp_distance]), local=True)
         T_lift = translate(T_grasp, np.array([0.0, 0.0, lift_h]), local=False)
         plan = GraspPlan(False, T_grasp=T_grasp, width=width, open_width=open_w)
-        for name, T in (("pre-grasp", T_pre), ("grasp", T_grasp), ("lift", T_lift)):
-            p = T[:3, 3]
-            v = check_tcp_path(p[None], limits, [f"{name}"])
-            if v:
-                plan.error, plan.message = "unreachable", v[0]
-                return plan
-        # the collision scene of this grasp: table + cloud minus what the fingers close on
-        self.cc.set_scene(None, table_height)
-        cloud_pts = np.zeros((0, 3)) if cloud is None else np.asarray(cloud, float).reshape(-1, 3)
-        if len(cloud_pts):
-            keep = ~grasp_region_mask(cloud_pts, T_grasp, open_w)
-            self.cc.set_cloud(cloud_pts[keep])
-        why = self._screen(T_pre, T_grasp, open_w)
+        v = check_tcp_path(np.stack([T_pre[:3, 3], T_grasp[:3, 3], T_lift[:3, 3]]), limits,
+                           ["pre-grasp", "grasp", "lift"])
+        if v:
+            plan.error, plan.message = "unreachable", v[0]
+            return plan
+        # the collision scene of this grasp: the table and the whole cloud for the arm (one octree
+        # per scene), and for the hand the cloud near its path minus what the fingers close on
+        self._set_scene(cloud, table_height)
+        pts = self.cc.cloud
+        near = np.all((pts >= np.minimum(T_pre[:3, 3], T_grasp[:3, 3]) - self.HAND_REACH) &
+                      (pts <= np.maximum(T_pre[:3, 3], T_grasp[:3, 3]) + self.HAND_REACH), axis=1)
+        local = pts[near]
+        self.cc.set_hand_cloud(local[~grasp_region_mask(local, T_grasp, open_w)])
+        why = self._screen(T_pre, T_grasp, open_w) if cfg.screen else ""
         if why:
             plan.error, plan.message = ("unreachable" if why.startswith("unreachable") else "collision"), why
             return plan
@@ -200,6 +214,7 @@ class GraspPlanner:
             plan.error, plan.message = "unreachable", "lift line has no continuous IK"
             return plan
         plan.q_pre, plan.q_grasp, plan.q_lift = approach[0], approach[-1], lift[-1]
+        plan.details["waypoints"] = {"approach": approach, "lift": lift}     # IK points, before timing
 
         # collisions: transfer (joint-space interpolation start -> pre-grasp, densely) + approach
         n_tr = max(2, int(np.ceil(np.max(np.abs(plan.q_pre - q_start)) / 0.05)) + 1)

@@ -129,9 +129,12 @@ def check_tcp_path(points, limits: SafetyLimits, labels=None, max_report: int = 
     lo, hi = np.asarray(limits.workspace_lo, float), np.asarray(limits.workspace_hi, float)
     floor = limits.tcp_floor
     out: list = []
-    for k, p in enumerate(P):
+    below = (P[:, 2] < floor - 1e-9) if limits.table_height is not None else np.zeros(len(P), bool)
+    outside = np.any(P < lo - 1e-9, axis=1) | np.any(P > hi + 1e-9, axis=1)
+    for k in np.flatnonzero(below | outside):       # messages for the violations only
+        p = P[k]
         where = labels[k] if labels is not None else f"point {k}"
-        if limits.table_height is not None and p[2] < floor - 1e-9:
+        if below[k]:
             out.append(f"{where}: TCP z {p[2]:.4f} m below the table limit {floor:.4f} m "
                        f"(table {limits.table_height:g} + margin {limits.table_margin:g})")
         elif np.any(p < lo - 1e-9) or np.any(p > hi + 1e-9):

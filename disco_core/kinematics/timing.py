@@ -98,7 +98,7 @@ def _toppra_segment(Q: np.ndarray, vlim: np.ndarray, alim: np.ndarray, dt: float
     ss = np.concatenate([[0.0], np.cumsum(seg)]) / np.sum(seg)
     ss[-1] = 1.0
     path = toppra.SplineInterpolator(ss, Q, bc_type="natural")
-    grid = np.linspace(0.0, 1.0, 101)
+    grid = np.linspace(0.0, 1.0, max(21, 4 * len(Q)))   # a few points per waypoint: the samples are checked anyway
     inner = 0.98
     for _ in range(20):
         cons = [toppra.constraint.JointVelocityConstraint(np.stack([-inner * vlim, inner * vlim], axis=1)),
