@@ -158,6 +158,8 @@ class ParsedInstruction:
             bits.append(f"parts={self.part_concepts}")
         if self.negated_parts or self.negated_families:
             bits.append(f"negated={self.negated_parts + self.negated_families}")
+        if self.negated_mentions:
+            bits.append("excludes=[" + ", ".join(" ".join(w for w in m if w) for m in self.negated_mentions) + "]")
         if self.side:
             bits.append(f"side={self.side} ({'part' if self.side_is_part else 'object'})")
         r = self.reference

@@ -10,6 +10,7 @@ def add_arguments(p):
     p.add_argument("--scene", type=int, default=0, help="scene seed")
     p.add_argument("--objects", type=int, default=None, help="number of objects (default: 1 + seed %% 3)")
     p.add_argument("--families", nargs="*", default=None, help="object families, one per object or a pool")
+    p.add_argument("--colors", nargs="*", default=None, help="one colour per object (sim palette names)")
     p.add_argument("--backend", choices=("offline", "openai"), default="offline")
     p.add_argument("--base-url", default="http://127.0.0.1:8000/v1", help="openai backend endpoint")
     p.add_argument("--model", default="gpt-4o", help="openai backend model")
@@ -69,7 +70,7 @@ def main(args) -> int:
     from . import _reasoner_common as C
 
     n = args.objects if args.objects else 1 + args.scene % 3
-    spec = SceneSpec(families=args.families, num_objects=n)
+    spec = SceneSpec(families=args.families, num_objects=n, colors=args.colors)
     try:
         spec.validate()
         si, gt, res = C.sim_scene_input(args.scene, spec, noise=not args.no_noise)
@@ -91,6 +92,8 @@ def main(args) -> int:
           + ", ".join(o.describe() for o in si.objects))
     r = reasoner.reason(args.instruction, si)
     print(f"backend: {r.backend}  result: {r.error_code}  {r.message}")
+    for i, why in r.excluded.items():
+        print(f"excluded #{i}: {why}")
     if r.reasoning:
         print("reasoning:\n" + "\n".join("  " + line for line in r.reasoning.splitlines()))
     for k, kf in enumerate(r.keyframes):
