@@ -260,3 +260,24 @@ def test_no_dev_sentence_is_in_the_held_out_set():
     src = open(__file__).read().lower()
     dev = set(re.findall(r'"([a-z][a-z ,\'-]+)"', src))
     assert len(held) >= 150 and not (held & dev), held & dev
+
+
+def test_the_composed_evaluator_judges_ground_truth_with_the_same_frame():
+    from types import SimpleNamespace
+
+    from disco_ros.cli._reasoner_common import gt_target, load_eval_set
+
+    def g(fam, col, x, y, s=0.04):
+        return SimpleNamespace(family=fam, color=col, part_points={"body": box_cloud((x, y), (s, s, s))})
+
+    gt = [g("fork", "red", 0.5, 0.2), g("fork", "blue", 0.5, 0.0), g("hammer", "black", 0.5, -0.1, 0.06)]
+    assert gt_target(gt, {"family": "fork", "rank": {"by": "left", "k": 1}})[0].color == "red"
+    assert gt_target(gt, {"family": "fork", "relation": {"kind": "left_of", "anchor": {"family": "hammer"}}})[0] \
+        is None  # both forks are left of the hammer: not a clear scene
+    assert gt_target(gt, {"family": "fork", "relation": {"kind": "next_to", "anchor": {"family": "hammer"}}})[0] \
+        .color == "blue"
+    assert gt_target(gt, {"family": "fork", "not_color": ["red"]})[0].color == "blue"
+    es = load_eval_set("config/eval/reasoner_composed.yaml")
+    cats = {t["category"] for t in es["composed"]}
+    assert {"single-clause", "negated attribute", "exclusion", "relation", "superlative/ordinal", "plural-error",
+            "unlisted verbs of use"} == cats

@@ -162,13 +162,10 @@ def find(tokens: list, object_at: dict, color_at: dict, negated: list) -> Refere
         if hit and ref.rank is None:
             ph, by = hit
             after = tokens[i + len(ph):i + len(ph) + 4]
-            # "furthest to the left", "farthest on the right"
-            if by in ("far", "near") and any(t in ("left", "right") for t in after[:3]) and \
-                    all(t in ("to", "the", "on", "left", "right") for t in after[:after.index("left" if "left" in after
-                                                                                        else "right") + 1]):
-                side = "left" if "left" in after[:3] else "right"
-                end = i + len(ph) + after.index(side) + 1
-                ref.rank = Rank(side, 1, " ".join(tokens[i:end]))
+            side = _side_after(after) if by in ("far", "near") else None
+            if side:  # "furthest to the left", "farthest on the right"
+                end = i + len(ph) + side[1]
+                ref.rank = Rank(side[0], 1, " ".join(tokens[i:end]))
                 ref.consumed.update(range(i, end))
                 i = end
                 continue
@@ -208,6 +205,14 @@ def _ordinal(tokens, i, object_at):
             return None
     if any(q in object_at or tokens[q] == "one" for q in range(i + 1, min(n, i + 4))):
         return Rank("left", k, tokens[i]), {i}
+    return None
+
+
+def _side_after(after):
+    """('left' | 'right', tokens used) for "to the left", "on the right", "left" after far/near words."""
+    for q, t in enumerate(after[:3]):
+        if t in ("left", "right"):
+            return (t, q + 1) if all(w in ("to", "the", "on") for w in after[:q]) else None
     return None
 
 

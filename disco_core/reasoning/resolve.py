@@ -90,7 +90,8 @@ def find_anchor(rel, objs, cands, describe_all: str):
                     or o.color in NEAR_COLORS.get(rel.anchor_color, ()))]
     if not anchors:
         what = " ".join(w for w in (rel.anchor_color, rel.anchor_family) if w)
-        raise ReasonError(NO_SUCH_OBJECT, f"'{rel.words}': no {what} to be {REL_WORDS[rel.kind]} (seen: {describe_all})")
+        raise ReasonError(NO_SUCH_OBJECT, f"'{rel.words}': no {what} to be {REL_WORDS[rel.kind]} "
+                          f"(seen: {describe_all})")
     if len(anchors) > 1:
         raise ReasonError(AMBIGUOUS_OBJECT, f"'{rel.words}': {len(anchors)} objects could be the reference: "
                           f"{', '.join(o.describe() for o in anchors)}; name its colour")

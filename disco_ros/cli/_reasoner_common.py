@@ -325,7 +325,8 @@ def evaluate_composed(eval_set: dict, scenes_per_task: int = 4, base_seed: int =
                     res = reasoner.reason(instr, si)
                     if "error" in t:
                         row["ok"] = res.error_code == t["error"] and not res.keyframes
-                        row["reason"] = "" if row["ok"] else f"expected {t['error']}, got {res.error_code}: {res.message}"
+                        row["reason"] = "" if row["ok"] else \
+                            f"expected {t['error']}, got {res.error_code}: {res.message}"
                     else:
                         row.update(score_trial(res, si, gt_by_id, want, t["expect"], None, reasoner, tol))
                     trials.append(row)
