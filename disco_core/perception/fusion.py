@@ -222,8 +222,11 @@ def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | 
         n, d = _fit_table(points, P, plane_cache, camera_poses)
         keep = points @ n + d > P.table_clearance
         lap("plane")
-        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points[keep]))
-        pc.colors = o3d.utility.Vector3dVector(np.clip(colors[keep], 0, 1))
+        # open3d anchors the voxel grid at the cloud's minimum corner: one point there keeps the
+        # grid the whole cloud's (as when all of it was voxelised); it lies below the table and
+        # is dropped with the table points below
+        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.vstack([points.min(axis=0), points[keep]])))
+        pc.colors = o3d.utility.Vector3dVector(np.vstack([np.zeros(3), np.clip(colors[keep], 0, 1)]))
         pc = pc.voxel_down_sample(P.voxel_size)
         lap("voxel")
         if P.outlier_neighbors > 0:
@@ -426,8 +429,9 @@ def fuse_parts(points: np.ndarray, colors: np.ndarray, heights: np.ndarray, labe
        would be named (``MIN_SIZE``: a handle's low end read as a 3 cm "fork") or the merged cloud
        is the larger part's family, scored as high as the parts are (a fork split at its neck).
 
-    Returns (labels, parts_of): ``parts_of`` holds the ids of clusters that rest on nothing and
-    found no object to belong to; the caller never names them as objects (their points stay
+    Returns (labels, parts_of): ``parts_of`` holds the ids of clusters that rest on nothing,
+    found no object to belong to and are small (< ``fragment_points``) or too small for the
+    family they would be named (``MIN_SIZE``); the caller never names them as objects (their points stay
     in the scene cloud as obstacles).
     """
     from scipy.spatial import cKDTree
@@ -502,7 +506,10 @@ def fuse_parts(points: np.ndarray, colors: np.ndarray, heights: np.ndarray, labe
                     break
             if changed:
                 break
-    parts_of = {l for l, i in members.items() if bottom(i) > P.support_gap and len(i) < 4 * P.fragment_points}
+    # a big floating cluster may be an object seen from above only (its sides occluded): it stays
+    # an object unless it is too small for the family it would be named
+    parts_of = {l for l, i in members.items() if len(i) >= P.min_object_points and bottom(i) > P.support_gap
+                and (len(i) < P.fragment_points or not fam_of(l)[3])}
     return labels, parts_of
 
 
