@@ -242,7 +242,9 @@ def plural_reason(tokens, object_at, negated, ref: Reference) -> str:
         if k >= 1 and tokens[k - 1] in ("of", "among"):
             continue
         return f"'{' '.join(tokens[k:k + m])}' names several objects"
-    pos = [k for k in sorted(object_at) if not negated[k] and k not in ref.consumed]
+    # "between the mug and the bottle" names two references, not two targets
+    pos = [k for k in sorted(object_at) if not negated[k] and k not in ref.consumed
+           and "between" not in tokens[max(0, k - 7):k]]
     for a, b in zip(pos, pos[1:]):
         between = tokens[a + object_at[a][1]:b]
         if any(tuple(between[q:q + len(c)]) == c for c in CONJUNCTIONS for q in range(len(between))):
