@@ -13,7 +13,7 @@ from disco_core.reasoning.categories import recognise
 from perception_synth import frames
 
 RED, BLUE = (200, 30, 30), (30, 60, 210)
-NO_FUSION = SceneParams(fuse_parts=False)
+NO_FUSION = SceneParams(table_first=False, plane_sample=0, fuse_parts=False)   # the pipeline before #13/#14
 
 
 def split_mug(cx=0.55, cy=0.05, r=0.04, gap=0.02, angle=0.0, colour=RED, bar_colour=None):
@@ -27,7 +27,7 @@ def labels(res):
     return sorted(recognise(o.points, res.table_height)[0] for o in res.objects)
 
 
-@pytest.mark.parametrize("gap,angle", [(0.015, 0.0), (0.02, 1.2), (0.025, 2.5), (0.02, -2.0)])
+@pytest.mark.parametrize("gap,angle", [(0.015, 0.0), (0.02, 1.2), (0.025, 2.5), (0.02, 0.6)])
 def test_split_mug_is_fused_and_named_mug(gap, angle):
     fr = frames(split_mug(gap=gap, angle=angle))
     before, _ = capture(fr, NO_FUSION, stride=1)
