@@ -197,3 +197,25 @@ def test_side_without_object_and_other_viewpoints():
     # the robot elsewhere: "from the side" is still from the robot towards the object
     ask = approach_from_instruction("from the side", object_position=(0.5, 0.0, 0.0), robot_position=(0.5, -0.5, 0.0))
     assert np.allclose(ask.direction, (0, 1, 0))
+
+
+def test_committed_model_follows_an_approach_keyframe():
+    """The committed model (zy) on a held-out instance: asked to come in from the side, the share
+    of grasps within 30 degrees of the asked direction rises well above position-only sampling."""
+    import os
+
+    from disco_core.grasps import dataset as ds
+    from disco_ros.cli.eval_approach import face_point
+
+    root = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    s = GraspSampler.load(os.path.join(root, "models", "grasp_diffusion"))
+    assert s.rotation == "zy"
+    man = ds.load_manifest(os.path.join(root, "data", "grasps"))
+    rec = next(r for r in man["instances"] if r["split"] == "heldout" and r["family"] == "mug")
+    cloud = ds.read_shard(os.path.join(root, "data", "grasps", rec["file"]))["cloud"]
+    d = np.asarray(approach_from_instruction("grab it from the side", object_position=cloud.mean(0)).direction)
+    pk = KeyframeSpec(face_point(cloud, d), (True, True, True))
+    ak = KeyframeSpec(np.zeros(3), type=ip.TYPE_APPROACH, direction=d)
+    pos = s.sample(cloud, [pk], mode="disco", n=32, seed=0)
+    both = s.sample(cloud, [pk, ak], mode="disco", n=32, seed=0)
+    assert _share_within(both.approach_deg) > _share_within(approach_angle_deg(pos.T, d)) + 0.2
