@@ -70,3 +70,23 @@ def test_reasoning_code_never_reads_simulator_ground_truth():
                     assert not any(n.startswith(("sim_bridge", "mujoco")) for n in names), (f, names)
                 if isinstance(node, ast.Attribute):
                     assert node.attr not in ("ground_truth", "part_points", "part_centroids"), f
+
+
+def test_an_asked_approach_adds_an_approach_keyframe():
+    """"from the top" / "from the left" add a TYPE_APPROACH keyframe with the asked direction
+    (REP 103, the operator behind the robot); an instruction that asks none adds none."""
+    from disco_core.reasoning.offline import OfflineReasoner
+    from disco_core.reasoning.types import TYPE_APPROACH
+    from sim_bridge import SceneSpec
+
+    si, _, _ = C.sim_scene_input(5, SceneSpec(families=["mug", "fork"], num_objects=2, colors=["red", "green"]))
+    rs = OfflineReasoner(use_embedder=False)
+    r = rs.reason("grasp the red mug by the rim from above", si)
+    assert r.ok and [k.type for k in r.keyframes] == [0, TYPE_APPROACH]
+    assert np.allclose(r.keyframes[1].direction, (0.0, 0.0, -1.0))
+    assert "Approach:" in r.reasoning
+    r = rs.reason("pick up the fork, coming in from the left", si)
+    assert r.ok and r.keyframes[-1].type == TYPE_APPROACH
+    assert r.keyframes[-1].direction[1] < -0.9          # the hand on the operator's left (+y) moves along -y
+    r = rs.reason("pick up the fork on the left", si)
+    assert all(k.type != TYPE_APPROACH for k in r.keyframes)

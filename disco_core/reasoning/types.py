@@ -17,6 +17,7 @@ INVALID_KEYFRAME = "INVALID_KEYFRAME"
 UNSUPPORTED_INSTRUCTION = "UNSUPPORTED_INSTRUCTION"
 
 TYPE_POSITION = 0
+TYPE_APPROACH = 3      # disco_msgs/Keyframe: the asked approach direction (KeyframeOut.direction)
 
 
 class ReasonError(Exception):
@@ -52,6 +53,7 @@ class KeyframeOut:
     part: str = ""
     description: str = ""
     type: int = TYPE_POSITION
+    direction: tuple | None = None      # TYPE_APPROACH: (3,) unit, base frame, the way the hand moves in
 
 
 @dataclass

@@ -213,6 +213,8 @@ class KeyframeReasonerNode(Node):
                          axis_mask=[bool(b) for b in kf.axis_mask])
             m.header = convert.make_header(self.base_frame, stamp)
             m.position = convert.array_to_point(np.asarray(kf.position, float))
+            if kf.direction is not None:
+                m.direction.x, m.direction.y, m.direction.z = (float(v) for v in kf.direction)
             kfs.append(m)
         res.keyframes = kfs
         self.get_logger().info(f"reason '{log_safe(req.instruction, 120)}': {log_safe(r.message, 300)}, keyframe "
