@@ -236,7 +236,7 @@ def main(args) -> int:
     from tqdm import tqdm
 
     from disco_ros import convert
-    from disco_ros.nodes.orchestrator import build_markers
+    from disco_ros.nodes.orchestrator import build_markers, marker_keyframes
 
     errors: list = []
     n_ok = n_err = 0
@@ -258,7 +258,7 @@ def main(args) -> int:
             rec.snapshot_index = k
             rec.header = convert.make_header("panda_link0", stamp_ns)
             writer.write_msg("/disco/replay/result", rec, stamp_ns)
-            kf = [(convert.point_to_array(x.position), x.part) for x in rec.keyframes]
+            kf = marker_keyframes(rec.keyframes)
             grasps = [(convert.pose_to_matrix(g.pose.pose), g.width) for g in rec.grasps.grasps]
             writer.write_msg("/disco/markers", build_markers(kf, grasps, None, 0.0, rec.target if rec.keyframes else None,
                                                              stamp=convert.stamp_from_ns(stamp_ns)), stamp_ns)

@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from disco_msgs.action import LanguageGrasp as LanguageGraspAction
-from disco_msgs.msg import CellStatus, ErrorCode, GraspArray, StageTime
+from disco_msgs.msg import CellStatus, ErrorCode, GraspArray, Keyframe, StageTime
 from disco_msgs.srv import Capture, ExecuteGrasp, LanguageGrasp as LanguageGraspSrv, ReasonKeyframes, SampleGrasps
 from rclpy.action import ActionServer, CancelResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -54,12 +54,19 @@ def _color(r, g, b, a=1.0):
     return ColorRGBA(r=float(r), g=float(g), b=float(b), a=float(a))
 
 
+def marker_keyframes(keyframes) -> list:
+    """disco_msgs/Keyframe list -> build_markers' (xyz, label, approach direction or None) list."""
+    return [(convert.point_to_array(k.position), k.part,
+             convert.point_to_array(k.direction) if k.type == Keyframe.TYPE_APPROACH else None) for k in keyframes]
+
+
 def build_markers(keyframes, grasps, chosen_pose=None, chosen_width=0.0, target=None, frame_id="panda_link0",
                   stamp=None, max_grasps: int = 64):
     """visualization_msgs/MarkerArray: keyframes (spheres + labels), candidate gripper outlines,
     the chosen grasp (thick green), the target's box. A DELETEALL marker first clears old ones.
 
-    keyframes: list of (xyz (3,), label); grasps: list of (T (4, 4), width); chosen_pose: (4, 4) or None.
+    keyframes: list of (xyz (3,), label, approach direction (3,) or None); grasps: list of (T (4, 4),
+    width); chosen_pose: (4, 4) or None.
     """
     ms = []
     hdr = convert.make_header(frame_id)
@@ -77,7 +84,13 @@ def build_markers(keyframes, grasps, chosen_pose=None, chosen_width=0.0, target=
     clear = Marker(action=3)
     clear.header = hdr
     ms.append(clear)
-    for i, (p, label) in enumerate(keyframes):
+    for i, (p, label, direction) in enumerate(keyframes):
+        if direction is not None:   # an approach keyframe: an arrow moving in along its direction
+            a = mk("approach", i, 0, (0.006, 0.012, 0.02), _color(1.0, 0.5, 0.0))
+            end = np.asarray(p, float)
+            a.points = [convert.array_to_point(end - 0.12 * np.asarray(direction, float)), convert.array_to_point(end)]
+            ms.append(a)
+            continue
         s = mk("keyframes", i, 2, (0.02, 0.02, 0.02), _color(1.0, 0.2, 0.8))
         s.pose.position = convert.array_to_point(np.asarray(p, float))
         ms.append(s)
@@ -483,7 +496,7 @@ class OrchestratorNode(Node):
 
     def _publish_markers(self, keyframes, grasps, chosen, width, target):
         try:
-            kf = [(convert.point_to_array(k.position), k.part) for k in keyframes]
+            kf = marker_keyframes(keyframes)
             self.markers_pub.publish(build_markers(kf, grasps, chosen, width, target, self.p["base_frame"],
                                                    self.get_clock().now().to_msg()))
         except Exception as e:  # noqa: BLE001 - markers are for people; never fail a goal on them
