@@ -19,7 +19,9 @@ grasp_sampler:
     sample_steps: 0                # 0 = all diffusion steps; fewer = strided (DDIM-style, eta 1)
     noise_known: true              # Eq. 9 noise on the known part
     table_height: 0.0
-    table_clearance: 0.005         # TCP z >= table_height + clearance (exact, last reverse steps)
+    table_clearance: 0.013         # TCP z >= table_height + clearance (exact, last reverse steps): the
+                                   # fingertips reach 9.5 mm past the TCP along a vertical approach, and
+                                   # the executor keeps 3 mm (collision_margin) between them and the table
     use_table_constraint: true
     workspace: [0.25, 0.80, -0.40, 0.40, 0.0, 0.50]
     use_workspace_constraint: false
