@@ -247,3 +247,19 @@ def test_a_plural_request_is_refused_before_any_call(server, scene):
     n = len(stub.requests)
     r = make(url).reason("grasp both bottles", scene)
     assert r.error_code == "UNSUPPORTED_INSTRUCTION" and not r.keyframes and len(stub.requests) == n
+
+
+def test_an_approach_asked_in_words_adds_the_approach_keyframe(server, scene):
+    """The VLM marks the point; 'from above' in the instruction adds the same TYPE_APPROACH
+    keyframe the offline backend would (one reading of approach phrases for both)."""
+    from disco_core.reasoning.types import TYPE_APPROACH
+
+    stub, url = server
+    p = target_point(scene)
+    stub.script = [(200, chat(json.dumps(marks_for(scene, p))))]
+    r = make(url).reason("grasp the red bottle from above", scene)
+    assert r.ok, r.message
+    assert [k.type for k in r.keyframes] == [0, TYPE_APPROACH]
+    assert np.allclose(r.keyframes[1].direction, (0, 0, -1)) and np.allclose(r.keyframes[1].position, r.keyframes[0].position)
+    stub.script = [(200, chat(json.dumps(marks_for(scene, p))))]
+    assert [k.type for k in make(url).reason("grasp the red bottle", scene).keyframes] == [0]

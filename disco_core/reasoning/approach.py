@@ -163,3 +163,15 @@ def approach_from_instruction(text: str, object_position=None, robot_position=(0
     s, e, lab, _ = kept[-1]
     d = _direction(lab, object_position, robot_position, view_forward)
     return ApproachAsk(tuple(float(x) for x in d), lab, t[s:e])
+
+
+def approach_keyframe(instruction: str, point, part: str, object_position=None):
+    """The TYPE_APPROACH keyframe an instruction asks (types.KeyframeOut at the part's key point
+    (3,), base frame, with the direction), or None: the same for every reasoner backend."""
+    from .types import TYPE_APPROACH, KeyframeOut
+
+    ask = approach_from_instruction(instruction, object_position=object_position)
+    if ask is None:
+        return None
+    return KeyframeOut(np.asarray(point, float), (True, True, True), part,
+                       f"approach the {part or 'object'} {ask.phrase}", TYPE_APPROACH, tuple(ask.direction))

@@ -15,8 +15,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import categories, language, parts, references, resolve
-from .approach import approach_from_instruction
-from .types import (TYPE_APPROACH, AMBIGUOUS_OBJECT, NO_OBJECTS, NO_SUCH_OBJECT, SUCCESS, UNSUPPORTED_INSTRUCTION,
+from .approach import approach_keyframe
+from .types import (AMBIGUOUS_OBJECT, NO_OBJECTS, NO_SUCH_OBJECT, SUCCESS, UNSUPPORTED_INSTRUCTION,
                     KeyframeOut, ReasonError, ReasonResult, SceneInput)
 
 # intent -> family -> preferred parts (first available, not negated, wins)
@@ -253,13 +253,11 @@ class OfflineReasoner:
         kf = KeyframeOut(np.asarray(point, float), (True, True, True), part,
                          f"move the gripper to the {target.color} {family}'s {part}{side_txt} and grasp")
         keyframes = [kf]
-        ask = approach_from_instruction(instruction, object_position=target.centroid)
-        if ask is not None:      # "from the top / side / left": the approach itself is asked as well
-            keyframes.append(KeyframeOut(np.asarray(point, float), (True, True, True), part,
-                                         f"approach the {part} {ask.phrase}",
-                                         TYPE_APPROACH, tuple(ask.direction)))
-            steps.append(f"Approach: '{ask.phrase}' asks the hand to move in along "
-                         f"({ask.direction[0]:.2f}, {ask.direction[1]:.2f}, {ask.direction[2]:.2f}), base frame.")
+        app = approach_keyframe(instruction, point, part, target.centroid)
+        if app is not None:      # "from the top / side / left": the approach itself is asked as well
+            keyframes.append(app)
+            steps.append(f"Approach: {app.description}, moving in along ({app.direction[0]:.2f}, "
+                         f"{app.direction[1]:.2f}, {app.direction[2]:.2f}), base frame.")
         conf = float(np.clip(est.confidence * (0.5 + 0.5 * max(target.label_scores.values(), default=0.5)), 0, 1))
         if excluded:
             steps.insert(3, "Excluded: " + "; ".join(f"#{i} ({why})" for i, why in excluded.items()) + ".")

@@ -44,6 +44,7 @@ import numpy as np
 from ..perception.views import PaperFrame, triangulate
 from ..text import log_safe
 from . import language
+from .approach import approach_keyframe
 from .offline import OfflineReasoner
 from .types import (INVALID_KEYFRAME, NO_SUCH_OBJECT, REASONER_BACKEND_FAILURE, SUCCESS, TIMEOUT,
                     UNSUPPORTED_INSTRUCTION, KeyframeOut, ReasonError, ReasonResult, SceneInput)
@@ -489,6 +490,10 @@ class OpenAIReasoner:
         if target is not None and target.id in excluded:
             raise ReasonError(INVALID_KEYFRAME, f"the key point lies on {target.describe()}, which the instruction "
                               f"excludes ({excluded[target.id]})")
+        app = approach_keyframe(instruction, kfs[0].position, kfs[0].part,
+                                None if target is None else target.centroid)
+        if app is not None:      # asked in words: the same reading as the offline backend's
+            kfs.append(app)
         steps = reply.get("key_steps") or []
         reasoning = "\n".join(f"{i + 1}. {s}" for i, s in enumerate(steps)) if isinstance(steps, list) else str(steps)
         if reply.get("reference"):
