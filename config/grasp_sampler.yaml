@@ -6,7 +6,7 @@ grasp_sampler:
     torch_threads: 1
     base_frame: panda_link0
     default_mode: disco            # none | vanilla | disco (request mode "" uses this)
-    default_num_samples: 64
+    default_num_samples: 32        # disco eval steps: 32 keep the top-1 success of 64 (docs/diffusion.md), 30 % faster
     max_num_samples: 512
     max_gamma: 1.0e+6                # request gamma above this is INVALID_ARGUMENT (< 0 too; 0 = per-type default)
     max_cloud_points: 1000000      # object_cloud width*height above this is BAD_OBJECT_CLOUD

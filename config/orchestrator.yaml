@@ -10,7 +10,7 @@ orchestrator:
     sample_timeout: 30.0
     execute_timeout: 120.0
     default_mode: disco         # none | vanilla | disco
-    default_num_samples: 64
+    default_num_samples: 32     # grasps per sampling round (docs/diffusion.md, "Steps and samples")
     max_num_samples: 1024
     max_instruction_chars: 1000  # longer instructions answer INVALID_ARGUMENT
     include_images: true        # the openai reasoner needs the views; the offline one ignores them

@@ -53,7 +53,7 @@ class GraspSamplerNode(Node):
         ro("torch_threads", 1)
         p("base_frame", "panda_link0")
         p("default_mode", "disco")
-        p("default_num_samples", 64)
+        p("default_num_samples", 32)
         p("max_num_samples", 512)
         p("max_gamma", 1e6)                  # request gamma above this is INVALID_ARGUMENT
         p("max_cloud_points", 1_000_000)     # object_cloud width*height above this is BAD_OBJECT_CLOUD

@@ -135,7 +135,7 @@ class OrchestratorNode(Node):
         P("execute_timeout", 120.0)
         P("stop_timeout", 5.0)
         P("default_mode", "disco")
-        P("default_num_samples", 64)
+        P("default_num_samples", 32)
         P("max_num_samples", 1024)
         P("max_instruction_chars", 1000)
         P("include_images", True)
