@@ -6,7 +6,11 @@ sim_bridge:
     cameras: [front, left, top]
     camera_rate: 2.0            # Hz of sim time (each frame renders rgb + depth (+ seg for noise) of every camera)
     depth_noise: true           # RealSense D435-like depth artefacts
-    joint_state_rate: 50.0      # Hz of sim time for /joint_states, /tf, /clock
+    joint_state_rate: 50.0      # Hz of sim time for /joint_states, /tf
+    clock_rate: 10.0            # Hz of sim time for /clock: every use_sim_time rclpy node wakes up for each
+                                # one (~4 ms of Python each); at 50 Hz the idle cell used both cores
+    tf_rate: 10.0               # Hz of sim time for the Panda links' /tf (display only; capture reads the
+                                # cameras from /tf_static and pays for every /tf message it receives)
     realtime: true              # false = as fast as possible (~/set_rate switches at run time)
     rate: 1.0                   # real-time factor when realtime
     arm_action: /panda_arm_controller/follow_joint_trajectory

@@ -95,6 +95,8 @@ class SimBridge(Node):
         P("camera_rate", 2.0)          # Hz of sim time; 0 = no images
         P("depth_noise", True)
         P("joint_state_rate", 50.0)
+        P("clock_rate", 10.0)          # Hz of sim time for /clock (<= joint_state_rate; see config/sim_bridge.yaml)
+        P("tf_rate", 10.0)             # Hz of sim time for the Panda links' /tf (<= joint_state_rate)
         P("realtime", True)
         P("rate", 1.0)
         P("arm_action", "/panda_arm_controller/follow_joint_trajectory")
@@ -111,6 +113,8 @@ class SimBridge(Node):
         self.cam_names = list(g("cameras"))
         self.camera_rate, self.depth_noise = float(g("camera_rate")), bool(g("depth_noise"))
         self.js_period = 1.0 / max(1e-3, float(g("joint_state_rate")))
+        self.clock_period = max(self.js_period, 1.0 / max(1e-3, float(g("clock_rate"))))
+        self.tf_period = max(self.js_period, 1.0 / max(1e-3, float(g("tf_rate"))))
         self.goal_tol, self.goal_time_tol = float(g("goal_tolerance")), float(g("goal_time_tolerance"))
         from disco_core.kinematics import PandaKinematics, SafetyLimits
         self.kin = PandaKinematics(with_geometry=False)       # the same URDF MuJoCo loads
@@ -188,13 +192,13 @@ class SimBridge(Node):
 
     # ------------------------------------------------------------------ physics thread
     def _physics_loop(self) -> None:
-        next_js, wall0, sim0, gen, pace = 0.0, time.monotonic(), None, -1, -1
+        next_js, next_clock, next_tf, wall0, sim0, gen, pace = 0.0, 0.0, 0.0, time.monotonic(), None, -1, -1
         gen_warn, seen, new = -1, [], []
         while self.running and rclpy.ok():
             with self.lock:
                 if gen != self.generation or pace != self.pace_gen:
                     if gen != self.generation:
-                        next_js = self.data.time
+                        next_js = next_clock = next_tf = self.data.time
                     gen, pace = self.generation, self.pace_gen
                     wall0, sim0 = time.monotonic(), self.data.time
                 if self.traj is not None:
@@ -209,8 +213,14 @@ class SimBridge(Node):
                 t = self.data.time
                 clock_ns = self.sim_ns()
                 publish_js = t >= next_js
+                publish_clock = publish_js and t >= next_clock
+                publish_tf = publish_js and t >= next_tf
+                if publish_tf:
+                    next_tf = t + self.tf_period
                 if publish_js:
                     next_js = t + self.js_period
+                if publish_clock:
+                    next_clock = t + self.clock_period
                     js, tf = self._joint_state_msgs()
                     counts = [int(w.number) for w in self.data.warning]
                     if gen_warn != gen:
@@ -223,7 +233,9 @@ class SimBridge(Node):
                 new = []
             if publish_js:
                 self.pub_js.publish(js)
+            if publish_tf:
                 self.pub_tf.publish(tf)
+            if publish_clock:
                 self.pub_clock.publish(Clock(clock=convert.stamp_from_ns(clock_ns)))
             if realtime:
                 ahead = (t - sim0) / max(rate, 1e-6) - (time.monotonic() - wall0)
