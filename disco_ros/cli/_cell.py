@@ -13,7 +13,9 @@ import time
 
 
 class CellClient:
-    def __init__(self, name: str = "disco_cell_client", init: bool = True):
+    def __init__(self, name: str = "disco_cell_client", init: bool = True, joint_states: bool = True):
+        """joint_states=False: no /joint_states subscription (arm_q() then returns None); a
+        benchmark leaves it off, as 50 Hz of Python callbacks would load the cores it measures."""
         from rclpy.node import Node
 
         from disco_ros import runtime as rt
@@ -43,7 +45,8 @@ class CellClient:
             if len(m.name) >= 7:
                 self.joints = (time.time(), list(m.name), [float(x) for x in m.position])
 
-        self.node.create_subscription(rt.get_interface("sensor_msgs/msg/JointState"), "/joint_states", on_js, 10)
+        if joint_states:
+            self.node.create_subscription(rt.get_interface("sensor_msgs/msg/JointState"), "/joint_states", on_js, 10)
         self.node.create_subscription(rt.get_interface("visualization_msgs/msg/MarkerArray"), "/disco/markers",
                                       lambda m: self.markers.append(m), 10)
         self.node.create_subscription(rt.get_interface("disco_msgs/msg/CellStatus"), "/disco/status",

@@ -122,7 +122,7 @@ def main(args) -> int:
     ctx = contextlib.nullcontext() if args.use_running else RunningCell(args.out)
     rows, errors = [], []
     with ctx:
-        client = CellClient("disco_bench_cell")
+        client = CellClient("disco_bench_cell", joint_states=False)
         try:
             if not client.wait_ready(300):
                 print("error: the cell did not come up")
