@@ -159,6 +159,7 @@ class ResamplePolicy:
         g = policy.next("far")                # 1.0
         g = policy.next("infeasible")         # 1e-3
         g = policy.next("infeasible")         # None: stop
+        policy.next("infeasible", have_feasible=True)   # None: keep the feasible grasp in hand
     """
 
     escalation: list = field(default_factory=list)
@@ -178,10 +179,16 @@ class ResamplePolicy:
             return float(request_gamma)
         return 0.0
 
-    def next(self, outcome: str) -> float | None:
-        """outcome "far" | "infeasible" of the round just run -> the next gamma, or None to stop."""
+    def next(self, outcome: str, have_feasible: bool = False) -> float | None:
+        """outcome "far" | "infeasible" of the round just run -> the next gamma, or None to stop.
+
+        have_feasible: an earlier round already gave a feasible grasp. Then an infeasible round
+        (a stronger pull that drove every grasp into collision) ends the search: a weaker pull
+        than the first round's only lands farther from the keyframe than the grasp in hand."""
         if outcome not in ("far", "infeasible"):
             raise ValueError(f"outcome: {outcome!r} is not 'far' or 'infeasible'")
+        if outcome == "infeasible" and have_feasible:
+            return None
         queue = self._esc if outcome == "far" else self._rel
         if self._rounds >= self.max_rounds or not queue:
             return None

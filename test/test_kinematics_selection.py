@@ -82,6 +82,10 @@ def test_resample_policy_escalates_when_far_and_relaxes_when_infeasible():
     assert p.next("far") is None and p.next("infeasible") is None
     with pytest.raises(ValueError):
         ResamplePolicy().next("bad")
+    p = ResamplePolicy(escalation=[1.0], relaxation=[1e-3])
+    p.first()
+    assert p.next("far") == 1.0
+    assert p.next("infeasible", have_feasible=True) is None   # the round-1 grasp in hand is kept
 
 
 def test_grasps_that_would_close_on_an_excluded_object_are_rejected():

@@ -443,7 +443,7 @@ class OrchestratorNode(Node):
             if not sel.order:
                 done("select", t0)
                 last_err = GoalError(ErrorCode.NO_VALID_GRASP, f"select: no executable candidate ({sel.summary()})")
-                g = policy.next("infeasible")
+                g = policy.next("infeasible", have_feasible=best is not None)
                 continue
             ranked = GraspArray(grasps=[grasps[i] for i in sel.order])
             ranked.header = smp.grasps.header
@@ -454,7 +454,7 @@ class OrchestratorNode(Node):
             done("select", t0)
             if plan.error_code != ErrorCode.SUCCESS:
                 last_err = GoalError(plan.error_code, f"select: {plan.message}")
-                g = policy.next("infeasible")
+                g = policy.next("infeasible", have_feasible=best is not None)
                 if g is not None:
                     self.get_logger().info(f"round {rnd}: no feasible grasp ({plan.message[:80]}); "
                                            f"sampling again with a weaker pull (gamma {g:g})")
