@@ -416,7 +416,7 @@ class OrchestratorNode(Node):
         tol = float(self.p["keyframe_tolerance"])
         cfg = SelectionConfig(w_dkey=float(self.p["selection_w_dkey"]), w_approach=float(self.p["selection_w_approach"]),
                               max_candidates=int(self.p["max_candidates"]))
-        best = None          # (plan response, ranked, T, W, sel, smp)
+        best = None          # (plan response, ranked, T, W, order, smp, execute request)
         last_err = None
         rnd = -1
         while g is not None:
@@ -460,8 +460,24 @@ class OrchestratorNode(Node):
                                            f"sampling again with a weaker pull (gamma {g:g})")
                 continue
             dev = float(plan.chosen.keyframe_deviation)
+            order = list(sel.order)                 # sampler indices of `ranked`'s candidates
+            near = [k for k, c in enumerate(ranked.grasps)
+                    if k > plan.chosen_index and float(c.keyframe_deviation) <= tol] if res.keyframes else []
+            if dev > tol and near:
+                # before another round: the untried candidates within the tolerance, planned alone
+                t0 = stage("select", f"{len(near)} candidates within {tol * 100:.0f} cm of the keyframe")
+                ranked2 = GraspArray(grasps=[ranked.grasps[k] for k in near])
+                ranked2.header = ranked.header
+                ex2 = ExecuteGrasp.Request(candidates=ranked2, scene_cloud=snap.scene_cloud,
+                                           table_height=float(snap.table_height),
+                                           lift_height=float(self.p["lift_height"]), plan_only=True)
+                plan2 = call("execute", ex2)
+                done("select", t0)
+                if plan2.error_code == ErrorCode.SUCCESS:
+                    plan, ranked, ex_req, order = plan2, ranked2, ex2, [order[k] for k in near]
+                    dev = float(plan.chosen.keyframe_deviation)
             if best is None or dev < float(best[0].chosen.keyframe_deviation):
-                best = (plan, ranked, T, W, sel, smp, ex_req)
+                best = (plan, ranked, T, W, order, smp, ex_req)
             if not res.keyframes or dev <= tol:
                 break
             g = policy.next("far")
@@ -470,10 +486,10 @@ class OrchestratorNode(Node):
                                        f"(> {tol * 100:.1f} cm); sampling again with a stronger pull (gamma {g:g})")
         if best is None:
             raise last_err
-        plan, ranked, T, W, sel, smp, ex_req = best
+        plan, ranked, T, W, order, smp, ex_req = best
         res.candidates = smp.grasps
         if req.execute:
-            t0 = stage("execute", f"candidate {sel.order[plan.chosen_index]}")
+            t0 = stage("execute", f"candidate {order[plan.chosen_index]}")
             ex_req.plan_only = False
             ex_req.candidates = GraspArray(grasps=[ranked.grasps[plan.chosen_index]] +
                                            [g for i, g in enumerate(ranked.grasps) if i != plan.chosen_index])
@@ -485,7 +501,7 @@ class OrchestratorNode(Node):
         if ex.chosen_index >= 0:
             res.chosen = ex.chosen
             Tc = convert.pose_to_matrix(ex.chosen.pose.pose)
-            self._publish_markers(res.keyframes, [(T[i], W[i]) for i in sel.order], Tc, ex.chosen.width, res.target)
+            self._publish_markers(res.keyframes, [(T[i], W[i]) for i in order], Tc, ex.chosen.width, res.target)
         if ex.error_code != ErrorCode.SUCCESS:
             raise GoalError(ex.error_code, f"{'execute' if req.execute else 'select'}: {ex.message}")
         res.error_code = ErrorCode.SUCCESS
