@@ -311,7 +311,10 @@ def test_record_then_replay_gives_live_keyframes(ros_node, tmp_path):
     assert len(lk) == len(rk) >= 1
     for a, b in zip(lk, rk):
         assert a.part == b.part
-        assert np.allclose([a.position.x, a.position.y, a.position.z], [b.position.x, b.position.y, b.position.z], atol=1e-9)
+        # the live capture node reuses the table plane it fitted on earlier frames (PlaneCache,
+        # docs/perception.md), the replay fits its own on the bag's first frames: the keyframes agree
+        # to that fit's noise (0.2 mm seen), not bit for bit
+        assert np.allclose([a.position.x, a.position.y, a.position.z], [b.position.x, b.position.y, b.position.z], atol=1e-3)
     assert rep.target.id == live[1].target.id
     # a truncated copy: the snapshots before the cut still replay, then an error record naming the byte
     f = next(bag.glob("*.mcap"))
