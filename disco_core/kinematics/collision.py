@@ -114,9 +114,9 @@ class CollisionChecker:
         whole scene (one octree per scene) for the arm. None: the hand uses the scene cloud."""
         self._hand = None if cloud is None else self._octree(cloud)
 
-    def _collide(self, i: int, other, req, M=None) -> bool:
+    def _collide(self, i: int, other, req, M: pin.SE3) -> bool:
         res = coal.CollisionResult()
-        return bool(coal.collide(self.gm.geometryObjects[i].geometry, self.gd.oMg[i] if M is None else M, other,
+        return bool(coal.collide(self.gm.geometryObjects[i].geometry, M, other,
                                  coal.Transform3s(), req, res))
 
     def _candidates(self, placements: dict, table: bool, cloud_geoms) -> tuple:
@@ -132,15 +132,16 @@ class CollisionChecker:
         near_cloud = set()
         if len(cloud_geoms):
             hand = np.array([i in self._hand_set for i in idx]) if self._hand is not None else np.zeros(len(idx), bool)
-            for sel, (_, tree, lo, hi) in ((~hand, self._cloud_for(-1)), (hand, self._hand or (None,) * 4)):
+            for sel, (_, tree, lo, hi) in ((~hand, self._cloud_of(False)), (hand, self._cloud_of(True))):
                 if tree is None or not sel.any():
                     continue
                 gap = np.maximum(0.0, np.maximum(lo - centres[sel], centres[sel] - hi))
                 near_cloud |= {i for i, ok in zip(np.asarray(idx)[sel], np.linalg.norm(gap, axis=1) <= r[sel]) if ok}
         return near_table, near_cloud
 
-    def _cloud_for(self, i: int) -> tuple:
-        if self._hand is not None and i in self._hand_set:
+    def _cloud_of(self, hand: bool) -> tuple:
+        """(points, octree, lo, hi) a hand (True) or arm (False) geometry is checked against."""
+        if hand and self._hand is not None:
             return self._hand
         return self.cloud, self.octree, self.cloud_lo, self.cloud_hi
 
@@ -154,7 +155,7 @@ class CollisionChecker:
                 if first_hit:
                     return hits
         for i in cloud_geoms:
-            if i in near_cloud and self._collide(i, self._cloud_for(i)[1], req, placements[i]):
+            if i in near_cloud and self._collide(i, self._cloud_of(i in self._hand_set)[1], req, placements[i]):
                 hits.append(f"{self.names[i]}~cloud")
                 if first_hit:
                     return hits

@@ -95,6 +95,7 @@ class GraspPlanner:
         self.cc = checker or CollisionChecker(kin, margin=self.cfg.collision_margin)
         self.limits = SafetyLimits.for_panda(kin, self.cfg.workspace_lo, self.cfg.workspace_hi)
         self.warm_q: np.ndarray | None = None   # last pre-grasp IK solution: a seed for the next candidate
+        self._scene = None                      # (cloud, table height, octree) the checker holds
 
     # the hand and fingers lie within this distance (m) of the TCP on each axis (hand ~21 x 6 cm,
     # 6.5 cm from the TCP to the palm's back): the cloud beyond cannot touch them
@@ -103,7 +104,7 @@ class GraspPlanner:
     # -------------------------------------------------------------------------------- helpers
     def _set_scene(self, cloud, table_height: float) -> None:
         """Table + the scene cloud's octree, rebuilt only when the cloud or the table changed."""
-        cached = getattr(self, "_scene", None)
+        cached = self._scene
         if (cached is None or cached[0] is not cloud or cached[1] != float(table_height)
                 or cached[2] is not self.cc.octree):          # (someone else may have set the checker's scene)
             self.cc.set_scene(cloud, table_height)

@@ -304,11 +304,11 @@ class ExecutorNode(Node):
         plan, counts, first_err = None, {}, None
         t0 = time.monotonic()
         key = self._plan_key(poses[0], widths[0], eff, req.lift_height, cloud)
-        last, self._last_plan = self._last_plan, None
+        last, self._last_plan = self._last_plan, None          # a kept plan is used once at most
+        reused = False
         if (not req.plan_only and last is not None and last[0] == key
                 and np.max(np.abs(last[1] - q0)) <= float(self.p["plan_reuse_tolerance"])):
-            plan, res.chosen_index = last[2], 0          # planned moments ago from this very state
-            plan.details["reused"] = True
+            plan, res.chosen_index, reused = last[2], 0, True    # planned moments ago from this very state
         for i, (T, w) in enumerate(zip(poses, widths)):
             if plan is not None:
                 break
@@ -332,8 +332,8 @@ class ExecutorNode(Node):
             res.message = (f"none of {tried} candidates is feasible ({summary}); first: {first_err.message}"
                            if first_err else "no candidates")
             return res
-        if plan.details.get("reused"):
-            plan.message = plan.message.split(" [")[0] + " [the plan of the preceding plan_only request]"
+        if reused:
+            plan.message += " [the plan of the preceding plan_only request]"
         self.get_logger().info(f"candidate {res.chosen_index} feasible after {tried} tried "
                                f"({time.monotonic() - t0:.2f} s; {summary or 'none rejected'}): {plan.message}")
         chosen = cands[res.chosen_index]
@@ -344,7 +344,6 @@ class ExecutorNode(Node):
         res.chosen = chosen
         res.trajectory = trajectory_to_msg(plan.full(), self.kin.joint_names)
         if req.plan_only:
-            plan.details.pop("reused", None)
             self._last_plan = (self._plan_key(poses[res.chosen_index], widths[res.chosen_index], eff,
                                               req.lift_height, cloud), q0.copy(), plan)
             res.error_code, res.message = ErrorCode.SUCCESS, f"planned (not executed): {plan.message}"
