@@ -15,6 +15,14 @@ TrialResult.success = object still lifted >= 7 cm after the shake, moved with th
 shake (< 3 cm relative drift), the approach did not touch the table or another object, and MuJoCo
 raised no warning. Physical details are reported separately (held, lift_height, ...).
 
+Two environments (``GraspTrialRunner(..., free_space=...)``):
+
+- tabletop (default): the object rests on the table plane, as in the cell;
+- free space (``free_space=True``): the protocol of SE(3)-DiffusionFields' evaluator, which the
+  paper's grasp-pose table uses: there is no table, the object is held in space at its pose (a
+  weld to the world, gravity compensated) while the hand approaches and closes, then released
+  under gravity when the fingers have closed, lifted and shaken. Grasps from below exist there.
+
 The hand is a 6-DoF chain (slide x, y, z; hinge x, y, z intrinsic) rooted at the TCP, so a grasp
 pose is reached exactly by joint targets; the hand bodies are gravity-compensated like an arm.
 """
@@ -85,7 +93,14 @@ def euler_xyz(R) -> np.ndarray:
     return np.array([a, b, c])
 
 
-def hand_spec(objects: list, table_height: float = 0.0, timestep: float = DT) -> mujoco.MjSpec:
+HOLD_WELD = "hold_target"   # free space: the equality that holds the target until the fingers close
+
+
+def hand_spec(objects: list, table_height: float | None = 0.0, timestep: float = DT,
+              hold: str | None = None) -> mujoco.MjSpec:
+    """The trial model: the floating hand, the objects at their poses, the table plane at
+    ``table_height`` (None: no table) and, with ``hold`` = an object body name, a weld
+    (HOLD_WELD) of that body to the world at its pose."""
     d = panda_description()
     spec = mujoco.MjSpec()
     spec.modelname = "disco_hand_trial"
@@ -93,12 +108,13 @@ def hand_spec(objects: list, table_height: float = 0.0, timestep: float = DT) ->
     mesh = spec.add_mesh()
     mesh.name = "hand"
     mesh.file = f"{d.mesh_dir}/collision/hand.stl"
-    t = spec.worldbody.add_geom()
-    t.name = "table"
-    t.type = mujoco.mjtGeom.mjGEOM_PLANE
-    t.size = [0, 0, 1]
-    t.pos = [0, 0, table_height]
-    t.friction = [0.5, 0.005, 0.0001]
+    if table_height is not None:
+        t = spec.worldbody.add_geom()
+        t.name = "table"
+        t.type = mujoco.mjtGeom.mjGEOM_PLANE
+        t.size = [0, 0, 1]
+        t.pos = [0, 0, table_height]
+        t.friction = [0.5, 0.005, 0.0001]
     root = spec.worldbody.add_body()
     root.name = "hand_root"
     root.mass = 0.01
@@ -159,6 +175,15 @@ def hand_spec(objects: list, table_height: float = 0.0, timestep: float = DT) ->
     build._finger_setup(spec, *d.finger_joints)
     for o in objects:
         build.add_object(spec, o)
+    if hold is not None:
+        # relpose left at its default: the weld keeps the body where the model puts it (qpos0),
+        # which add_object sets to the object's pose; stiff, so the approaching hand cannot push it
+        w = spec.add_equality()
+        w.name = HOLD_WELD
+        w.type = mujoco.mjtEq.mjEQ_WELD
+        w.objtype = mujoco.mjtObj.mjOBJ_BODY
+        w.name1 = hold
+        w.solref = [0.004, 1.0]
     return spec
 
 
@@ -175,10 +200,12 @@ class GraspTrialRunner:
 
     objects: one ObjectInstance, or a list (the target plus obstacles); target_id picks the
     target (default: the first object). Object poses come from each obj.pose (resting pose).
+    free_space: no table; the target is held at its pose until the fingers have closed, then
+    released under gravity (the paper's grasp-pose evaluator; see the module docstring).
     """
 
     def __init__(self, objects, target_id: int | None = None, table_height: float = 0.0,
-                 timestep: float = DT, pregrasp_dist: float = PREGRASP_DIST):
+                 timestep: float = DT, pregrasp_dist: float = PREGRASP_DIST, free_space: bool = False):
         if isinstance(objects, ObjectInstance):
             objects = [objects]
         self.objects = list(objects)
@@ -189,7 +216,9 @@ class GraspTrialRunner:
             raise ValueError(f"target_id: {target_id} is not among object ids {[o.id for o in self.objects]}")
         self.table_height = table_height
         self.pregrasp_dist = pregrasp_dist
-        self.model = hand_spec(self.objects, table_height, timestep).compile()
+        self.free_space = bool(free_space)
+        self.model = hand_spec(self.objects, None if free_space else table_height, timestep,
+                               hold=self.target.name if free_space else None).compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.hand_q = np.array([m.jnt_qposadr[m.joint(f"hand_{n}").id] for n in ("x", "y", "z", "rx", "ry", "rz")])
@@ -227,6 +256,7 @@ class GraspTrialRunner:
         self.hand_body = m.body("panda_hand").id
         self.dt = m.opt.timestep
         self.chunk = max(1, int(round(CONTROL_PERIOD / self.dt)))
+        self.hold_eq = m.equality(HOLD_WELD).id if free_space else None
 
     @classmethod
     def from_scene(cls, scene, target_id: int, obstacles: bool = True, **kw) -> "GraspTrialRunner":
@@ -276,6 +306,7 @@ class GraspTrialRunner:
         d.qpos[self.finger_q] = open_w / 2
         self._set_hand(p_pre, eul)
         d.ctrl[self.grip_act] = open_w
+        self._hold(True)
         mujoco.mj_forward(m, d)
         g0 = d.contact.geom[:d.ncon]
         pre_contact = bool(d.ncon and self._is_hand[g0].any())
@@ -321,6 +352,7 @@ class GraspTrialRunner:
         run_phase(T_APPROACH, lambda s: self._set_hand(p_pre + _smooth(s) * (p_grasp - p_pre), eul), coll=True)
         pushed = float(np.linalg.norm(d.xpos[self.target_body] - p_obj0))
         run_phase(T_CLOSE, lambda s: d.ctrl.__setitem__(self.grip_act, open_w * (1 - s)), parts=True)
+        self._hold(False)   # free space: from here on only the fingers hold it, against gravity
         run_phase(T_HOLD, lambda s: None, parts=True)
         width_closed = float(d.qpos[self.finger_q].sum())
         up = np.array([0.0, 0.0, 1.0])
@@ -347,6 +379,13 @@ class GraspTrialRunner:
         drift = float(np.linalg.norm(self._rel() - rel0))
         held = final_h >= 0.07 and drift < 0.03
         return self._result(held, lift_h, final_h, touched, collided, pre_contact, width_closed, t0, pushed)
+
+    def _hold(self, on: bool) -> None:
+        """Free space: hold (weld + gravity compensation) or release the target; no-op on a table."""
+        if self.hold_eq is None:
+            return
+        self.data.eq_active[self.hold_eq] = int(on)
+        self.model.body_gravcomp[self.target_body] = 1.0 if on else 0.0
 
     def _result(self, held, lift_h, final_h, touched, collided, pre_contact, width_closed, t0, pushed) -> TrialResult:
         warns = warning_names(self.data)

@@ -120,8 +120,17 @@ def hand_clear_of_table(T_base_tcp: np.ndarray, table_z: float = 0.0, margin: fl
 
 def antipodal_candidates(prims, T_base_obj, n: int, rng, n_surface: int = 3000, max_width: float = 0.075,
                          min_width: float = 0.002, cone_deg: float = 15.0, depth=(-0.004, 0.012),
-                         table_z: float = 0.0, max_tries: int = 60, top_bias: float = 0.6):
-    """n candidates: T_base_tcp (n, 4, 4), widths (n,), contact parts (n, 2) of (p1, p2)."""
+                         table_z: float | None = 0.0, max_tries: int = 60, top_bias: float = 0.6,
+                         max_approach_up: float = 0.2):
+    """n candidates: T_base_tcp (n, 4, 4), widths (n,), contact parts (n, 2) of (p1, p2).
+
+    table_z: the table plane (contacts and the hand outline stay above it); None = free space (no
+    table: approaches over the whole sphere, the protocol of the paper's grasp-pose evaluator).
+    top_bias: share of approaches drawn around straight down. max_approach_up: upper bound on the
+    approach axis' z component (0.2: not from below the object's equator); ignored without a table.
+    """
+    if table_z is None:
+        table_z, max_approach_up = -np.inf, np.inf
     P, N, L = object_surface(prims, n_surface, rng, T_base_obj)
     keep = ~inside_any(P, prims, T_base_obj)
     P, N, L = P[keep], N[keep], L[keep]
@@ -160,7 +169,7 @@ def antipodal_candidates(prims, T_base_obj, n: int, rng, n_surface: int = 3000, 
                 T = np.eye(4)
                 T[:3, :3] = np.stack([x, y, z], 1)
                 T[:3, 3] = c
-                if z[2] < 0.2 and hand_clear_of_table(T, table_z):
+                if z[2] < max_approach_up and (np.isinf(table_z) or hand_clear_of_table(T, table_z)):
                     good = True
                     break
             if not good:

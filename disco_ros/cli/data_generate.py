@@ -15,6 +15,9 @@ def add_arguments(p):
     p.add_argument("--points", type=int, default=1024, help="points kept of the partial cloud")
     p.add_argument("--heldout-every", type=int, default=10)
     p.add_argument("--shard", default="0/1", help="k/n: this process does instances with idx %% n == k")
+    p.add_argument("--free-space", action="store_true",
+                   help="label grasps in free space (no table; the object is held until the fingers close, then "
+                        "released): the paper's grasp-pose protocol; approaches over the whole sphere")
 
 
 def partial_cloud(scene, obj_id: int, n_points: int, rng, cameras=("front", "left", "top")):
@@ -92,11 +95,15 @@ def generate_instance(idx: int, args, families) -> dict:
         gt = scene.ground_truth()[0]
     finally:
         scene.close()
-    runner = GraspTrialRunner(obj)
-    Ts, ws, succ, parts = [], [], [], []
+    free = bool(getattr(args, "free_space", False))
+    runner = GraspTrialRunner(obj, free_space=free)
+    # free space: no table to avoid, so approaches are drawn uniformly around the closing axis
+    cand_kw = dict(table_z=None, top_bias=0.0) if free else {}
+    Ts, ws, succ, parts, left, right = [], [], [], [], [], []
     n_ok = 0
     while n_ok < args.success_per_instance and len(Ts) < args.max_trials:
-        T, w, _ = antipodal_candidates(obj.prims, obj.pose, min(args.batch, args.max_trials - len(Ts)), rng)
+        T, w, _ = antipodal_candidates(obj.prims, obj.pose, min(args.batch, args.max_trials - len(Ts)), rng,
+                                       **cand_kw)
         if len(T) == 0:
             break
         for k in range(len(T)):
@@ -105,12 +112,16 @@ def generate_instance(idx: int, args, families) -> dict:
             ws.append(w[k])
             succ.append(bool(r.success))
             parts.append(part_label(r.parts_touched) if r.success else "")
+            left.append(",".join(r.parts_touched["left"]))
+            right.append(",".join(r.parts_touched["right"]))
             n_ok += int(r.success)
             if n_ok >= args.success_per_instance:
                 break
     names = list(gt.part_names)
     return dict(cloud=cloud.astype(np.float32), T_base_obj=obj.pose, object_json=np.array(obj.to_json()), grasps=np.array(Ts, np.float32).reshape(-1, 4, 4),
                 widths=np.array(ws, np.float32), success=np.array(succ, bool), part=np.array(parts, dtype="U16"),
+                touched_left=np.array(left, dtype="U48"), touched_right=np.array(right, dtype="U48"),
+                free_space=np.array(free),
                 family=np.array(fam), seed=np.array(seed), part_names=np.array(names, dtype="U16"),
                 part_centroids=np.array([gt.part_centroids[n] for n in names], np.float64))
 
@@ -132,8 +143,12 @@ def main(args) -> int:
     man = ds.load_manifest(args.out)
     cfg = dict(instances=args.instances, families=families, success_per_instance=args.success_per_instance,
                max_trials=args.max_trials, seed=args.seed, points=args.points, heldout_every=args.heldout_every)
-    if man["config"] and {kk: man["config"].get(kk) for kk in ("families", "seed")} != {"families": families, "seed": args.seed}:
-        print(f"error: {args.out} was generated with a different --families/--seed ({man['config']}); use another --out")
+    if args.free_space:
+        cfg["free_space"] = True
+    same = ("families", "seed", "free_space")
+    if man["config"] and {kk: man["config"].get(kk) for kk in same} != {kk: cfg.get(kk) for kk in same}:
+        print(f"error: {args.out} was generated with a different --families/--seed/--free-space ({man['config']}); "
+              "use another --out")
         return 1
     done = {r["idx"] for r in man["instances"]}
     os.makedirs(args.out, exist_ok=True)
