@@ -1,8 +1,18 @@
 """Networks: a PointNet-style encoder of the object's partial cloud and a FiLM-MLP denoiser.
 
 The denoiser predicts the noise eps_theta(x_i, i, cond) of a d-dimensional action (a 9-D grasp:
-3 translation + 6D rotation, or a flattened toy trajectory). Language never enters it: the model
-is unconditional over all successful grasps of an object, as DISCO's diffusion model is.
+3 translation + 6D rotation, or a flattened toy trajectory). In DISCO language never enters it: the
+model is unconditional over all successful grasps of an object, and keyframes steer it only at
+sampling time (inpainting).
+
+The paper's two fine-tuned baselines are the same network with one more input (``condition``):
+
+- ``language`` (LangDiff): the instruction's sentence embedding (384-D, the offline text embedder);
+- ``goal`` (GoalDiff): a 3D goal point, in the object's normalised frame like the grasp itself.
+
+The condition vector c is embedded by a small MLP whose last layer starts at zero and is added to
+the cloud feature, so a conditional model initialised from an unconditional one starts out as
+exactly that model and training learns only what the condition adds.
 """
 from __future__ import annotations
 
@@ -69,17 +79,42 @@ class Denoiser(nn.Module):
         return self.out(h)
 
 
-class GraspDiffusionModel(nn.Module):
-    """Cloud encoder + denoiser over 9-D grasps in the object-centric normalised frame."""
+#: conditioning input of each kind: its dimension
+CONDITIONS = {"none": 0, "language": 384, "goal": 3}
 
-    def __init__(self, dim: int = 9, feat: int = 128, width: int = 256, depth: int = 4):
+
+class GraspDiffusionModel(nn.Module):
+    """Cloud encoder + denoiser over 9-D grasps in the object-centric normalised frame, with an
+    optional extra condition (``condition`` one of CONDITIONS; see the module docstring)."""
+
+    def __init__(self, dim: int = 9, feat: int = 128, width: int = 256, depth: int = 4, condition: str = "none"):
         super().__init__()
+        if condition not in CONDITIONS:
+            raise ValueError(f"condition: {condition!r} is not one of {tuple(CONDITIONS)}")
         self.config = dict(dim=dim, feat=feat, width=width, depth=depth)
+        if condition != "none":   # unconditional checkpoints keep their config unchanged
+            self.config["condition"] = condition
+        self.condition = condition
+        self.cond_dim = CONDITIONS[condition]
         self.encoder = PointNetEncoder(feat)
         self.denoiser = Denoiser(dim, feat, width, depth)
+        if self.cond_dim:
+            self.cond_embed = nn.Sequential(nn.Linear(self.cond_dim, feat), nn.SiLU(), nn.Linear(feat, feat))
+            nn.init.zeros_(self.cond_embed[-1].weight)
+            nn.init.zeros_(self.cond_embed[-1].bias)
 
-    def encode(self, pts: torch.Tensor) -> torch.Tensor:
-        return self.encoder(pts)
+    def encode(self, pts: torch.Tensor, cond: torch.Tensor | None = None, repeats: int = 1) -> torch.Tensor:
+        """pts (B, P, 3) normalised clouds, cond (B * repeats, cond_dim) or None -> (B * repeats, feat):
+        each cloud's feature repeated for its ``repeats`` grasps, plus each grasp's condition."""
+        f = self.encoder(pts)
+        if repeats != 1:
+            f = f.repeat_interleave(repeats, 0)
+        if self.cond_dim:
+            if cond is None or cond.shape[-1] != self.cond_dim:
+                raise ValueError(f"condition: this {self.condition!r} model needs a ({self.cond_dim},) condition vector, "
+                                 f"got {None if cond is None else tuple(cond.shape)}")
+            f = f + self.cond_embed(cond)
+        return f
 
     def forward(self, x, t, cond_feat):
         return self.denoiser(x, t, cond_feat)

@@ -64,12 +64,29 @@ def split_of(idx: int, heldout_every: int = 10, n_families: int = 4) -> str:
 
 @dataclass
 class GraspTrainingSet:
-    """Training arrays: normalised clouds (I, P, 3), grasp vectors (G, 9), grasp -> instance (G,)."""
+    """Training arrays: normalised clouds (I, P, 3), grasp vectors (G, 9), grasp -> instance (G,);
+    with tasks, labels (G, T) bool: grasp g satisfies task t (:mod:`.tasks`)."""
 
     clouds: np.ndarray
     grasps: np.ndarray
     owner: np.ndarray
     instances: list
+    labels: np.ndarray | None = None
+
+
+def shard_outcomes(z: dict, path: str = "shard"):
+    """The successful grasps of a shard as :class:`.tasks.GraspOutcome` (for task labels)."""
+    from .tasks import GraspOutcome  # noqa: PLC0415
+
+    if "touched_left" not in z:
+        raise ValueError(f"{path}: no touched_left/touched_right (written before shards recorded what each finger "
+                         "touched); regenerate it with `disco data generate`")
+    ok = np.flatnonzero(z["success"].astype(bool))
+    split = lambda s: tuple(p for p in str(s).split(",") if p)  # noqa: E731
+    return [GraspOutcome(success=True, touched_left=split(z["touched_left"][k]), touched_right=split(z["touched_right"][k]),
+                         T_base_tcp=np.asarray(z["grasps"][k], float), T_base_obj=np.asarray(z["T_base_obj"], float),
+                         family=str(z["family"]))
+            for k in ok]
 
 
 def sample_points(cloud: np.ndarray, n: int, rng) -> np.ndarray:
@@ -79,12 +96,15 @@ def sample_points(cloud: np.ndarray, n: int, rng) -> np.ndarray:
 
 def load_training_set(root: str, split: str = "train", n_points: int = 256, seed: int = 0,
                       max_instances: int | None = None, canonical: bool = False,
-                      rotation: str = "zy") -> GraspTrainingSet:
+                      rotation: str = "zy", tasks: list | None = None) -> GraspTrainingSet:
     """Successful grasps of the instances of `split`, in each instance's normalised frame
-    (rotation columns ``rotation``, see :mod:`.representation`)."""
+    (rotation columns ``rotation``, see :mod:`.representation`); with ``tasks`` (GraspTask list)
+    also which tasks each grasp satisfies (a task of another family: False)."""
+    from .tasks import label_outcomes  # noqa: PLC0415
+
     man = load_manifest(root)
     rng = np.random.default_rng(seed)
-    clouds, grasps, owner, insts = [], [], [], []
+    clouds, grasps, owner, insts, labels = [], [], [], [], []
     for rec in man["instances"]:
         if rec.get("split") != split or rec.get("n_success", 0) == 0:
             continue
@@ -97,8 +117,11 @@ def load_training_set(root: str, split: str = "train", n_points: int = 256, seed
         grasps.append(g)
         owner.append(np.full(len(g), k))
         insts.append(rec)
+        if tasks is not None:
+            labels.append(label_outcomes(tasks, shard_outcomes(z, rec["file"])).reshape(len(g), len(tasks)))
         if max_instances and len(clouds) >= max_instances:
             break
     if not clouds:
         raise ValueError(f"no instances with successful grasps in split {split!r} under {root}")
-    return GraspTrainingSet(np.stack(clouds), np.concatenate(grasps), np.concatenate(owner), insts)
+    return GraspTrainingSet(np.stack(clouds), np.concatenate(grasps), np.concatenate(owner), insts,
+                            np.concatenate(labels) if tasks is not None else None)

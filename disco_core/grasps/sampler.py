@@ -162,7 +162,7 @@ class GraspSampler:
     def load(cls, path: str, device: str = "cpu") -> "GraspSampler":
         ckpt = os.path.join(path, "model.pt") if os.path.isdir(path) else path
         blob = torch.load(ckpt, map_location=device, weights_only=False)
-        model = GraspDiffusionModel(**blob["model_config"])
+        model = GraspDiffusionModel(**blob["model_config"])   # "condition" in it: LangDiff / GoalDiff
         model.load_state_dict(blob["state_dict"])
         sch = Schedule.make(**blob["schedule"])
         return cls(model, sch, blob.get("config", {}), device)
@@ -180,18 +180,42 @@ class GraspSampler:
         return out
 
     # ------------------------------------------------------------------ sampling
-    def encode(self, cloud: np.ndarray, frame: NormFrame, seed: int = 0) -> torch.Tensor:
+    @property
+    def condition(self) -> str:
+        """The model's extra input: "none" (DISCO's unconditional model), "language" or "goal"."""
+        return self.model.condition
+
+    def condition_vector(self, condition, frame: NormFrame) -> torch.Tensor | None:
+        """The model input for ``condition``: None for an unconditional model; a (384,) instruction
+        embedding (language); a (3,) goal point in the base frame, mapped to the normalised frame
+        like the grasp translation (goal). -> (1, cond_dim) or None."""
+        if self.model.cond_dim == 0:
+            if condition is not None:
+                raise SamplerInputError("INVALID_ARGUMENT", "condition: this model is unconditional (steer it with keyframes)")
+            return None
+        c = None if condition is None else np.asarray(condition, float).reshape(-1)
+        if c is None or c.shape != (self.model.cond_dim,) or not np.all(np.isfinite(c)):
+            raise SamplerInputError("INVALID_ARGUMENT", f"condition: this {self.condition!r} model needs a finite "
+                                    f"({self.model.cond_dim},) vector, got {None if c is None else c.shape}")
+        if self.condition == "goal":
+            c = frame.to_norm(c[None])[0]
+        return torch.as_tensor(c, dtype=torch.float32, device=self.device)[None]
+
+    def encode(self, cloud: np.ndarray, frame: NormFrame, seed: int = 0, cond: torch.Tensor | None = None) -> torch.Tensor:
         rng = np.random.default_rng(seed)
         idx = rng.choice(len(cloud), self.n_points, replace=len(cloud) < self.n_points)
         pts = torch.as_tensor(frame.to_norm(cloud[idx]), dtype=torch.float32, device=self.device)
         with torch.no_grad():
-            return self.model.encode(pts[None])
+            return self.model.encode(pts[None], cond)
 
     def sample(self, cloud, keyframes=(), mode: str = "disco", n: int = 64, seed: int | None = None,
                gamma: float | None = None, gamma_by_type: dict | None = None, bound: str = "excess",
                center: str = "sample", steps: int | None = None, noise_known: bool = True,
                table_z: float | None = None, clearance: float = 0.005, workspace=None,
-               linear_last_steps: int = 5, rank: bool = True, validate: bool = True) -> SampleResult:
+               linear_last_steps: int = 5, rank: bool = True, validate: bool = True,
+               condition=None) -> SampleResult:
+        """``condition``: the extra input of a LangDiff / GoalDiff model (see condition_vector);
+        None for DISCO's unconditional model."""
         t0 = time.perf_counter()
         cloud = validate_cloud(cloud) if validate else np.asarray(cloud, float)
         keyframes = list(keyframes)
@@ -211,7 +235,7 @@ class GraspSampler:
         seed = int(np.random.SeedSequence().entropy % (2**31)) if seed is None or seed < 0 else int(seed)
         g = torch.Generator(device="cpu").manual_seed(seed)
         frame = norm_frame(cloud)
-        feat = self.encode(cloud, frame, seed).expand(n, -1)
+        feat = self.encode(cloud, frame, seed, self.condition_vector(condition, frame)).expand(n, -1)
         eps_fn = lambda x, t: self.model(x, t, feat)  # noqa: E731
         # position keyframes and approach keyframes are dealt round-robin, each kind on its own
         deal = lambda js: np.asarray(js)[np.arange(n) % len(js)] if js else np.full(n, -1)  # noqa: E731

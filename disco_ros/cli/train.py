@@ -1,7 +1,17 @@
-"""disco train: train the grasp diffusion model on CPU and write models/grasp_diffusion/."""
+"""disco train: train the grasp diffusion model on CPU and write models/grasp_diffusion/.
+
+``--condition`` picks the model: ``none`` (DISCO's unconditional model, steered by keyframes at
+sampling time), or the paper's fine-tuned baselines ``language`` (LangDiff: the instruction's
+embedding) and ``goal`` (GoalDiff: a 3D goal point). The baselines learn from the grasps that
+satisfy the ``--task-split`` tasks of ``--tasks`` only (the paper trains them on the seen tasks):
+each (grasp, task) pair is one example, its condition the task instruction's embedding, or the
+grasp's own position plus ``--goal-noise`` (the paper's "terminal state as the goal").
+"""
 from __future__ import annotations
 
-HELP = "train the grasp diffusion model (CPU) and write checkpoint + config + metrics"
+from . import _figures
+
+HELP = "train the grasp diffusion model (CPU; --condition none|language|goal) and write checkpoint + config + metrics"
 
 
 def add_arguments(p):
@@ -28,12 +38,31 @@ def add_arguments(p):
     p.add_argument("--rotation", default="zy", choices=("zy", "xy"),
                    help="rotation columns of the grasp vector: zy = [approach z, closing y] (the approach axis is "
                         "linear in the sample, needed for approach keyframes); xy = [x, y] (models before)")
+    p.add_argument("--condition", default="none", choices=("none", "language", "goal"),
+                   help="none = DISCO's unconditional model; language = LangDiff; goal = GoalDiff")
+    p.add_argument("--tasks", default="config/eval/paper_tasks.yaml", help="task file (conditional models)")
+    p.add_argument("--task-split", default="seen", help="conditional models learn these tasks' grasps only")
+    p.add_argument("--goal-noise", type=float, default=0.1,
+                   help="GoalDiff: std of the noise on the goal point (normalised units, ~0.5-1 cm): the goals it "
+                        "will get are keyframes, not the grasp's own position")
+
+
+def conditional_examples(ds, tasks, condition: str):
+    """(grasp index (P,), task index (P,)) of every grasp x task pair in ``ds.labels``, and the
+    per-task condition table: (T, 384) instruction embeddings (language) or None (goal)."""
+    import numpy as np
+
+    g, t = np.nonzero(ds.labels)
+    table = None
+    if condition == "language":
+        from disco_core.reasoning import embedder
+
+        table = embedder.embed([tk.instruction for tk in tasks])
+    return g, t, table
 
 
 def plot_losses(log: list, path: str, title: str = "") -> str:
     """Train (EMA) and held-out loss against iteration, from train_metrics.json's "log"."""
-    import os
-
     import matplotlib
 
     matplotlib.use("Agg")
@@ -49,11 +78,7 @@ def plot_losses(log: list, path: str, title: str = "") -> str:
     ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _figures.save(fig, path)
 
 
 def main(args) -> int:
@@ -68,6 +93,7 @@ def main(args) -> int:
 
     from disco_core.diffusion.model import GraspDiffusionModel
     from disco_core.diffusion.schedule import Schedule
+    from disco_core.grasps.tasks import load_tasks
     from disco_core.diffusion.training import ddpm_loss
     from disco_core.grasps.dataset import load_manifest, load_training_set
     from disco_core.grasps.sampler import GraspSampler
@@ -75,47 +101,81 @@ def main(args) -> int:
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
+    cond = args.condition
+    tasks = None
     try:
+        if cond != "none":
+            tasks = [t for t in load_tasks(args.tasks) if t.split == args.task_split]
+            if not tasks:
+                raise ValueError(f"{args.tasks}: no tasks with split {args.task_split!r}")
         tr = load_training_set(args.data, "train", n_points=1024, seed=args.seed, canonical=args.canonical,
-                               rotation=args.rotation)
+                               rotation=args.rotation, tasks=tasks)
     except (ValueError, FileNotFoundError) as e:
         print(f"error: {e}")
         return 1
     try:
         va = load_training_set(args.data, "heldout", n_points=1024, seed=args.seed, canonical=args.canonical,
-                               rotation=args.rotation)
+                               rotation=args.rotation, tasks=tasks)
     except ValueError:
         va = None
     print(f"train: {len(tr.clouds)} instances, {len(tr.grasps)} grasps; "
           f"held-out: {0 if va is None else len(va.clouds)} instances, {0 if va is None else len(va.grasps)} grasps")
     sched_cfg = dict(n_steps=args.diffusion_steps, kind="cosine")
     sched = Schedule.make(**sched_cfg)
-    model = GraspDiffusionModel(feat=args.feat, width=args.width, depth=args.depth)
+    model = GraspDiffusionModel(feat=args.feat, width=args.width, depth=args.depth, condition=cond)
     if args.init:
         init = GraspSampler.load(args.init).model
-        model.load_state_dict({k: v.float() for k, v in init.state_dict().items()})
+        # a conditional model starts from an unconditional one: its condition MLP stays at zero
+        missing, unexpected = model.load_state_dict({k: v.float() for k, v in init.state_dict().items()}, strict=False)
+        if unexpected or any(not k.startswith("cond_embed.") for k in missing):
+            print(f"error: --init {args.init}: weights do not match (missing {missing}, unexpected {unexpected})")
+            return 1
         print(f"initialised from {args.init}")
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-5)
     # cosine decay over whichever ends first: the iterations or the wall-clock budget
     lr_at = lambda it: args.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(  # noqa: E731
         max(it / args.iters, (time.time() - t0) / (60 * args.minutes)), 1.0))))
     g = torch.Generator().manual_seed(args.seed)
-    by_inst = [np.flatnonzero(tr.owner == k) for k in range(len(tr.clouds))]
-    clouds = torch.as_tensor(tr.clouds)
-    grasps = torch.as_tensor(tr.grasps)
 
-    def batch(ds_clouds, ds_grasps, groups, n_inst, n_g):
-        inst = rng.choice(len(groups), n_inst, replace=len(groups) < n_inst)
+    def examples(ds):
+        """The training examples of a set: per instance, indices into (grasps, conditions)."""
+        if cond == "none":
+            return [np.flatnonzero(ds.owner == k) for k in range(len(ds.clouds))], torch.as_tensor(ds.grasps), None
+        gi, ti, table = conditional_examples(ds, tasks, cond)
+        x = torch.as_tensor(ds.grasps[gi])
+        c = torch.as_tensor(table[ti]) if cond == "language" else x[:, :3].clone()
+        groups = [np.flatnonzero(ds.owner[gi] == k) for k in range(len(ds.clouds))]
+        return groups, x, c
+
+    def batch(ds_clouds, ex, n_inst, n_g):
+        groups, ds_grasps, ds_cond = ex
+        have = [k for k in range(len(groups)) if len(groups[k])]
+        inst = np.asarray(have)[rng.choice(len(have), n_inst, replace=len(have) < n_inst)]
         pidx = torch.as_tensor(rng.integers(0, ds_clouds.shape[1], (n_inst, args.points)))
         pts = ds_clouds[torch.as_tensor(inst)[:, None], pidx]
         pts = pts + 0.01 * torch.randn(pts.shape, generator=g)          # small jitter (normalised units)
-        gi = np.concatenate([rng.choice(groups[k], n_g) for k in inst])
-        return pts, ds_grasps[torch.as_tensor(gi)]
+        gi = torch.as_tensor(np.concatenate([rng.choice(groups[k], n_g) for k in inst]))
+        c = None
+        if ds_cond is not None:
+            c = ds_cond[gi]
+            if cond == "goal":
+                c = c + args.goal_noise * torch.randn(c.shape, generator=g)
+        return pts, ds_grasps[gi], c
 
+    train_ex = examples(tr)
+    if cond != "none":
+        n_pairs = len(train_ex[1])
+        print(f"{cond}: {n_pairs} (grasp, task) examples of {len(tasks)} {args.task_split} tasks: "
+              + ", ".join(f"{t.name} {int(tr.labels[:, j].sum())}" for j, t in enumerate(tasks)))
+        if n_pairs == 0:
+            print("error: no training grasp satisfies any of the tasks")
+            return 1
+    clouds = torch.as_tensor(tr.clouds)
     val = None
     if va is not None:
-        vg = [np.flatnonzero(va.owner == k) for k in range(len(va.clouds))]
-        val = (torch.as_tensor(va.clouds), torch.as_tensor(va.grasps), vg)
+        val = (torch.as_tensor(va.clouds), examples(va))
+        if not len(val[1][1]):
+            val = None
 
     def val_loss():
         if val is None:
@@ -125,8 +185,8 @@ def main(args) -> int:
         tot = []
         with torch.no_grad():
             for rep in range(4):
-                pts, x0 = batch(val[0], val[1], val[2], min(32, len(val[2])), 8)
-                feat = model.encode(pts).repeat_interleave(8, 0)
+                pts, x0, c = batch(val[0], val[1], min(32, len(val[1][0])), 8)
+                feat = model.encode(pts, c, repeats=8)
                 tot.append(float(ddpm_loss(lambda x, t: model(x, t, feat), sched, x0, generator=gv)))
         model.train()
         return float(np.mean(tot))
@@ -139,8 +199,8 @@ def main(args) -> int:
     for it in bar:
         for pg in opt.param_groups:
             pg["lr"] = lr_at(it)
-        pts, x0 = batch(clouds, grasps, by_inst, args.batch_instances, args.grasps_per_instance)
-        feat = model.encode(pts).repeat_interleave(args.grasps_per_instance, 0)
+        pts, x0, c = batch(clouds, train_ex, args.batch_instances, args.grasps_per_instance)
+        feat = model.encode(pts, c, repeats=args.grasps_per_instance)
         loss = ddpm_loss(lambda x, t: model(x, t, feat), sched, x0, generator=g)
         opt.zero_grad()
         loss.backward()
@@ -158,7 +218,10 @@ def main(args) -> int:
     model.eval()
     man = load_manifest(args.data)
     cfg = dict(schedule=sched_cfg, n_points=args.points, clip_x0=3.0, sample_steps=None, canonical=args.canonical,
-               rotation=args.rotation, init=args.init or None,
+               rotation=args.rotation, init=args.init or None, condition=cond,
+               **({} if cond == "none" else dict(tasks=args.tasks, task_split=args.task_split,
+                                                 task_names=[t.name for t in tasks],
+                                                 goal_noise=args.goal_noise if cond == "goal" else None)),
                train=dict(iters_done=it + 1, iters_planned=args.iters, batch_instances=args.batch_instances,
                           grasps_per_instance=args.grasps_per_instance, lr=args.lr, seed=args.seed,
                           threads=args.threads, seconds=round(time.time() - t0, 1)),

@@ -1,0 +1,15 @@
+"""Figure output shared by the commands that write PNGs."""
+from __future__ import annotations
+
+
+def save(fig, path: str, dpi: int = 110) -> str:
+    """Lay out ``fig``, write it to ``path`` (creating its folder) and close it; returns path."""
+    import os
+
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
