@@ -110,7 +110,7 @@ def side_direction(side: str, object_position=None) -> np.ndarray:
     The reasoner's approach direction (the TCP z the phrase "from the <side>" asks) reversed.
     object_position: (3,) base frame, used only by the generic "side" (from the robot's side)."""
     label = _SIDE_LABEL.get(side, side)
-    d = _approach._direction(label, object_position, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0))
+    d = _approach.label_direction(label, object_position, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0))
     return -np.asarray(d, float)
 
 

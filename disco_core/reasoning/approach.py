@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: labels -> how the direction is built (see _direction)
+#: labels -> how the direction is built (see label_direction)
 LABELS = ("top", "below", "side", "left", "right", "front", "behind")
 
 _DET = r"(?:the |its |their |his |her |your |my |our |one |a |an |either )?"
@@ -88,7 +88,10 @@ def _unit(v) -> np.ndarray:
     return v / n
 
 
-def _direction(label: str, object_position, robot_position, view_forward) -> np.ndarray:
+def label_direction(label: str, object_position, robot_position, view_forward) -> np.ndarray:
+    """(3,) unit, base frame: the way the hand moves in when it comes "from the <label>" (one of
+    LABELS) for an operator looking along view_forward; the generic "side" goes from the robot
+    towards object_position."""
     fwd = np.asarray(view_forward, float).copy()
     fwd[2] = 0.0
     fwd = _unit(fwd)
@@ -161,7 +164,7 @@ def approach_from_instruction(text: str, object_position=None, robot_position=(0
     if not kept:
         return None
     s, e, lab, _ = kept[-1]
-    d = _direction(lab, object_position, robot_position, view_forward)
+    d = label_direction(lab, object_position, robot_position, view_forward)
     return ApproachAsk(tuple(float(x) for x in d), lab, t[s:e])
 
 

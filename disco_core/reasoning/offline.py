@@ -16,7 +16,7 @@ import numpy as np
 
 from . import categories, language, parts, references, resolve
 from .approach import approach_keyframe
-from .types import (AMBIGUOUS_OBJECT, NO_OBJECTS, NO_SUCH_OBJECT, SUCCESS, UNSUPPORTED_INSTRUCTION,
+from .types import (AMBIGUOUS_OBJECT, NO_OBJECTS, NO_SUCH_OBJECT, SUCCESS, TYPE_APPROACH, UNSUPPORTED_INSTRUCTION,
                     KeyframeOut, ReasonError, ReasonResult, SceneInput)
 
 # intent -> family -> preferred parts (first available, not negated, wins)
@@ -228,8 +228,12 @@ class OfflineReasoner:
             part = est.part
         point = est.point
         side_txt = ""
+        side_approach = None
         if side and geo.kind == "upright" and part in ("body", "rim", "bottom"):
             d = self.side_dir(side, scene)
+            # a parallel gripper takes an upright object on its left/right/... side by coming from
+            # that side: the approach is asked too (unless the instruction names another one)
+            side_approach = np.array([-d[0], -d[1], 0.0])
             z = point[2]
             point = parts.side_point(geo, d, z) if part != "bottom" else \
                 np.array([*(geo.center_xy + 0.7 * geo.radius * d), z])
@@ -254,6 +258,9 @@ class OfflineReasoner:
                          f"move the gripper to the {target.color} {family}'s {part}{side_txt} and grasp")
         keyframes = [kf]
         app = approach_keyframe(instruction, point, part, target.centroid)
+        if app is None and side_approach is not None:
+            app = KeyframeOut(np.asarray(point, float), (True, True, True), part,
+                              f"approach the {part} from its {side} side", TYPE_APPROACH, tuple(side_approach))
         if app is not None:      # "from the top / side / left": the approach itself is asked as well
             keyframes.append(app)
             steps.append(f"Approach: {app.description}, moving in along ({app.direction[0]:.2f}, "
