@@ -139,3 +139,47 @@ def test_early_exit_does_not_change_outcomes():
         assert fast.lift_height == full.lift_height
         outcomes.add(full.success)
     assert outcomes == {True, False}   # the perturbations produce both kinds
+
+
+# ------------------------------------------------------------------ free space (the paper's protocol)
+def _bottom_grasp(obj):
+    """From below: TCP z up into the bottle's base, closing across it (y), 1.2 cm above its bottom."""
+    from disco_core.geometry import make_transform
+
+    R = np.stack([np.cross([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]), [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], 1)
+    return obj.pose @ make_transform(R, np.array([0.0, 0.0, 0.012])), min(0.08, 2 * obj.params["radius"] + 0.01)
+
+
+def test_free_space_grasp_from_below_holds_where_the_table_forbids_it():
+    obj = make_object("bottle", np.random.default_rng(3))
+    T, w = _bottom_grasp(obj)
+    free = _ok(GraspTrialRunner(obj, free_space=True).run(T, w, seed=0))
+    assert free.success and "bottom" in free.parts_touched["left"] and "bottom" in free.parts_touched["right"]
+    table = GraspTrialRunner(obj).run(T, w, seed=0)
+    assert not table.success and "table" in table.collided_with
+
+
+def test_free_space_holds_the_object_until_the_fingers_close_then_releases_it():
+    obj = make_object("mug", np.random.default_rng(4))
+    T, w = top_grasp(obj)
+    runner = GraspTrialRunner(obj, free_space=True)
+    assert runner.model.ngeom and "table" not in [runner.model.geom(g).name for g in range(runner.model.ngeom)]
+    r = _ok(runner.run(T, w, seed=1))
+    assert r.success and r.approach_displacement < 2e-3       # held in place while the hand came in
+    far = T.copy()
+    far[:3, 3] += (0.3, 0.0, 0.0)                             # closes on nothing: the mug is released and falls
+    miss = runner.run(far, w, seed=1)
+    assert not miss.success and miss.final_height < -0.2
+    # the runner is reusable after a release: the next trial starts held again
+    assert runner.run(T, w, seed=1).success
+
+
+def test_free_space_candidates_come_from_the_whole_sphere():
+    from disco_core.grasps.antipodal import antipodal_candidates
+
+    obj = make_object("bottle", np.random.default_rng(5))
+    rng = np.random.default_rng(0)
+    T_table, _, _ = antipodal_candidates(obj.prims, obj.pose, 60, rng)
+    T_free, _, _ = antipodal_candidates(obj.prims, obj.pose, 60, rng, table_z=None, top_bias=0.0)
+    assert (T_table[:, 2, 2] < 0.2).all()                     # on a table: never from below
+    assert (T_free[:, 2, 2] > 0.5).sum() >= 5                 # free space: some come from below
