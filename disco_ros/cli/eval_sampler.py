@@ -26,6 +26,10 @@ def add_arguments(p):
     p.add_argument("--skip-sweep", action="store_true")
     p.add_argument("--skip-cond", action="store_true", help="skip parts 1-2 (run the sweep alone)")
     p.add_argument("--top-k", type=int, default=0, help="trial only the k best-ranked of each batch (0 = all)")
+    p.add_argument("--env", default="table", choices=("table", "free"),
+                   help="trial environment: on the table (the cell) or free space (the paper's grasp-pose protocol)")
+    p.add_argument("--table-z", type=float, default=None,
+                   help="give the sampler the table half-space (its OSQP rows), as the cell does: the table top z (m)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--out-json", default="models/grasp_diffusion/eval_metrics.json")
@@ -99,10 +103,10 @@ def _sweep_plot(res, fig_dir, paths):
     return paths
 
 
-def heldout_cases(data: str, instances: int = 0) -> list:
+def heldout_cases(data: str, instances: int = 0, free_space: bool = False) -> list:
     """[(manifest record, shard arrays, GraspTrialRunner)] of the held-out instances (the first
     ``instances``; 0 = all), each object exactly as its grasps were labelled (pose included: its
-    cloud was taken there). Shared with ``disco eval approach``."""
+    cloud was taken there); trials on the table or in free space. Shared with ``disco eval approach``."""
     import os
 
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -112,7 +116,7 @@ def heldout_cases(data: str, instances: int = 0) -> list:
 
     held = [r for r in ds.load_manifest(data)["instances"] if r.get("split") == "heldout"]
     held = held[:instances] if instances else held
-    return [(r, z, GraspTrialRunner(shard_object(z)))
+    return [(r, z, GraspTrialRunner(shard_object(z), free_space=free_space))
             for r, z in ((r, ds.read_shard(os.path.join(data, r["file"]))) for r in held)]
 
 
@@ -144,7 +148,8 @@ def main(args) -> int:
     modes = args.modes.split(",")
     gammas = [float(x) for x in args.gammas.split(",")]
     t0 = time.time()
-    cases = heldout_cases(args.data, args.instances)
+    cases = heldout_cases(args.data, args.instances, free_space=args.env == "free")
+    table = {} if args.table_z is None else dict(table_z=args.table_z)
     if not cases:
         print(f"error: no held-out instances in {args.data}")
         return 1
@@ -156,13 +161,13 @@ def main(args) -> int:
         pm = [t[0] and part is not None and t[1] == part for t in tr]
         return float(np.mean(ok)), float(np.mean(pm)), float(np.mean(out.dkey[list(idx)]))
 
-    res = dict(model=args.model, heldout_instances=len(cases), command="disco eval sampler " + " ".join(
+    res = dict(model=args.model, env=args.env, heldout_instances=len(cases), command="disco eval sampler " + " ".join(
         f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items() if k not in ("_module", "command", "subcommand")
-        and not isinstance(v, bool)))
+        and not isinstance(v, bool) and v is not None))
     # 1. unconditional
     unc = []
     for r, z, runner in tqdm([] if args.skip_cond else cases, desc="unconditional", unit="inst"):
-        out = s.sample(z["cloud"], [], mode="none", n=args.uncond_samples, seed=args.seed + r["idx"])
+        out = s.sample(z["cloud"], [], mode="none", n=args.uncond_samples, seed=args.seed + r["idx"], **table)
         unc.append(dict(idx=r["idx"], family=r["family"], success=trials(runner, out)[0]))
     res["unconditional"] = dict(success=float(np.mean([u["success"] for u in unc])) if unc else float("nan"),
                                 per_instance=unc)
@@ -179,7 +184,7 @@ def main(args) -> int:
             kp = z["part_centroids"][j] + rng.normal(scale=nz / 100.0, size=3)
             kf = gs.KeyframeSpec(kp, (True, True, True), 0, part)
             for m in modes:
-                out = s.sample(z["cloud"], [kf], mode=m, n=args.samples, seed=args.seed + 7 * r["idx"] + j)
+                out = s.sample(z["cloud"], [kf], mode=m, n=args.samples, seed=args.seed + 7 * r["idx"] + j, **table)
                 suc, pm, dk = trials(runner, out, part)
                 cond.append(dict(idx=r["idx"], family=r["family"], part=part, noise_cm=nz, mode=m,
                                  success=suc, part_match=pm, dkey_cm=100 * dk))
@@ -196,7 +201,7 @@ def main(args) -> int:
                     part = str(z["part_names"][j])
                     kp = z["part_centroids"][j] + rng.normal(scale=args.sweep_noise_cm / 100.0, size=3)
                     kf = gs.KeyframeSpec(kp, (True, True, True), 0, part)
-                    out = s.sample(z["cloud"], [kf], mode="disco", n=args.samples, gamma=gm, bound=bound,
+                    out = s.sample(z["cloud"], [kf], mode="disco", n=args.samples, gamma=gm, bound=bound, **table,
                                    seed=args.seed + 11 * r["idx"] + j)
                     acc.append(trials(runner, out, part))
                     fb.append(out.fallback_steps / (args.samples * len(s.schedule.steps(s.default_steps))))
