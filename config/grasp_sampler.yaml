@@ -2,6 +2,7 @@
 grasp_sampler:
   ros__parameters:
     model_path: ""                 # "" = the package's models/grasp_diffusion
+    goal_model_path: ""            # GoalDiff checkpoint (e.g. models/grasp_goaldiff) for mode goaldiff; "" = off
     device: cpu                    # cpu | cuda
     torch_threads: 1
     base_frame: panda_link0

@@ -21,11 +21,13 @@ def cell(tmp_path_factory, ros_domain):
 
     torch.manual_seed(0)
     model_dir = str(tmp_path_factory.mktemp("model"))
-    GraspSampler(GraspDiffusionModel(feat=32, width=64, depth=2), Schedule.make(20),
-                 dict(schedule=dict(n_steps=20, kind="cosine"), n_points=64, rotation="zy")).save(model_dir)
+    goal_dir = str(tmp_path_factory.mktemp("goal_model"))
+    cfg = dict(schedule=dict(n_steps=20, kind="cosine"), n_points=64, rotation="zy")
+    GraspSampler(GraspDiffusionModel(feat=32, width=64, depth=2), Schedule.make(20), cfg).save(model_dir)
+    GraspSampler(GraspDiffusionModel(feat=32, width=64, depth=2, condition="goal"), Schedule.make(20), cfg).save(goal_dir)
     node = start_node_process("disco_ros.nodes.grasp_sampler", "--params-file",
                               os.path.join(ROOT, "config", "grasp_sampler.yaml"),
-                              "-p", f"model_path:={model_dir}", "-p", "torch_threads:=1",
+                              "-p", f"model_path:={model_dir}", "-p", f"goal_model_path:={goal_dir}", "-p", "torch_threads:=1",
                               env={"OMP_NUM_THREADS": "1"}, name="grasp_sampler")
     from disco_ros import runtime as rt
 
@@ -136,3 +138,17 @@ def test_approach_keyframes_over_the_wire(cell):
         assert res.error_code == EC.INVALID_ARGUMENT, (direction, res.error_code, res.message)
         assert "keyframes[1].direction" in res.message and why in res.message, res.message
     assert proc.alive()
+
+
+def test_goaldiff_mode_samples_the_goal_model_with_the_keyframe_as_goal(cell):
+    """mode goaldiff (the paper's GoalDiff baseline): the goal-conditioned checkpoint, its goal the
+    first position keyframe; no position keyframe is INVALID_KEYFRAME naming the need."""
+    rt, client, proc = cell
+    EC = rt.get_interface("disco_msgs/msg/ErrorCode")
+    res = _call(rt, client, _cloud(), [_kf(rt, (0.52, 0.12, 0.09))], mode="goaldiff", num_samples=8, seed=1)
+    assert res.error_code == EC.SUCCESS, res.message
+    assert len(res.grasps.grasps) == 8 and "goaldiff" in res.message
+    dev = [c.keyframe_deviation for c in res.grasps.grasps]
+    assert all(np.isfinite(dev)) and max(dev) > 1e-3        # not inpainted: the goal only conditions it
+    res = _call(rt, client, _cloud(), [], mode="goaldiff", num_samples=8, seed=1)
+    assert res.error_code == EC.INVALID_KEYFRAME and "goal" in res.message

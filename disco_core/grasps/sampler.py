@@ -42,6 +42,10 @@ from .representation import (APPROACH, DIM, LEGACY_ROTATION, NormFrame, approach
 
 MIN_POINTS = 32
 MAX_WIDTH = 0.08
+#: the cell's sampling modes: DISCO's three (none | vanilla | disco, the unconditional model) and
+#: the paper's GoalDiff baseline (a goal-conditioned model fed the first position keyframe)
+GOAL_MODE = "goaldiff"
+SAMPLING_MODES = ip.MODES + (GOAL_MODE,)
 
 
 class SamplerInputError(ValueError):
@@ -142,6 +146,15 @@ def validate_keyframes(kfs, cloud: np.ndarray, max_dist: float = 0.5):
         if d > max_dist:
             raise SamplerInputError("INVALID_KEYFRAME",
                                     f"keyframes[{k}].position: {d:.2f} m from the object (> {max_dist} m)")
+
+
+def goal_from_keyframes(keyframes) -> np.ndarray:
+    """GoalDiff's goal: the first position keyframe's position (3,), base frame (the paper feeds the
+    goal-conditioned baseline the same 3D point DISCO inpaints). SamplerInputError without one."""
+    for kf in keyframes:
+        if kf.type != ip.TYPE_APPROACH:
+            return np.asarray(kf.position, float)
+    raise SamplerInputError("INVALID_KEYFRAME", f"keyframes: mode {GOAL_MODE} needs a position keyframe as its goal")
 
 
 class GraspSampler:

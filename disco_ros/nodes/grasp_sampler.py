@@ -3,6 +3,8 @@
 Serves ``~/sample_grasps`` (disco_msgs/srv/SampleGrasps): object cloud (base frame) + keyframes
 -> GraspArray in the base frame, ranked by the model's score, each with its D_key. The model loads
 once at start-up (``model_path``); ``torch_threads`` and ``device`` (cpu | cuda) are parameters.
+Mode ``goaldiff`` (the paper's GoalDiff baseline, for comparisons) samples the goal-conditioned
+model of ``goal_model_path`` with the first position keyframe as its goal.
 Bad input never raises: empty / NaN / too-small clouds, frames other than the base frame and bad
 keyframes answer with a disco_msgs/ErrorCode and a message naming the field. Every numeric
 request field is range-checked (docs/faults.md): num_samples (1..max_num_samples after the
@@ -49,6 +51,7 @@ class GraspSamplerNode(Node):
         p = self.declare_parameter       # read per request: `ros2 param set` applies to the next one
         ro = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731  (read at start)
         ro("model_path", "")
+        ro("goal_model_path", "")        # GoalDiff checkpoint for mode goaldiff ("" = mode goaldiff off)
         ro("device", "cpu")
         ro("torch_threads", 1)
         p("base_frame", "panda_link0")
@@ -93,6 +96,15 @@ class GraspSamplerNode(Node):
         except Exception as e:  # reported on every request, never raised
             self.load_error = f"model_path: cannot load '{path}': {e}"
             self.get_logger().error(self.load_error)
+        self.goal_sampler = None
+        if str(g("goal_model_path")):
+            try:
+                self.goal_sampler = gs.GraspSampler.load(str(g("goal_model_path")), device=device)
+                if self.goal_sampler.condition != "goal":
+                    raise ValueError(f"its condition is {self.goal_sampler.condition!r}, not 'goal'")
+            except Exception as e:
+                self.goal_sampler = None
+                self.get_logger().error(f"goal_model_path: cannot use '{g('goal_model_path')}': {e}")
         self.lock = threading.Lock()
         self.create_service(SampleGrasps, "~/sample_grasps", self.on_sample, callback_group=self.group)
         self.get_logger().info("ready")
@@ -140,8 +152,10 @@ class GraspSamplerNode(Node):
         SamplerInputError(INVALID_ARGUMENT) naming the field."""
         g, err = self.g, self.gs.SamplerInputError
         mode = str(req.mode) or str(g("default_mode"))
-        if mode not in ip.MODES:
-            raise err("INVALID_ARGUMENT", f"mode: '{log_safe(mode, 40)}' is not one of {list(ip.MODES)}")
+        if mode not in self.gs.SAMPLING_MODES:
+            raise err("INVALID_ARGUMENT", f"mode: '{log_safe(mode, 40)}' is not one of {list(self.gs.SAMPLING_MODES)}")
+        if mode == self.gs.GOAL_MODE and self.goal_sampler is None:
+            raise err("MODEL_FAILURE", f"mode: {mode} needs goal_model_path (a GoalDiff checkpoint); none is loaded")
         n = int(req.num_samples) or int(g("default_num_samples"))
         if n <= 0:
             raise err("INVALID_ARGUMENT", f"num_samples: {n} (default_num_samples {g('default_num_samples')}) "
@@ -192,8 +206,11 @@ class GraspSamplerNode(Node):
         ws = np.asarray(g("workspace"), float).reshape(3, 2) if bool(g("use_workspace_constraint")) else None
         try:
             kfs = self._keyframes(req, base)
-            out = self.sampler.sample(
-                cloud, kfs, mode=mode, n=n, seed=int(req.seed), gamma=gamma if gamma > 0 else None,
+            goal, sampler, run_mode = {}, self.sampler, mode
+            if mode == self.gs.GOAL_MODE:   # the baseline: its goal is the keyframe, nothing is inpainted
+                goal, sampler, run_mode = dict(condition=self.gs.goal_from_keyframes(kfs)), self.goal_sampler, "none"
+            out = sampler.sample(
+                cloud, kfs, mode=run_mode, n=n, seed=int(req.seed), gamma=gamma if gamma > 0 else None, **goal,
                 gamma_by_type={"position": float(g("gamma_position")), "velocity": float(g("gamma_velocity")),
                                "joint": float(g("gamma_joint")), "approach": float(g("gamma_approach"))},
                 bound=str(g("bound")), center=str(g("center")), steps=steps, noise_known=bool(g("noise_known")),

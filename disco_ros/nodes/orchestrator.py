@@ -32,6 +32,7 @@ from std_msgs.msg import ColorRGBA
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
+from disco_core.grasps.sampler import SAMPLING_MODES as MODES
 from disco_core.markers import gripper_outline
 from disco_core.selection import ResamplePolicy, SelectionConfig, contact_objects, select_candidates
 from disco_core.text import log_safe
@@ -39,7 +40,6 @@ from disco_ros import convert
 from disco_ros import runtime as rt
 
 
-MODES = ("none", "vanilla", "disco")
 STAGES = ("capture", "reason", "sample", "select", "execute")
 
 
