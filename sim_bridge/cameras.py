@@ -68,24 +68,25 @@ DEFAULT_CAMERAS = (
 CAM_TO_OPTICAL = np.diag([1.0, -1.0, -1.0])
 
 
-def realsense_noise(depth_m: np.ndarray, seg: np.ndarray | None, rng: np.random.Generator,
-                    thin_px: int = 5) -> np.ndarray:
-    """Apply D435-like artefacts to a float depth image (H,W) in metres; returns uint16 mm.
+@dataclass(frozen=True)
+class NoiseMasks:
+    """The deterministic half of `realsense_noise` for one rendered frame: what depends on the
+    scene only (the range test, the stereo shadow, the occlusion edges and the thin parts), not on
+    the random draws. A caller that renders an unchanged scene again may keep it and pass it back
+    (sim_bridge.node does while the physics is at rest): the output is the same, bit for bit."""
+    zc: np.ndarray                # (H, W) float64 depth, 1.0 where out of range
+    fixed_drop: np.ndarray        # (H, W) bool: out of range or in the stereo shadow
+    edge: np.ndarray              # (H, W) bool: dilated occlusion edges
+    thin: np.ndarray | None       # (H, W) bool: thin-part pixels; None when seg was None
 
-    seg (H,W) int: per-pixel object id (any value per distinct surface) used to find thin
-    structures; None skips the thin-part dropout.
-    """
+
+def noise_masks(depth_m: np.ndarray, seg: np.ndarray | None, thin_px: int = 5) -> NoiseMasks:
+    """The scene-dependent masks of `realsense_noise` (arguments as there)."""
     from scipy import ndimage  # noqa: PLC0415
 
     z = depth_m.astype(np.float64)
     valid = (z > MIN_RANGE) & (z < MAX_RANGE)
     zc = np.where(valid, z, 1.0)
-    # disparity-domain noise, spatially correlated a little (stereo matching windows)
-    disp = F_DEPTH * BASELINE / zc
-    n = rng.normal(0.0, SUBPIXEL, z.shape)
-    n = 0.5 * n + 0.5 * ndimage.uniform_filter(n, 3) * 3.0
-    disp = disp + n
-    z = F_DEPTH * BASELINE / np.maximum(disp, 1e-3)
     drop = ~valid
     # stereo occlusion shadow: background pixels just LEFT of a nearer surface are not seen by
     # both imagers (the D435's invalid band beside objects); width = f b (1/z_fg - 1/z_bg) px
@@ -96,25 +97,49 @@ def realsense_noise(depth_m: np.ndarray, seg: np.ndarray | None, rng: np.random.
         right[:, :-k], right[:, -k:] = dcol[:, k:], 0.0
         shadow |= (right - dcol) > k
     drop |= shadow & valid
-    # occlusion edges: large jumps between neighbours, dilated, dropped with high probability
+    # occlusion edges: large jumps between neighbours, dilated (dropped with high probability)
     gx = np.abs(np.diff(zc, axis=1, append=zc[:, -1:]))
     gy = np.abs(np.diff(zc, axis=0, append=zc[-1:, :]))
     edge = (gx > 0.015 * zc) | (gy > 0.015 * zc)
     edge = ndimage.binary_dilation(edge, iterations=1)
-    drop |= edge & (rng.uniform(size=z.shape) < 0.6)
     # thin parts (narrower than thin_px): surfaces removed by a morphological opening
+    thin = None
     if seg is not None:
+        thin = np.zeros(z.shape, bool)
         st = np.ones((thin_px, thin_px), bool)
         objs = ndimage.find_objects(np.where(seg >= 0, seg + 1, 0).astype(np.int32))
-        u = rng.uniform(size=z.shape)
         for v, sl in enumerate(objs):
             if sl is None:
                 continue
             sl = tuple(slice(max(a.start - thin_px, 0), a.stop + thin_px) for a in sl)
             m = seg[sl] == v
-            thin = m & ~ndimage.binary_opening(m, structure=st)
-            drop[sl] |= thin & (u[sl] < 0.7)
-    drop |= rng.uniform(size=z.shape) < 0.002
+            thin[sl] |= m & ~ndimage.binary_opening(m, structure=st)
+    return NoiseMasks(zc, drop, edge, thin)
+
+
+def realsense_noise(depth_m: np.ndarray, seg: np.ndarray | None, rng: np.random.Generator,
+                    thin_px: int = 5, masks: NoiseMasks | None = None) -> np.ndarray:
+    """Apply D435-like artefacts to a float depth image (H,W) in metres; returns uint16 mm.
+
+    seg (H,W) int: per-pixel object id (any value per distinct surface) used to find thin
+    structures; None skips the thin-part dropout. masks: `noise_masks(depth_m, seg, thin_px)`
+    computed before (same frame); only the random draws are made here then.
+    """
+    from scipy import ndimage  # noqa: PLC0415
+
+    mk = noise_masks(depth_m, seg, thin_px) if masks is None else masks
+    shape = mk.zc.shape
+    # disparity-domain noise, spatially correlated a little (stereo matching windows)
+    disp = F_DEPTH * BASELINE / mk.zc
+    n = rng.normal(0.0, SUBPIXEL, shape)
+    n = 0.5 * n + 0.5 * ndimage.uniform_filter(n, 3) * 3.0
+    disp = disp + n
+    z = F_DEPTH * BASELINE / np.maximum(disp, 1e-3)
+    drop = mk.fixed_drop.copy()
+    drop |= mk.edge & (rng.uniform(size=shape) < 0.6)
+    if mk.thin is not None:
+        drop |= mk.thin & (rng.uniform(size=shape) < 0.7)
+    drop |= rng.uniform(size=shape) < 0.002
     mm = np.round(z * 1000.0)
     mm[drop] = 0
     return np.clip(mm, 0, 65535).astype(np.uint16)

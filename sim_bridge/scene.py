@@ -12,7 +12,7 @@ from disco_core.geometry import make_transform, transform_points
 from disco_core.robot_description import panda_description
 
 from . import build
-from .cameras import CAM_TO_OPTICAL, DEFAULT_CAMERAS, CameraConfig, depth_to_mm, realsense_noise
+from .cameras import CAM_TO_OPTICAL, DEFAULT_CAMERAS, CameraConfig, depth_to_mm, noise_masks, realsense_noise
 from .objects import ALL_FAMILIES, FAMILIES, PALETTE, make_object
 
 TABLE_HEIGHT = 0.0
@@ -293,22 +293,27 @@ class SimScene:
         out[ok] = self.geom_obj[gid[ok]]
         return out
 
-    def render_rgbd(self, camera: str, noise: bool = True, data=None) -> RGBDFrame:
+    def render_rgbd(self, camera: str, noise: bool = True, data=None, renders: dict | None = None) -> RGBDFrame:
         """One aligned RGB-D frame. data: an MjData of this model to render instead of
-        self.data (e.g. a snapshot taken under a lock while physics runs in another thread)."""
+        self.data (e.g. a snapshot taken under a lock while physics runs in another thread).
+        renders: a dict this call fills with the frame's noise-free renders and noise masks and
+        reuses when it already holds them (only the depth noise is drawn again); the caller
+        passes the same dict back only while the rendered state is unchanged."""
         cfg = self._cam(camera)
-        rgb = self.render_rgb(camera, data)
-        z = self.render_depth_m(camera, data)
-        if noise:
-            seg = self.render_segmentation(camera, geoms=True, data=data)
-            # thin-part test per object (and robot / table as one surface each)
-            surf = np.where(seg >= 0, self.geom_obj[np.maximum(seg, 0)], -1)
-            body = self.model.geom_bodyid[np.maximum(seg, 0)]
-            surf = np.where((seg >= 0) & (surf < 0) & (body > 0), 1000 + body, surf)  # robot links; table never thin
-            depth = realsense_noise(z, surf, self.rng)
-        else:
-            depth = depth_to_mm(z)
-        return RGBDFrame(camera, rgb, depth, cfg.K, self.camera_pose(camera), cfg.frame_id)
+        if renders is None or renders.get("noise") != noise:
+            renders = {} if renders is None else renders
+            renders.clear()
+            renders.update(noise=noise, rgb=self.render_rgb(camera, data), z=self.render_depth_m(camera, data))
+            if noise:
+                seg = self.render_segmentation(camera, geoms=True, data=data)
+                # thin-part test per object (and robot / table as one surface each)
+                surf = np.where(seg >= 0, self.geom_obj[np.maximum(seg, 0)], -1)
+                body = self.model.geom_bodyid[np.maximum(seg, 0)]
+                surf = np.where((seg >= 0) & (surf < 0) & (body > 0), 1000 + body, surf)  # robot links; table never thin
+                renders["masks"] = noise_masks(renders["z"], surf)
+        z = renders["z"]
+        depth = realsense_noise(z, None, self.rng, masks=renders["masks"]) if noise else depth_to_mm(z)
+        return RGBDFrame(camera, renders["rgb"], depth, cfg.K, self.camera_pose(camera), cfg.frame_id)
 
     # ------------------------------------------------------------------ ground truth
     def ground_truth(self) -> list:
