@@ -179,3 +179,75 @@ def check_path_limits(traj: Trajectory, fk, limits, joint_names, step: float = 0
     tcp = np.array([np.asarray(fk(q))[:3, 3] for q in Q])
     v = check_tcp_path(tcp, limits, [lab for _, lab in samples], max_report=1)
     return v[0] if v else ""
+
+
+class RestDetector:
+    """When the simulator may stop calling mj_step: the physics inputs are unchanged and the
+    state has come to rest, so further steps would only reproduce it.
+
+    `update(inputs, qpos, dt)` is called after every loop of full-rate steps with everything the
+    loop feeds the physics (actuator controls and force ranges) and the state they produced. A
+    quiet period starts at that state; it ends (and a new one starts) when the inputs change or
+    any qpos coordinate leaves the start value by more than `peak_tol`. After `hold` seconds of
+    sim time in one quiet period, the state counts as at rest when the mean qpos of its second
+    half lies within `drift_tol` of that of its first half: a body creeping at more than about
+    drift_tol / (hold / 2) (8 um/s with the defaults) or swinging by more than peak_tol keeps the
+    full physics. Mugs and bottles on the table rock in place by ~1e-5 (quaternion components,
+    MuJoCo's soft contacts) with means steady to ~2e-6: that counts as rest, and freezing them
+    at one instant of that rocking is within what they already do. `resting` is then true until
+    `reset()` or an `update` with other inputs; `same_inputs(inputs)` tells a loop that skips
+    the steps whether it may go on skipping.
+    """
+
+    def __init__(self, hold: float = 1.0, peak_tol: float = 5e-5, drift_tol: float = 4e-6):
+        self.hold, self.peak_tol, self.drift_tol = float(hold), float(peak_tol), float(drift_tol)
+        self.reset()
+
+    def reset(self) -> None:
+        self.resting = False
+        self._inputs = None
+
+    def same_inputs(self, inputs: np.ndarray) -> bool:
+        return self._inputs is not None and np.array_equal(inputs, self._inputs)
+
+    def _start(self, inputs, qpos) -> None:
+        self.resting = False
+        self._inputs, self._ref = np.array(inputs, float), np.array(qpos, float)
+        self._t = 0.0
+        self._sums = [np.zeros_like(self._ref), np.zeros_like(self._ref)]
+        self._n = [0, 0]
+
+    def advance(self, model, data, inputs: np.ndarray, substeps: int, allow_rest: bool = True) -> bool:
+        """`substeps` mj_steps of (model, data) under `inputs` (already written into data.ctrl /
+        model), then `update`; or, at rest under the same inputs and with allow_rest, only the
+        time those steps would reach (data.time advanced as mj_step advances it), the state left
+        as it is. Returns whether mj_step ran."""
+        import mujoco  # noqa: PLC0415
+
+        if allow_rest and self.resting and self.same_inputs(inputs):
+            for _ in range(substeps):
+                data.time += model.opt.timestep
+            return False
+        for _ in range(substeps):
+            mujoco.mj_step(model, data)
+        self.update(inputs, data.qpos, substeps * model.opt.timestep)
+        return True
+
+    def update(self, inputs: np.ndarray, qpos: np.ndarray, dt: float) -> bool:
+        if (not self.same_inputs(inputs) or self._ref.shape != np.shape(qpos)
+                or np.max(np.abs(qpos - self._ref)) > self.peak_tol):
+            self._start(inputs, qpos)
+            return False
+        if self.resting:
+            return True
+        half = 0 if self._t < self.hold / 2 else 1
+        self._sums[half] += qpos
+        self._n[half] += 1
+        self._t += dt
+        if self._t >= self.hold - 1e-9:
+            drift = np.max(np.abs(self._sums[1] / max(self._n[1], 1) - self._sums[0] / max(self._n[0], 1)))
+            if self._n[0] and self._n[1] and drift <= self.drift_tol:
+                self.resting = True
+            else:
+                self._start(inputs, qpos)
+        return self.resting

@@ -19,11 +19,25 @@ brakes to rest (`stop_trajectory`, ~0.1 s from 0.3 vmax) and holds there; a canc
 holds the fingers' commanded opening.
 Physics runs in its own thread (dt 2 ms); cameras render in another from state snapshots.
 Parameters: see config/sim_bridge.yaml.
+
+At rest (realtime only): when the physics inputs (actuator controls and force ranges) have not
+changed and the state has come to rest (sim_bridge.controller.RestDetector: over the last second
+of sim time no coordinate moved more than 5e-5 and nothing crept), further mj_step calls would
+only reproduce that state, so the loop stops calling mj_step and advances data.time as mj_step
+does, in the same 10 ms loops. /clock, /joint_states and /tf keep their rates and stamps (the same
+sim time at the same wall time), so nodes on /clock notice nothing; the state they report is the
+rest state. Stepping resumes in the very loop where an input changes (a trajectory or gripper
+goal, a cancel, a new force) and with every scene reset. With realtime off (as fast as possible)
+the loop always steps: skipping would only make sim time race. The cameras reuse their
+noise-free renders (and the depth noise's masks) while no step has changed the state, and draw
+fresh depth noise for every frame.
 """
 from __future__ import annotations
 
 import threading
 import time
+from types import SimpleNamespace
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -48,7 +62,7 @@ from disco_ros import convert
 from disco_ros import runtime as rt
 
 from .build import ARM_KP, ARM_KV, FINGER_SPEED, GRIP_FORCE, GRIP_FORCE_PEAK
-from .controller import Trajectory, check_path_limits, validate_trajectory
+from .controller import RestDetector, Trajectory, check_path_limits, validate_trajectory
 from .scene import SceneSpec, make_scene
 
 
@@ -75,6 +89,22 @@ def stop_trajectory(q, qd):
 
     q_end = np.clip(q + qd * tau / 2, PANDA_LOWER, PANDA_UPPER)
     return Trajectory(np.array([0.0, tau]), np.stack([q, q_end]), np.stack([qd, np.zeros_like(qd)]))
+
+
+class Tick(NamedTuple):
+    """What one physics loop (SimBridge.tick) produced: the sim time reached, its stamp, whether
+    mj_step ran, the messages due (None when not), new MuJoCo warnings and the pacing."""
+    t: float
+    stamp_ns: int
+    stepped: bool
+    joint_states: JointState | None
+    tf: TFMessage | None
+    clock: Clock | None
+    warnings: list
+    realtime: bool
+    rate: float
+    wall0: float
+    sim0: float
 
 
 def _dur(d) -> float:
@@ -115,6 +145,8 @@ class SimBridge(Node):
         self.js_period = 1.0 / max(1e-3, float(g("joint_state_rate")))
         self.clock_period = max(self.js_period, 1.0 / max(1e-3, float(g("clock_rate"))))
         self.tf_period = max(self.js_period, 1.0 / max(1e-3, float(g("tf_rate"))))
+        self.js_period_ns, self.clock_period_ns, self.tf_period_ns = (
+            int(round(x * 1e9)) for x in (self.js_period, self.clock_period, self.tf_period))
         self.goal_tol, self.goal_time_tol = float(g("goal_tolerance")), float(g("goal_time_tolerance"))
         from disco_core.kinematics import PandaKinematics, SafetyLimits
         self.kin = PandaKinematics(with_geometry=False)       # the same URDF MuJoCo loads
@@ -127,6 +159,10 @@ class SimBridge(Node):
         self.lock = threading.RLock()
         self.data, self.clock_offset_ns = None, 0  # set by _build
         self.generation = 0
+        self.state_version = 0     # bumped by every loop that steps the physics (camera renders key on it)
+        self.rest = RestDetector()
+        self._pub = SimpleNamespace(gen=-1, pace=-1, next_js=0, next_clock=0, next_tf=0, seen=None,
+                                    wall0=0.0, sim0=0.0)   # the physics loop's own bookkeeping (ns)
         self.pace_gen = 0          # bumped by ~/set_rate: the real-time pacing restarts from now
         self._build(int(g("seed")), SceneSpec.from_json(str(g("scene_spec"))))
         self.traj_t0, self.traj_id = 0.0, 0
@@ -185,6 +221,13 @@ class SimBridge(Node):
             self.traj = None
             self.grip_target = scene.gripper_width()
             self.generation += 1
+            self.rest.reset()
+            m, desc = scene.model, scene.desc
+            self._js_names = list(desc.arm_joints) + list(desc.finger_joints)
+            self._js_qadr = np.concatenate([scene.arm_qadr, scene.finger_qadr])
+            self._js_dadr = np.array([m.jnt_dofadr[m.joint(n).id] for n in self._js_names])
+            self._tf_bodies = [(m.body(link).id, int(m.body_parentid[m.body(link).id])) for link in TF_LINKS]
+            self._tf_cache = (None, None)   # (state key, [(parent, child, Transform)])
 
     def sim_ns(self) -> int:
         """Published simulation time (ns): MuJoCo's time plus the offset that keeps it monotonic."""
@@ -192,76 +235,86 @@ class SimBridge(Node):
 
     # ------------------------------------------------------------------ physics thread
     def _physics_loop(self) -> None:
-        next_js, next_clock, next_tf, wall0, sim0, gen, pace = 0.0, 0.0, 0.0, time.monotonic(), None, -1, -1
-        gen_warn, seen, new = -1, [], []
         while self.running and rclpy.ok():
-            with self.lock:
-                if gen != self.generation or pace != self.pace_gen:
-                    if gen != self.generation:
-                        next_js = next_clock = next_tf = self.data.time
-                    gen, pace = self.generation, self.pace_gen
-                    wall0, sim0 = time.monotonic(), self.data.time
-                if self.traj is not None:
-                    q, qd = self.traj.sample(self.data.time - self.traj_t0)
-                    self.data.ctrl[self.scene.arm_act] = q + KV_OVER_KP * qd
-                # the Franka Hand's fingers move at most 0.05 m/s each (0.1 m/s in width)
-                c = self.data.ctrl[self.scene.grip_act]
-                step = 2 * FINGER_SPEED * SUBSTEPS * self.model.opt.timestep
-                self.data.ctrl[self.scene.grip_act] = c + np.clip(self.grip_target - c, -step, step)
-                for _ in range(SUBSTEPS):
-                    mujoco.mj_step(self.model, self.data)
-                t = self.data.time
-                clock_ns = self.sim_ns()
-                publish_js = t >= next_js
-                publish_clock = publish_js and t >= next_clock
-                publish_tf = publish_js and t >= next_tf
-                if publish_tf:
-                    next_tf = t + self.tf_period
-                if publish_js:
-                    next_js = t + self.js_period
-                if publish_clock:
-                    next_clock = t + self.clock_period
-                    js, tf = self._joint_state_msgs()
-                    counts = [int(w.number) for w in self.data.warning]
-                    if gen_warn != gen:
-                        gen_warn, seen = gen, [0] * len(counts)
-                    new = [mujoco.mjtWarning(i).name for i, (c, s0) in enumerate(zip(counts, seen)) if c > s0]
-                    seen = counts
-                realtime, rate = self.realtime, self.rate
-            if publish_js and new:
-                self.get_logger().warning(f"MuJoCo warnings at t={t:.3f} s: {new}")
-                new = []
-            if publish_js:
-                self.pub_js.publish(js)
-            if publish_tf:
-                self.pub_tf.publish(tf)
-            if publish_clock:
-                self.pub_clock.publish(Clock(clock=convert.stamp_from_ns(clock_ns)))
-            if realtime:
-                ahead = (t - sim0) / max(rate, 1e-6) - (time.monotonic() - wall0)
+            k = self.tick()
+            if k.warnings:
+                self.get_logger().warning(f"MuJoCo warnings at t={k.t:.3f} s: {k.warnings}")
+            if k.joint_states is not None:
+                self.pub_js.publish(k.joint_states)
+            if k.tf is not None:
+                self.pub_tf.publish(k.tf)
+            if k.clock is not None:
+                self.pub_clock.publish(k.clock)
+            if k.realtime:
+                ahead = (k.t - k.sim0) / max(k.rate, 1e-6) - (time.monotonic() - k.wall0)
                 if ahead > 0:
                     time.sleep(ahead)
             else:
                 time.sleep(0)  # let other threads in
 
-    def _joint_state_msgs(self):
+    def tick(self) -> "Tick":
+        """One loop of the physics thread, under the lock: controls, SUBSTEPS mj_steps (or, at
+        rest, the time they would take), and the messages due at the new time."""
+        p = self._pub
+        with self.lock:
+            m, d = self.model, self.data
+            if p.gen != self.generation or p.pace != self.pace_gen:
+                if p.gen != self.generation:   # a new scene: everything is due at its first loop
+                    p.next_js = p.next_clock = p.next_tf = self.sim_ns()
+                    p.seen = np.zeros_like(d.warning.number)
+                p.gen, p.pace = self.generation, self.pace_gen
+                p.wall0, p.sim0 = time.monotonic(), d.time
+            if self.traj is not None:
+                q, qd = self.traj.sample(d.time - self.traj_t0)
+                d.ctrl[self.scene.arm_act] = q + KV_OVER_KP * qd
+            # the Franka Hand's fingers move at most 0.05 m/s each (0.1 m/s in width)
+            c = d.ctrl[self.scene.grip_act]
+            step = 2 * FINGER_SPEED * SUBSTEPS * m.opt.timestep
+            d.ctrl[self.scene.grip_act] = c + np.clip(self.grip_target - c, -step, step)
+            inputs = np.concatenate([d.ctrl, m.actuator_forcerange.ravel()])
+            stepped = self.rest.advance(m, d, inputs, SUBSTEPS, allow_rest=self.realtime)
+            if stepped:
+                self.state_version += 1
+            t = d.time
+            ns = self.sim_ns()        # whole ns: the rates below keep their periods exactly
+            js = tf = clock = None
+            new = []
+            if ns >= p.next_js:
+                p.next_js = ns + self.js_period_ns
+                js = self._joint_state_msg(ns)
+                counts = d.warning.number.copy()
+                new = [mujoco.mjtWarning(i).name for i in np.flatnonzero(counts > p.seen)]
+                p.seen = counts
+                if ns >= p.next_tf:
+                    p.next_tf = ns + self.tf_period_ns
+                    tf = self._tf_msg(ns)
+                if ns >= p.next_clock:
+                    p.next_clock = ns + self.clock_period_ns
+                    clock = Clock(clock=convert.stamp_from_ns(ns))
+            return Tick(t, ns, stepped, js, tf, clock, new, self.realtime, self.rate, p.wall0, p.sim0)
+
+    def _joint_state_msg(self, stamp_ns: int) -> JointState:
+        """/joint_states of the current state (under self.lock)."""
         s, d = self.scene, self.data
-        names = list(s.desc.arm_joints) + list(s.desc.finger_joints)
-        m = self.model
-        qadr = list(s.arm_qadr) + list(s.finger_qadr)
-        dadr = [m.jnt_dofadr[m.joint(n).id] for n in names]
-        eff = np.concatenate([d.actuator_force[s.arm_act], [0.5 * d.actuator_force[s.grip_act]] * 2])
-        js = JointState(header=convert.make_header("", self.sim_ns()), name=names,
-                        position=np.asarray(d.qpos[qadr], float), velocity=np.asarray(d.qvel[dadr], float),
-                        effort=np.asarray(eff, float))
-        tfs = []
-        for link in TF_LINKS:
-            b = m.body(link).id
-            p = m.body_parentid[b]
-            T = invert_transform(s.body_id_pose(p)) @ s.body_id_pose(b)
-            tfs.append(TransformStamped(header=convert.make_header(m.body(p).name, self.sim_ns()),
-                                        child_frame_id=link, transform=convert.matrix_to_transform(T)))
-        return js, TFMessage(transforms=tfs)
+        eff = np.empty(len(self._js_names))
+        eff[:7] = d.actuator_force[s.arm_act]
+        eff[7:] = 0.5 * d.actuator_force[s.grip_act]
+        return JointState(header=convert.make_header("", stamp_ns), name=self._js_names,
+                          position=d.qpos[self._js_qadr], velocity=d.qvel[self._js_dadr], effort=eff)
+
+    def _tf_msg(self, stamp_ns: int) -> TFMessage:
+        """/tf of the Panda links (under self.lock); the transforms are computed again only when
+        the physics stepped since the last message."""
+        key = (self.generation, self.state_version)
+        if self._tf_cache[0] != key:
+            s, m = self.scene, self.model
+            rel = []
+            for b, p in self._tf_bodies:
+                T = invert_transform(s.body_id_pose(p)) @ s.body_id_pose(b)
+                rel.append((m.body(p).name, m.body(b).name, convert.matrix_to_transform(T)))
+            self._tf_cache = (key, rel)
+        return TFMessage(transforms=[TransformStamped(header=convert.make_header(parent, stamp_ns), child_frame_id=child,
+                                                      transform=tr) for parent, child, tr in self._tf_cache[1]])
 
     def _publish_static(self) -> None:
         tfs = []
@@ -274,7 +327,8 @@ class SimBridge(Node):
 
     # ------------------------------------------------------------------ camera thread
     def _camera_loop(self) -> None:
-        next_t, gen, scene = 0.0, -1, None
+        next_t, gen, scene, rendered = 0.0, -1, None, None
+        renders = {c: {} for c in self.cam_names}   # per camera: noise-free renders of state `rendered`
         while self.running and rclpy.ok():
             with self.lock:
                 t = self.data.time
@@ -284,15 +338,20 @@ class SimBridge(Node):
                     gen, scene, next_t = self.generation, self.scene, t
                 due = t >= next_t
                 if due:
-                    snap = self.snapshot
-                    mujoco.mj_copyData(snap, self.model, self.data)
+                    state = (self.generation, self.state_version)
+                    if state != rendered:        # the physics stepped since: render this state afresh
+                        snap = self.snapshot
+                        mujoco.mj_copyData(snap, self.model, self.data)
+                        for r in renders.values():
+                            r.clear()
+                        rendered = state
                     stamp = self.sim_ns()
                     next_t = t + 1.0 / self.camera_rate
             if not due:
                 time.sleep(0.005)
                 continue
             for c in self.cam_names:
-                f = scene.render_rgbd(c, noise=self.depth_noise, data=snap)
+                f = scene.render_rgbd(c, noise=self.depth_noise, data=snap, renders=renders[c])
                 cfg = scene.cameras[c]
                 pubs = self.cam_pubs[c]
                 info = convert.camera_info_to_msg(f.K, cfg.width, cfg.height, f.frame_id, stamp)
