@@ -22,6 +22,12 @@ workspace box and the joint, velocity and acceleration limits come from its read
 A request's ``table_height`` can only tighten them: the effective table is max(parameter,
 request); a lower request is clamped and the response message says so.
 
+The joint state is read on demand (`JointStateReader`): the /joint_states subscription is never
+run by the executor (50 Hz of Python callbacks cost ~0.1-0.2 of a core on the cores that plan),
+and each read takes the messages queued since the last one and keeps the newest with the arm's
+joints. Its age is the time since DDS received it, so a state older than
+``joint_state_timeout`` is refused for execution as before, however long it sat in the queue.
+
 ``~/stop`` (std_srvs/srv/Trigger): stop now. Planning ends before the next candidate, the
 FollowJointTrajectory / GripperCommand goals in flight are cancelled on the controllers (which hold
 the arm where it is), nothing else is commanded (the gripper is not opened), and the running
@@ -41,7 +47,7 @@ from control_msgs.msg import JointTolerance
 from disco_msgs.msg import ErrorCode, GraspCandidate
 from disco_msgs.srv import ExecuteGrasp
 from rclpy.action import ActionClient
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.callback_groups import CallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
@@ -79,6 +85,71 @@ def msg_to_arrays(msg):
     qd = np.array(qd) if qd and all(len(v) for v in qd) else None
     qdd = np.array(qdd) if qdd and all(len(v) for v in qdd) else None
     return t, q, qd, qdd
+
+
+class _ReadOnDemand(CallbackGroup):
+    """A callback group no executor waits on or runs (`Executor.can_execute` is false): the
+    node takes its subscriptions' messages itself, when it needs them."""
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+class JointStateReader:
+    """The newest sensor_msgs/JointState carrying the arm's joints, read when asked.
+
+    The subscription (KEEP_LAST `depth`) is in a `_ReadOnDemand` group, so the executor never
+    wakes for it; DDS keeps the last `depth` messages. `latest()` takes all of them in order and
+    keeps the newest that names every arm joint (a gripper-only message, like franka_gripper's,
+    is skipped as before). The age is measured from DDS's reception time (wall clock, the
+    message info's received_timestamp), so a message that waited in the queue is as old as it
+    is; where the middleware gives no reception time, from the header stamp on the node's clock.
+    """
+
+    def __init__(self, node, topic: str, arm_joints, finger_joints, depth: int = 10, wall_ns=time.time_ns):
+        self.node, self.arm, self.fingers, self.wall_ns = node, list(arm_joints), list(finger_joints), wall_ns
+        self.sub = node.create_subscription(JointState, topic, lambda msg: None, depth,
+                                            callback_group=_ReadOnDemand())
+        self._lock = threading.Lock()
+        self._q, self._width, self._received_ns, self._stamp_ns = None, None, 0, 0
+
+    def _take(self) -> None:
+        while True:
+            with self.sub.handle:
+                r = self.sub.handle.take_message(JointState, False)
+            if r is None:
+                return
+            msg, info = r
+            names = list(msg.name)
+            pos = np.asarray(msg.position, dtype=float)
+            try:
+                q = np.array([pos[names.index(j)] for j in self.arm])
+            except (ValueError, IndexError):
+                continue  # a joint_states message without the arm joints (e.g. the gripper's own)
+            fingers = [pos[names.index(f)] for f in self.fingers if f in names]
+            self._q = q
+            if fingers:
+                self._width = float(np.sum(fingers)) if len(fingers) == 2 else 2.0 * float(fingers[0])
+            self._received_ns = int(info.get("received_timestamp", 0) or 0)
+            self._stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+    def latest(self):
+        """(q (J,) or None, finger width or None, age in s or None) of the newest arm state."""
+        with self._lock:
+            self._take()
+            if self._q is None:
+                return None, self._width, None
+            if self._received_ns > 0:
+                age = (self.wall_ns() - self._received_ns) * 1e-9
+            else:
+                age = (self.node.get_clock().now().nanoseconds - self._stamp_ns) * 1e-9
+            return self._q.copy(), self._width, age
 
 
 class Stopped(Exception):
@@ -153,15 +224,11 @@ class ExecutorNode(Node):
         if cfg.timing == "toppra":             # its first import takes seconds: not in the first goal
             import toppra.algorithm  # noqa: F401
         self._lock = threading.Lock()          # one execution at a time
-        self._js_lock = threading.Lock()
-        self._q = None
-        self._width = None
-        self._js_time = 0.0
         self._stop = threading.Event()         # set by ~/stop; cleared when an execute_grasp starts
         self._active_lock = threading.Lock()
         self._active = {}                      # what -> ClientGoalHandle of the goals in flight
-        self.create_subscription(JointState, g("joint_states_topic"), self.on_joint_state, 10,
-                                 callback_group=self.group)
+        self.joint_states = JointStateReader(self, g("joint_states_topic"), self.kin.joint_names,
+                                             self.kin.desc.finger_joints)
         self.arm = ActionClient(self, FJT, g("arm_action"), callback_group=self.group)
         self.gripper = ActionClient(self, GripperCommand, g("gripper_action"),
                                     callback_group=self.group)
@@ -170,24 +237,11 @@ class ExecutorNode(Node):
         self.get_logger().info(f"ready: arm '{g('arm_action')}', gripper '{g('gripper_action')}'")
 
     # ------------------------------------------------------------------------------ state
-    def on_joint_state(self, msg) -> None:
-        names = list(msg.name)
-        pos = np.asarray(msg.position, dtype=float)
-        try:
-            q = np.array([pos[names.index(j)] for j in self.kin.joint_names])
-        except (ValueError, IndexError):
-            return  # a joint_states message without the arm joints (e.g. the gripper's own)
-        fingers = [pos[names.index(f)] for f in self.kin.desc.finger_joints if f in names]
-        with self._js_lock:
-            self._q = q
-            if fingers:
-                self._width = float(np.sum(fingers)) if len(fingers) == 2 else 2.0 * float(fingers[0])
-            self._js_time = time.monotonic()
-
     def current_state(self):
-        with self._js_lock:
-            fresh = self._q is not None and time.monotonic() - self._js_time < float(self.p["joint_state_timeout"])
-            return (self._q.copy() if fresh else None), self._width
+        """(q (7,) of a joint state younger than joint_state_timeout, else None; finger width)."""
+        q, width, age = self.joint_states.latest()
+        fresh = q is not None and abs(age) < float(self.p["joint_state_timeout"])
+        return (q if fresh else None), width
 
     def wait_state(self, timeout: float):
         t0 = time.monotonic()
