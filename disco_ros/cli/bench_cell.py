@@ -7,8 +7,10 @@ reason, sample, select (IK + collision checks of the ranked candidates, in the e
 total to the first commanded motion (capture + reason + sample + select: the executor sends the
 gripper and arm goals right after), plus execute when --execute is given, overall and per family,
 and the sampling rounds per goal. --json prints the same figures as JSON; --png draws them.
+--cpu S (the cell it starts only) also reports each node's CPU, in cores, over S seconds of the
+idle cell after the warm-up goal and over the goals themselves (from /proc/<pid>/stat).
 
-    disco bench cell --runs 20 --json --png docs/figures/bench_cell.png
+    disco bench cell --runs 20 --cpu 20 --json --png docs/figures/bench_cell.png
 """
 from __future__ import annotations
 
@@ -30,6 +32,33 @@ def add_arguments(p) -> None:
     p.add_argument("--out", default="out/bench_cell")
     p.add_argument("--json", action="store_true")
     p.add_argument("--png", default="", help="write a per-stage, per-family plot to this PNG")
+    p.add_argument("--cpu", type=float, default=0.0, metavar="S",
+                   help="report each node's CPU (cores) over S s of the idle cell and over the goals")
+
+
+NODES = ("sim_bridge", "capture", "keyframe_reasoner", "grasp_sampler", "executor", "orchestrator")
+
+
+def cpu_seconds(pids: dict) -> dict:
+    """{node: user + system CPU seconds so far} of each pid (children's threads included)."""
+    import os
+
+    out = {}
+    for node, pid in pids.items():
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            out[node] = (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        except (OSError, IndexError, ValueError):
+            pass
+    return out
+
+
+def cpu_cores(before: dict, after: dict, seconds: float) -> dict:
+    """{node: mean cores} between two cpu_seconds() readings, and their total."""
+    d = {n: round((after[n] - before[n]) / max(seconds, 1e-9), 3) for n in after if n in before}
+    d["total"] = round(sum(d.values()), 3)
+    return d
 
 
 def goal_plan(runs: int, families, max_objects: int, seed: int) -> list:
@@ -120,7 +149,7 @@ def main(args) -> int:
         return 2
     plan = goal_plan(args.runs, list(args.families), max(1, args.max_objects), args.seed)
     ctx = contextlib.nullcontext() if args.use_running else RunningCell(args.out)
-    rows, errors = [], []
+    rows, errors, cpu = [], [], {}
     with ctx:
         client = CellClient("disco_bench_cell", joint_states=False)
         try:
@@ -130,6 +159,13 @@ def main(args) -> int:
             # warm-up (model, embedder, first IK) on a scene of its own, not counted
             client.reset_scene(seed=args.seed + 10_000, families=[args.families[0]])
             client.language_grasp(args.instruction.format(family=args.families[0]), execute=False, seed=0)
+            pids = {}
+            if args.cpu > 0 and not args.use_running:
+                pids = {n: p for n in NODES if (p := ctx.pid(n)) is not None}
+                c0, t0 = cpu_seconds(pids), time.perf_counter()
+                time.sleep(args.cpu)
+                cpu["idle"] = cpu_cores(c0, cpu_seconds(pids), time.perf_counter() - t0)
+                c0, t_goals = cpu_seconds(pids), time.perf_counter()
             for k, (seed, fam, scene) in enumerate(tqdm(plan, desc="bench cell", disable=args.json)):
                 client.reset_scene(seed=seed, families=scene, num_objects=len(scene))
                 instruction = args.instruction.format(family=fam)
@@ -141,6 +177,8 @@ def main(args) -> int:
                 if not res.success:
                     errors.append(f"goal {k} ({fam}, seed {seed}): [{error_name(res.error_code)}] {res.message}")
                 rows.append(st)
+            if pids:
+                cpu["goals"] = cpu_cores(c0, cpu_seconds(pids), time.perf_counter() - t_goals)
         finally:
             client.close()
     keys = list(STAGES) + (["execute"] if args.execute else []) + ["wall", "rounds"]
@@ -149,7 +187,7 @@ def main(args) -> int:
               "per_family": {f: figures([r for r in rows if r["family"] == f], keys) for f in args.families},
               "rounds_histogram": {str(n): sum(1 for r in rows if int(r["rounds"]) == n)
                                    for n in sorted({int(r["rounds"]) for r in rows})},
-              "succeeded": sum(r["ok"] for r in rows), "errors": errors, "goals": rows}
+              "succeeded": sum(r["ok"] for r in rows), "errors": errors, "cpu_cores": cpu, "goals": rows}
     if args.png and rows:
         plot(args.png, rows, list(args.families))
     if args.json:
@@ -163,6 +201,8 @@ def main(args) -> int:
                         for x in args.families)
         print(f"{kk:<18}{f['median_s']:>10.3f}{f['p90_s']:>10.3f}{f['n']:>4}   {fam}")
     print(f"rounds per goal: {report['rounds_histogram']}; succeeded {report['succeeded']}/{len(rows)}")
+    for phase, d in cpu.items():
+        print(f"CPU ({phase}, cores): " + ", ".join(f"{n} {v:.2f}" for n, v in d.items()))
     for e in errors:
         print("  " + e)
     return 0
