@@ -27,8 +27,11 @@ only reproduce that state, so the loop stops calling mj_step and advances data.t
 does, in the same 10 ms loops. /clock, /joint_states and /tf keep their rates and stamps (the same
 sim time at the same wall time), so nodes on /clock notice nothing; the state they report is the
 rest state. Stepping resumes in the very loop where an input changes (a trajectory or gripper
-goal, a cancel, a new force) and with every scene reset. With realtime off (as fast as possible)
-the loop always steps: skipping would only make sim time race. The cameras reuse their
+goal, a cancel, a new force). A new scene (start-up, ~/reset_scene) runs its physics as fast as
+it goes, under the same controls, until it is at rest (at most RESET_REST_S = 3 s of sim time,
+~0.1 s of CPU) before it goes live and the reset answers; the sim time it took is not published
+(/clock goes on 1 ms after the old scene's last time, as before). With realtime off (as fast as
+possible) the loop always steps: skipping would only make sim time race. The cameras reuse their
 noise-free renders (and the depth noise's masks) while no step has changed the state, and draw
 fresh depth noise for every frame.
 """
@@ -67,6 +70,7 @@ from .scene import SceneSpec, make_scene
 
 
 SUBSTEPS = 5  # mj_step calls per loop: commands and /joint_states work at 10 ms of sim time
+RESET_REST_S = 3.0  # s of physics at most, after the scene's settle_time, for a new scene to come to rest
 KV_OVER_KP = np.divide(ARM_KV, ARM_KP)  # (7,) velocity feed-forward through the arm's position servos
 
 TF_LINKS = ("panda_link1", "panda_link2", "panda_link3", "panda_link4", "panda_link5", "panda_link6",
@@ -210,6 +214,14 @@ class SimBridge(Node):
     # ------------------------------------------------------------------ scene
     def _build(self, seed: int, spec: SceneSpec) -> None:
         scene = make_scene(seed, spec)
+        # Settled until at rest (at most RESET_REST_S more of physics, as fast as it runs, under the
+        # loop's own controls) before it goes live: the new scene starts with no physics to step and
+        # one render per camera, instead of a second of both at full cost after every reset.
+        grip, rest = scene.gripper_width(), RestDetector()
+        for _ in range(int(round(RESET_REST_S / (SUBSTEPS * scene.model.opt.timestep)))):
+            rest.advance(scene.model, scene.data, self._controls(scene, None, 0.0, grip), SUBSTEPS)
+            if rest.resting:
+                break
         with self.lock:
             # /clock never runs backwards across a reset (the new MjData starts near t = 0): nodes
             # with use_sim_time would otherwise keep the old scene's later-stamped frames as newest.
@@ -219,9 +231,9 @@ class SimBridge(Node):
             self.model, self.data = scene.model, scene.data
             self.snapshot = mujoco.MjData(scene.model)
             self.traj = None
-            self.grip_target = scene.gripper_width()
+            self.grip_target = grip
             self.generation += 1
-            self.rest.reset()
+            self.rest = rest
             m, desc = scene.model, scene.desc
             self._js_names = list(desc.arm_joints) + list(desc.finger_joints)
             self._js_qadr = np.concatenate([scene.arm_qadr, scene.finger_qadr])
@@ -264,14 +276,7 @@ class SimBridge(Node):
                     p.seen = np.zeros_like(d.warning.number)
                 p.gen, p.pace = self.generation, self.pace_gen
                 p.wall0, p.sim0 = time.monotonic(), d.time
-            if self.traj is not None:
-                q, qd = self.traj.sample(d.time - self.traj_t0)
-                d.ctrl[self.scene.arm_act] = q + KV_OVER_KP * qd
-            # the Franka Hand's fingers move at most 0.05 m/s each (0.1 m/s in width)
-            c = d.ctrl[self.scene.grip_act]
-            step = 2 * FINGER_SPEED * SUBSTEPS * m.opt.timestep
-            d.ctrl[self.scene.grip_act] = c + np.clip(self.grip_target - c, -step, step)
-            inputs = np.concatenate([d.ctrl, m.actuator_forcerange.ravel()])
+            inputs = self._controls(self.scene, self.traj, self.traj_t0, self.grip_target)
             stepped = self.rest.advance(m, d, inputs, SUBSTEPS, allow_rest=self.realtime)
             if stepped:
                 self.state_version += 1
@@ -292,6 +297,21 @@ class SimBridge(Node):
                     p.next_clock = ns + self.clock_period_ns
                     clock = Clock(clock=convert.stamp_from_ns(ns))
             return Tick(t, ns, stepped, js, tf, clock, new, self.realtime, self.rate, p.wall0, p.sim0)
+
+    @staticmethod
+    def _controls(scene, traj, traj_t0: float, grip_target: float) -> np.ndarray:
+        """Write one loop's controls into scene.data.ctrl (the trajectory's setpoint with velocity
+        feed-forward, the gripper's rate-limited opening); returns the physics inputs (ctrl and
+        force ranges) for RestDetector."""
+        m, d = scene.model, scene.data
+        if traj is not None:
+            q, qd = traj.sample(d.time - traj_t0)
+            d.ctrl[scene.arm_act] = q + KV_OVER_KP * qd
+        # the Franka Hand's fingers move at most 0.05 m/s each (0.1 m/s in width)
+        c = d.ctrl[scene.grip_act]
+        step = 2 * FINGER_SPEED * SUBSTEPS * m.opt.timestep
+        d.ctrl[scene.grip_act] = c + np.clip(grip_target - c, -step, step)
+        return np.concatenate([d.ctrl, m.actuator_forcerange.ravel()])
 
     def _joint_state_msg(self, stamp_ns: int) -> JointState:
         """/joint_states of the current state (under self.lock)."""

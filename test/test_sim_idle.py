@@ -3,7 +3,7 @@ calling mj_step and only advances the time; everything it publishes keeps its ra
 command, a new force or a scene reset brings the full physics back at once, and a body that
 moves is never frozen. Also: the cameras' reused renders give the same frames, bit for bit.
 
-The detector is tested on its own (synthetic and MuJoCo states), the loop in-process on a real
+A new scene (start-up, reset) goes live already at rest. The detector is tested on its own (synthetic and MuJoCo states), the loop in-process on a real
 SimBridge node whose physics thread is stopped so that each loop (`SimBridge.tick`) is driven by
 the test: no timing is asserted anywhere."""
 import json
@@ -155,21 +155,26 @@ def _check_cadence(node, ticks):
 
 
 def test_at_rest_the_loop_keeps_every_rate_and_stamp_without_stepping(sim):
-    busy = _until_rest(sim)
+    """The scene went live at rest (settled in _build): no loop steps, yet every message keeps
+    its rate and stamps; a command steps again, and so does the clock's cadence."""
     version = sim.state_version
     rest = [sim.tick() for _ in range(300)]
     assert not any(k.stepped for k in rest) and sim.state_version == version
-    _check_cadence(sim, busy[-100:])
     js = _check_cadence(sim, rest)
     assert len(js) == 150
     q = [np.asarray(k.joint_states.position) for k in js]
     assert all(np.array_equal(q[0], x) for x in q)        # the rest state, reported as it is
-    stamps = [k.stamp_ns for k in busy + rest]
-    assert all(b > a for a, b in zip(stamps, stamps[1:]))
+    with sim.lock:
+        sim.grip_target = 0.05
+    busy = _until_rest(sim)
+    assert len(busy) > 50 and all(k.stepped for k in busy[:-1])
+    again = [sim.tick() for _ in range(50)]
+    _check_cadence(sim, rest + busy + again)
+    assert not any(k.stepped for k in again)
 
 
-def test_a_trajectory_a_gripper_goal_a_new_force_and_a_reset_wake_the_physics(sim):
-    _until_rest(sim)
+def test_a_trajectory_a_gripper_goal_a_new_force_wake_the_physics_and_a_reset_starts_at_rest(sim):
+    assert not sim.tick().stepped
     # a trajectory (cubic, to rest at its end like the executor's), set the way execute_trajectory sets it
     q0 = sim.scene.arm_q()
     target = q0 + np.array([0.2, -0.1, 0.1, 0.1, 0.0, 0.1, 0.2])
@@ -201,5 +206,9 @@ def test_a_trajectory_a_gripper_goal_a_new_force_and_a_reset_wake_the_physics(si
 
     res = sim.on_reset(ResetScene.Request(seed=9, scene_spec=""), ResetScene.Response())
     assert res.success, res.message
-    k = sim.tick()
-    assert k.stepped and k.joint_states is not None and k.clock is not None and k.stamp_ns > last
+    assert sim.rest.resting            # the reset answered with the new scene settled to rest
+    ticks = [sim.tick() for _ in range(20)]
+    k = ticks[0]
+    assert k.joint_states is not None and k.clock is not None and k.stamp_ns == last + 1_000_000 + int(DT * 1e9)
+    assert not any(t.stepped for t in ticks)
+    _check_cadence(sim, ticks)
