@@ -8,7 +8,8 @@ total to the first commanded motion (capture + reason + sample + select: the exe
 gripper and arm goals right after), plus execute when --execute is given, overall and per family,
 and the sampling rounds per goal. --json prints the same figures as JSON; --png draws them.
 --cpu S (the cell it starts only) also reports each node's CPU, in cores, over S seconds of the
-idle cell after the warm-up goal and over the goals themselves (from /proc/<pid>/stat).
+idle cell after the warm-up goal, over the whole goal loop (scene resets included) and inside the
+goal calls alone (from /proc/<pid>/stat).
 
     disco bench cell --runs 20 --cpu 20 --json --png docs/figures/bench_cell.png
 """
@@ -165,20 +166,27 @@ def main(args) -> int:
                 c0, t0 = cpu_seconds(pids), time.perf_counter()
                 time.sleep(args.cpu)
                 cpu["idle"] = cpu_cores(c0, cpu_seconds(pids), time.perf_counter() - t0)
-                c0, t_goals = cpu_seconds(pids), time.perf_counter()
+                in_goals, t_goals = dict.fromkeys(pids, 0.0), 0.0     # CPU s and wall s inside the goal calls
+            c_all, t_all = cpu_seconds(pids), time.perf_counter()
             for k, (seed, fam, scene) in enumerate(tqdm(plan, desc="bench cell", disable=args.json)):
                 client.reset_scene(seed=seed, families=scene, num_objects=len(scene))
                 instruction = args.instruction.format(family=fam)
-                t0 = time.perf_counter()
+                c0, t0 = cpu_seconds(pids), time.perf_counter()
                 res = client.language_grasp(instruction, execute=args.execute, seed=k)
+                t1, c1 = time.perf_counter(), cpu_seconds(pids)
                 st = stage_seconds(res)
-                st["wall"] = time.perf_counter() - t0
+                st["wall"] = t1 - t0
+                if pids:
+                    t_goals += t1 - t0
+                    for n in in_goals:
+                        in_goals[n] += c1.get(n, 0.0) - c0.get(n, 0.0)
                 st.update(family=fam, objects=len(scene), seed=seed, ok=bool(res.success))
                 if not res.success:
                     errors.append(f"goal {k} ({fam}, seed {seed}): [{error_name(res.error_code)}] {res.message}")
                 rows.append(st)
             if pids:
-                cpu["goals"] = cpu_cores(c0, cpu_seconds(pids), time.perf_counter() - t_goals)
+                cpu["goals_and_resets"] = cpu_cores(c_all, cpu_seconds(pids), time.perf_counter() - t_all)
+                cpu["in_goals"] = cpu_cores(dict.fromkeys(in_goals, 0.0), in_goals, t_goals)
         finally:
             client.close()
     keys = list(STAGES) + (["execute"] if args.execute else []) + ["wall", "rounds"]
