@@ -38,6 +38,7 @@ def add_arguments(p):
     p.add_argument("--lift-min", type=float, default=0.05, help="m the target must rise")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="/tmp/disco_eval_cell", help="folder for the cell's logs")
+    p.add_argument("--from-json", default="", help="only print/write the tables of an earlier run's JSON (its rows)")
     p.add_argument("--out-json", default="models/grasp_diffusion/eval_cell.json")
     p.add_argument("--out-md", default="docs/figures/eval_cell.md")
     p.add_argument("--png", default="docs/figures/eval_cell.png")
@@ -143,6 +144,12 @@ def main(args) -> int:
     except TaskFileError as e:
         print(f"error: {e}")
         return 1
+    if args.from_json:   # tables of an earlier (possibly stopped) run's rows
+        with open(args.from_json) as f:
+            rows = json.load(f)["rows"]
+        return report(args, rows, [m for m in METHODS if any(r["method"] == m for r in rows)],
+                      [s for s in SCENES if any(r["scene"] == s for r in rows)],
+                      [s for s in ("seen", "unseen") if any(r["split"] == s for r in rows)], 0.0)
     methods = [m for m in args.methods.split(",") if m]
     scenes = [s for s in args.scenes.split(",") if s]
     splits = [s for s in args.splits.split(",") if s]
@@ -164,6 +171,7 @@ def main(args) -> int:
             for k in range(args.trials):
                 task = pool[k % len(pool)]
                 plan.append((sc, sp, k, task, int(rng.integers(0, 1_000_000)), scene_spec(sc, task.family, rng)))
+    plan.sort(key=lambda p: p[2])   # trial by trial over all cells: a run stopped early stays balanced
     rows = []
     sampler_params = {"grasp_sampler": {"goal_model_path": os.path.abspath(args.goal_model)}} if "goaldiff" in methods else None
     with RunningCell(args.out, node_parameters=sampler_params):
@@ -207,12 +215,21 @@ def main(args) -> int:
             bar.close()
         finally:
             client.close()
+    return report(args, rows, methods, scenes, splits, time.time() - t0)
+
+
+def report(args, rows, methods, scenes, splits, seconds: float) -> int:
+    """Print and write the tables of ``rows``."""
+    import json
+    import os
+
     summary = summarise(rows, scenes, splits, methods)
     cmd = "disco eval cell " + " ".join(f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items()
-                                        if k not in ("_module", "command", "subcommand") and v not in ("", None))
-    md = markdown(summary, methods, f"## The cell table ({args.trials} goals per cell, execute on)\n\n`{cmd}`")
+                                        if k not in ("_module", "command", "subcommand", "from_json") and v not in ("", None))
+    n = max((v["n"] for v in summary.values()), default=0)
+    md = markdown(summary, methods, f"## The cell table (up to {n} goals per cell, execute on)\n\n`{cmd}`")
     print("\n" + md)
-    res = dict(command=cmd, summary=summary, rows=rows, paper=PAPER, seconds=round(time.time() - t0, 1))
+    res = dict(command=cmd, summary=summary, rows=rows, paper=PAPER, seconds=round(seconds, 1))
     for path, text in ((args.out_json, json.dumps(res, indent=1)), (args.out_md, md)):
         if path:
             os.makedirs(os.path.dirname(path) or ".", exist_ok=True)

@@ -47,6 +47,15 @@ def add_arguments(p):
                         "will get are keyframes, not the grasp's own position")
 
 
+def data_seed_record(root: str, config: dict) -> dict:
+    """data_seed.json: the data set's generator config and the command that regenerates it."""
+    flags = [f"--out {root}"] + [f"--{k.replace('_', '-')} {config[k]}" for k in
+                                 ("instances", "success_per_instance", "max_trials", "seed") if k in config]
+    if config.get("free_space"):
+        flags.append("--free-space")
+    return dict(seed=config.get("seed"), generator=config, command="disco data generate " + " ".join(flags))
+
+
 def conditional_examples(ds, tasks, condition: str):
     """(grasp index (P,), task index (P,)) of every grasp x task pair in ``ds.labels``, and the
     per-task condition table: (T, 384) instruction embeddings (language) or None (goal)."""
@@ -237,9 +246,7 @@ def main(args) -> int:
     with open(os.path.join(args.out, "train_metrics.json"), "w") as f:
         json.dump(metrics, f, indent=1)
     with open(os.path.join(args.out, "data_seed.json"), "w") as f:
-        json.dump(dict(seed=man.get("config", {}).get("seed"), generator=man.get("config", {}),
-                       command="disco data generate " + " ".join(f"--{k.replace('_', '-')} {v}" for k, v in man.get("config", {}).items()
-                                                                 if k in ("instances", "success_per_instance", "max_trials", "seed"))), f, indent=1)
+        json.dump(data_seed_record(args.data, man.get("config", {})), f, indent=1)
     if args.loss_plot:
         print("wrote", plot_losses(log, args.loss_plot, f"{args.out}: {it + 1} iterations, "
                                    f"{len(tr.clouds)} train instances, {len(tr.grasps)} grasps"))
