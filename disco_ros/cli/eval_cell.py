@@ -15,7 +15,7 @@ publish finger contacts. The paper's real-robot figures are printed beside ours.
 """
 from __future__ import annotations
 
-from . import _figures
+from . import _report
 
 HELP = "the paper's real-robot table in the simulated cell: goaldiff / vanilla / disco, single / cluttered scenes"
 
@@ -124,7 +124,7 @@ def plot(summary, methods, path):
     ax.set_title("whole cell in MuJoCo (black bars: the paper's real robot)", fontsize=10)
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=8)
-    return _figures.save(fig, path)
+    return _report.save(fig, path)
 
 
 def main(args) -> int:
@@ -221,7 +221,6 @@ def main(args) -> int:
 def report(args, rows, methods, scenes, splits, seconds: float) -> int:
     """Print and write the tables of ``rows``."""
     import json
-    import os
 
     summary = summarise(rows, scenes, splits, methods)
     cmd = "disco eval cell " + " ".join(f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items()
@@ -230,12 +229,7 @@ def report(args, rows, methods, scenes, splits, seconds: float) -> int:
     md = markdown(summary, methods, f"## The cell table (up to {n} goals per cell, execute on)\n\n`{cmd}`")
     print("\n" + md)
     res = dict(command=cmd, summary=summary, rows=rows, paper=PAPER, seconds=round(seconds, 1))
-    for path, text in ((args.out_json, json.dumps(res, indent=1)), (args.out_md, md)):
-        if path:
-            os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-            with open(path, "w") as f:
-                f.write(text)
-            print(f"wrote {path}")
+    _report.write_texts([(args.out_json, json.dumps(res, indent=1)), (args.out_md, md)])
     if args.png:
         print("wrote", plot(summary, methods, args.png))
     return 0

@@ -9,7 +9,7 @@ grasp's own position plus ``--goal-noise`` (the paper's "terminal state as the g
 """
 from __future__ import annotations
 
-from . import _figures
+from . import _report
 
 HELP = "train the grasp diffusion model (CPU; --condition none|language|goal) and write checkpoint + config + metrics"
 
@@ -87,7 +87,7 @@ def plot_losses(log: list, path: str, title: str = "") -> str:
     ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    return _figures.save(fig, path)
+    return _report.save(fig, path)
 
 
 def main(args) -> int:

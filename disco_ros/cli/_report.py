@@ -1,0 +1,27 @@
+"""Output shared by the commands that write reports: figures and text files."""
+from __future__ import annotations
+
+
+def save(fig, path: str, dpi: int = 110) -> str:
+    """Lay out ``fig``, write it to ``path`` (creating its folder) and close it; returns path."""
+    import os
+
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+def write_texts(files) -> None:
+    """Write each (path, text) of ``files``, creating folders; empty paths are skipped."""
+    import os
+
+    for path, text in files:
+        if path:
+            os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+            with open(path, "w") as f:
+                f.write(text)
+            print(f"wrote {path}")
