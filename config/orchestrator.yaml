@@ -24,4 +24,11 @@ orchestrator:
     gamma_escalation: [1.0, 1.0]  # next gamma when the best feasible grasp is beyond keyframe_tolerance (stronger pull)
     gamma_relaxation: [0.001]     # next gamma when no candidate is feasible (weaker pull); new seed each round
     max_sample_rounds: 3          # sampling rounds per goal in all; a request gamma > 0 gets one round
+    far_round_near_radius: 0.02       # m; r: where a stronger pull puts its samples (gamma 1: 83 % within 2 cm, the
+                                      # default 0.1: 37 %; docs/cell.md "Speed"); at most keyframe_tolerance
+    far_round_min_near_infeasible: 4  # k: skip the stronger-pull round once k distinct candidates within r were planned
+                                      # and all infeasible (over the goal's rounds): it would only sample a spot already
+                                      # shown infeasible. 4: if half the grasps there were feasible, 4 infeasible in a
+                                      # row happen 6 % of the time (0.5^4; 2 would be 25 %); 0: never skip. Assumes the
+                                      # executor's max_candidates is not below ours (it plans all we send)
     base_frame: panda_link0

@@ -19,6 +19,9 @@ When a sampling round gives nothing good, `ResamplePolicy` says which gamma the 
 a stronger pull when feasible grasps exist but lie far from the keyframe (the paper's ablation: a
 larger gamma forces the keyframe), a weaker one when none is feasible (the pull itself may be what
 drives the grasps into collision or out of reach, so let the model's own distribution back in).
+A stronger pull only puts more grasps near the keyframe, so it is skipped when the rounds so far
+already put enough there (`min_near_infeasible` within `near_radius`) and every one was planned and
+infeasible.
 """
 from __future__ import annotations
 
@@ -150,9 +153,23 @@ class ResamplePolicy:
     """gamma of each sampling round. 0 means the sampler's default for the keyframe type.
 
     escalation: gammas for the rounds after one whose best feasible grasp was farther than the
-        tolerance from the keyframe.
+        tolerance from the keyframe (a "far" round: a stronger pull toward the keyframe).
     relaxation: gammas for the rounds after one with no feasible grasp at all.
     max_rounds: rounds in all, the first included.
+    near_radius, min_near_infeasible: r (m) and k, the evidence that makes a "far" round
+        pointless. A stronger pull changes where the grasps land, not which grasps near the
+        keyframe the arm can execute: it puts most of its samples within r of the keyframe (r: its
+        reach, e.g. 2 cm for gamma 1, where 83 % of its samples land against 37 % at the default
+        0.1; docs/cell.md, "Speed"). If the rounds so far already had k distinct candidates
+        (selection merges near-duplicates) within r, each planned by the executor (IK + collisions)
+        and each infeasible, the far round would sample a neighbourhood already shown infeasible,
+        so the feasible grasp in hand (beyond the tolerance) is kept. With feasible grasps within
+        r but farther out (a bottle's body keyframe sits inside the bottle: its first round's
+        candidates lie 2-5 cm away), the count stays low and the far round runs. Counted over all
+        rounds of the goal; a round that left a candidate within r unplanned never skips (the
+        evidence is incomplete). If a fraction p of the grasps within r were feasible, k
+        infeasible in a row would happen with probability (1 - p)^k. k = 0 turns the skip off;
+        r should not exceed the caller's tolerance (only then are all candidates within r planned).
 
         policy = ResamplePolicy([1.0, 1.0], [1e-3])
         g = policy.first()                    # 0.0
@@ -160,37 +177,99 @@ class ResamplePolicy:
         g = policy.next("infeasible")         # 1e-3
         g = policy.next("infeasible")         # None: stop
         policy.next("infeasible", have_feasible=True)   # None: keep the feasible grasp in hand
+        policy = ResamplePolicy([1.0, 1.0], [1e-3], min_near_infeasible=4, near_radius=0.02)
+        policy.first()
+        policy.next("far", near_infeasible=9)  # None: 9 candidates within 2 cm, all infeasible
+        policy.reason                          # why, for the log
+
+    `reason` says why the last `first()` / `next()` answered as it did (a sentence for the log;
+    it starts with one of the REASON_* words below).
     """
 
     escalation: list = field(default_factory=list)
     relaxation: list = field(default_factory=list)
     max_rounds: int = 3
+    min_near_infeasible: int = 4
+    near_radius: float = 0.02            # m
+
+    # first words of `reason`
+    REASON_STRONGER = "stronger pull"
+    REASON_WEAKER = "weaker pull"
+    REASON_NEAR_INFEASIBLE = "near keyframe infeasible"
+    REASON_KEEP = "keep the feasible grasp"
+    REASON_ROUNDS = "rounds used up"
+    REASON_NO_GAMMA = "no gamma left"
+    REASON_REQUEST = "request gamma"
 
     def __post_init__(self):
         self._esc = [float(g) for g in self.escalation]
         self._rel = [float(g) for g in self.relaxation]
         self._rounds = 0
+        self._near_infeasible = 0
+        self.reason = ""
+        if int(self.min_near_infeasible) < 0:
+            raise ValueError(f"min_near_infeasible: {self.min_near_infeasible} < 0")
+        if not float(self.near_radius) >= 0.0:
+            raise ValueError(f"near_radius: {self.near_radius} is not >= 0")
+
+    @property
+    def near_infeasible(self) -> int:
+        """Candidates within near_radius planned and found infeasible, over the rounds so far."""
+        return self._near_infeasible
 
     def first(self, request_gamma: float = 0.0) -> float:
         """An explicit request gamma (> 0) is the only round: the caller asked for that pull."""
         self._rounds = 1
+        self._near_infeasible = 0
         if request_gamma > 0:
             self._esc, self._rel = [], []
+            self.reason = f"{self.REASON_REQUEST} {float(request_gamma):g}: one round at the pull asked for"
             return float(request_gamma)
+        self.reason = "first round: the sampler's default gamma"
         return 0.0
 
-    def next(self, outcome: str, have_feasible: bool = False) -> float | None:
+    def next(self, outcome: str, have_feasible: bool = False, near_infeasible: int = 0,
+             near_untried: int = 0) -> float | None:
         """outcome "far" | "infeasible" of the round just run -> the next gamma, or None to stop.
 
         have_feasible: an earlier round already gave a feasible grasp. Then an infeasible round
         (a stronger pull that drove every grasp into collision) ends the search: a weaker pull
-        than the first round's only lands farther from the keyframe than the grasp in hand."""
+        than the first round's only lands farther from the keyframe than the grasp in hand.
+        near_infeasible: the round's candidates within near_radius of the keyframe that the
+        executor planned and found infeasible (distinct candidates, after selection's merging of
+        near-duplicates); added to the goal's count. near_untried: the round's candidates within
+        near_radius that were not planned; any of them keeps a "far" round (see the class)."""
         if outcome not in ("far", "infeasible"):
             raise ValueError(f"outcome: {outcome!r} is not 'far' or 'infeasible'")
+        if int(near_infeasible) < 0 or int(near_untried) < 0:
+            raise ValueError(f"near_infeasible {near_infeasible}, near_untried {near_untried}: counts are >= 0")
+        self._near_infeasible += int(near_infeasible)
         if outcome == "infeasible" and have_feasible:
+            self.reason = f"{self.REASON_KEEP}: this round had none feasible, an earlier one did"
             return None
         queue = self._esc if outcome == "far" else self._rel
-        if self._rounds >= self.max_rounds or not queue:
+        if self._rounds >= self.max_rounds:
+            self.reason = f"{self.REASON_ROUNDS}: {self._rounds} of max_rounds {self.max_rounds}"
+            return None
+        if not queue:
+            which = "escalation" if outcome == "far" else "relaxation"
+            self.reason = f"{self.REASON_NO_GAMMA}: the {which} list is used up"
+            return None
+        k, n = int(self.min_near_infeasible), self._near_infeasible
+        if outcome == "far" and k > 0 and int(near_untried) == 0 and n >= k:
+            self.reason = (f"{self.REASON_NEAR_INFEASIBLE}: {n} candidates within {self.near_radius * 100:.1f} cm "
+                           f"were planned and all infeasible (min_near_infeasible {k}); a stronger pull would only "
+                           f"add more there, so the feasible grasp in hand is kept")
             return None
         self._rounds += 1
-        return queue.pop(0)
+        g = queue.pop(0)
+        if outcome == "infeasible":
+            self.reason = f"{self.REASON_WEAKER} (gamma {g:g}): no feasible grasp"
+        else:
+            r = f"{self.near_radius * 100:.1f} cm"
+            why = (f"{int(near_untried)} candidates within {r} were not planned" if near_untried else
+                   "the skip is off (min_near_infeasible 0)" if k == 0 else
+                   f"{n} planned and infeasible within {r} so far (< min_near_infeasible {k})")
+            self.reason = (f"{self.REASON_STRONGER} (gamma {g:g}): the best feasible grasp is beyond the "
+                           f"tolerance; {why}")
+        return g

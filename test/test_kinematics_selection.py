@@ -88,6 +88,61 @@ def test_resample_policy_escalates_when_far_and_relaxes_when_infeasible():
     assert p.next("infeasible", have_feasible=True) is None   # the round-1 grasp in hand is kept
 
 
+
+def test_resample_policy_skips_the_far_round_when_the_near_candidates_were_all_infeasible():
+    """The mug's case: many candidates within near_radius of the keyframe, every one planned and
+    infeasible, the feasible grasp in hand beyond the tolerance. A stronger pull would only add more
+    grasps there."""
+    from disco_core.selection import ResamplePolicy
+
+    p = ResamplePolicy(escalation=[1.0, 1.0], relaxation=[1e-3], max_rounds=3, min_near_infeasible=6)
+    p.first()
+    assert p.next("far", near_infeasible=9) is None
+    assert p.reason.startswith(ResamplePolicy.REASON_NEAR_INFEASIBLE) and "9 candidates within 2.0 cm" in p.reason, \
+        p.reason
+    # exactly k is enough; the evidence adds up over the goal's rounds (same keyframe, same scene)
+    p = ResamplePolicy(escalation=[1.0, 1.0], relaxation=[1e-3], max_rounds=3, min_near_infeasible=6)
+    p.first()
+    assert p.next("far", near_infeasible=4) == 1.0
+    assert p.next("far", near_infeasible=2) is None and p.near_infeasible == 6, p.reason
+    # an infeasible round's near candidates count as well (they were all planned)
+    p = ResamplePolicy(escalation=[1.0], relaxation=[1e-3], max_rounds=3, min_near_infeasible=6)
+    p.first()
+    assert p.next("infeasible", near_infeasible=7) == 1e-3          # the skip is for "far" rounds only
+    assert p.next("far") is None and p.reason.startswith(ResamplePolicy.REASON_NEAR_INFEASIBLE), p.reason
+
+
+def test_resample_policy_still_runs_the_far_round_when_near_candidates_were_few_or_untried():
+    """The hammer's and bottle's case (the second round found 8.8 -> 0.0 cm, 5.3 -> 1.6 cm): few or
+    no candidates within near_radius (the bottle's lay 2-5 cm away: the caller counts none), or
+    some of them never planned, is no evidence."""
+    from disco_core.selection import ResamplePolicy
+
+    def fresh(k=6):
+        p = ResamplePolicy(escalation=[1.0, 1.0], relaxation=[1e-3], max_rounds=3, min_near_infeasible=k)
+        p.first()
+        return p
+
+    p = fresh()
+    assert p.next("far") == 1.0                                   # none near the keyframe
+    assert p.reason.startswith(ResamplePolicy.REASON_STRONGER), p.reason
+    assert fresh().next("far", near_infeasible=5) == 1.0          # fewer than k
+    assert fresh().next("far", near_infeasible=20, near_untried=1) == 1.0   # one never planned
+    assert fresh(k=0).next("far", near_infeasible=50) == 1.0     # 0: the skip is off
+    p = fresh()
+    p.next("far", near_infeasible=5)
+    p.first()                                                     # a new goal starts from zero
+    assert p.near_infeasible == 0 and p.next("far", near_infeasible=5) == 1.0
+    # the other reasons still come first and are named
+    p = ResamplePolicy(escalation=[1.0], relaxation=[], max_rounds=2, min_near_infeasible=6)
+    p.first()
+    assert p.next("far") == 1.0
+    assert p.next("far", near_infeasible=30) is None and p.reason.startswith(ResamplePolicy.REASON_ROUNDS)
+    with pytest.raises(ValueError):
+        fresh().next("far", near_infeasible=-1)
+    with pytest.raises(ValueError):
+        ResamplePolicy(min_near_infeasible=-1)
+
 def test_grasps_that_would_close_on_an_excluded_object_are_rejected():
     import numpy as np
 

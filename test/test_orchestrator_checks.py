@@ -8,7 +8,10 @@ answers, so each check is driven exactly:
   reasoner), and nothing reaches the executor;
 - grasps that would close on an excluded object are never handed to the executor;
 - an over-long instruction is INVALID_ARGUMENT naming the field;
-- a seed near 2^63 reaches the sampler as a valid int64 on every round.
+- a seed near 2^63 reaches the sampler as a valid int64 on every round;
+- the stronger-pull round is skipped when the candidates near the keyframe were all planned and
+  infeasible (far_round_min_near_infeasible of them within far_round_near_radius), and still run
+  when they were few or farther out.
 """
 import threading
 
@@ -50,6 +53,10 @@ class Stages(rclpy.node.Node):
         g = ReentrantCallbackGroup()
         self.reason_target, self.grasp_on = MUG, MUG
         self.executed, self.seeds = [], []
+        # None: one grasp on `grasp_on`. (n_near, far_first, dev): n_near distinct grasps `dev` m from
+        # the keyframe that the executor finds infeasible, and one 8 cm away that it finds feasible,
+        # ranked first when far_first (then the near ones are planned in a request of their own)
+        self.near_case = None
         objs = _objects()
 
         def capture(req, res):
@@ -68,24 +75,39 @@ class Stages(rclpy.node.Node):
             res.excluded_ids, res.excluded_reasons = [MUG], ["the instruction excludes the mug"]
             return res
 
+        def grasp(xyz, dev=0.0, score=1.0):
+            T = np.eye(4)
+            T[:3, :3] = np.diag([1.0, -1.0, -1.0])       # straight down
+            T[:3, 3] = xyz
+            gc = GraspCandidate(width=0.04, score=score, keyframe_deviation=dev, part="body")
+            gc.pose.header.frame_id = "panda_link0"
+            gc.pose.pose = convert.matrix_to_pose(T)
+            return gc
+
         def sample(req, res):
             self.seeds.append(int(req.seed))
             c = objs[self.grasp_on].centroid
-            T = np.eye(4)
-            T[:3, :3] = np.diag([1.0, -1.0, -1.0])       # straight down
-            T[:3, 3] = [c.x, c.y, c.z]
-            gc = GraspCandidate(width=0.04, score=1.0, keyframe_deviation=0.0, part="body")
-            gc.pose.header.frame_id = "panda_link0"
-            gc.pose.pose = convert.matrix_to_pose(T)
-            res.grasps = GraspArray(grasps=[gc])
+            if self.near_case is None:
+                gs = [grasp([c.x, c.y, c.z])]
+            else:
+                n_near, far_first, dev = self.near_case
+                gs = [grasp([c.x - 0.03 + 0.015 * i, c.y, c.z], dev, 0.0 if far_first else 1.0) for i in range(n_near)]
+                gs.append(grasp([c.x, c.y + 0.03, c.z], 0.08, 1.0))
+            res.grasps = GraspArray(grasps=gs)
             res.grasps.header.frame_id = "panda_link0"
             res.error_code = ErrorCode.SUCCESS
             return res
 
         def execute(req, res):
             self.executed.append(len(req.candidates.grasps))
-            res.error_code, res.chosen_index = ErrorCode.SUCCESS, 0
-            res.chosen = req.candidates.grasps[0]
+            ok = [i for i, c in enumerate(req.candidates.grasps)   # near_case: those within 5 cm are infeasible
+                  if self.near_case is None or c.keyframe_deviation > 0.05]
+            if not ok:
+                res.error_code, res.chosen_index = ErrorCode.IN_COLLISION, -1
+                res.message = f"none of {len(req.candidates.grasps)} candidates is feasible"
+                return res
+            res.error_code, res.chosen_index = ErrorCode.SUCCESS, ok[0]
+            res.chosen = req.candidates.grasps[ok[0]]
             return res
 
         for typ, name, cb in ((Capture, "/capture/capture", capture), (ReasonKeyframes, "/keyframe_reasoner/reason", reason),
@@ -102,6 +124,7 @@ def cell(ros_domain):
 
     orch = start_node_process("disco_ros.nodes.orchestrator", "-p", "max_sample_rounds:=2",
                               "-p", "gamma_escalation:=[1.0]", "-p", "gamma_relaxation:=[0.001]",
+                              "-p", "far_round_min_near_infeasible:=4", "-p", "far_round_near_radius:=0.02",
                               name="orchestrator")
     rt.init(args=[])
     stages = Stages()
@@ -160,3 +183,42 @@ def test_a_seed_near_int64_max_is_valid_on_every_round(cell):
     stages.seeds.clear()
     goal(seed=2**63 - 1)
     assert len(stages.seeds) == 2 and all(0 <= s < 2**63 for s in stages.seeds), stages.seeds
+
+
+
+
+def _near_case_goal(cell, near_case):
+    """One goal on the bottle whose sampler answers `Stages.near_case`: (result, stages, orch)."""
+    stages, goal, orch = cell
+    stages.reason_target, stages.grasp_on = BOTTLE, BOTTLE
+    stages.near_case = near_case
+    stages.seeds.clear()
+    stages.executed.clear()
+    try:
+        r = goal()
+    finally:
+        stages.near_case = None
+    assert r.success, r.message
+    return r, stages, orch
+
+
+@pytest.mark.parametrize("far_first", [False, True], ids=["near-ranked-first", "near-planned-after"])
+def test_the_far_round_is_skipped_when_the_candidates_near_the_keyframe_were_all_infeasible(cell, far_first):
+    """8 distinct candidates 1 cm from the keyframe (within far_round_near_radius 2 cm), all
+    infeasible, and a feasible one 8 cm away: one round, the far grasp kept (planned either before
+    them or after them, in their own request)."""
+    r, stages, orch = _near_case_goal(cell, (8, far_first, 0.01))
+    assert len(stages.seeds) == 1, (stages.seeds, orch.output()[-2000:])
+    assert abs(r.chosen.keyframe_deviation - 0.08) < 1e-9
+    # planned: all 9 (near first), or the far one first and then the 8 near ones alone; then executed
+    assert stages.executed == ([9, 8, 9] if far_first else [9, 9]), stages.executed
+    assert "near keyframe infeasible: 8 candidates within 2.0 cm" in orch.output()
+
+
+@pytest.mark.parametrize("n_near, dev", [(2, 0.01), (8, 0.03)], ids=["few-near", "many-beyond-the-radius"])
+def test_the_far_round_still_runs_when_few_candidates_were_near_the_keyframe(cell, n_near, dev):
+    """2 infeasible candidates 1 cm away (fewer than far_round_min_near_infeasible 4), or 8 of them
+    3 cm away (within the 5 cm tolerance, beyond the 2 cm radius: the bottle's case, where the
+    stronger pull's samples land closer than any tried): a second round is sampled."""
+    r, stages, orch = _near_case_goal(cell, (n_near, False, dev))
+    assert len(stages.seeds) == 2, (stages.seeds, orch.output()[-2000:])

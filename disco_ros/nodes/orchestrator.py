@@ -148,6 +148,8 @@ class OrchestratorNode(Node):
         P("gamma_escalation", [1.0, 1.0])
         P("gamma_relaxation", [1e-3])
         P("max_sample_rounds", 3)
+        P("far_round_min_near_infeasible", 4)
+        P("far_round_near_radius", 0.02)
         P("base_frame", "panda_link0")
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self._read_parameters()
@@ -271,7 +273,8 @@ class OrchestratorNode(Node):
                        "default_num_samples", "max_num_samples", "max_instruction_chars", "include_images",
                        "capture_max_age",
                        "lift_height", "max_candidates", "selection_w_dkey", "selection_w_approach", "base_frame",
-                       "keyframe_tolerance", "gamma_escalation", "gamma_relaxation", "max_sample_rounds")
+                       "keyframe_tolerance", "gamma_escalation", "gamma_relaxation", "max_sample_rounds",
+                       "far_round_min_near_infeasible", "far_round_near_radius")
 
     def _read_parameters(self) -> None:
         """Re-read at every goal, so `ros2 param set /orchestrator ...` applies to the next one
@@ -409,11 +412,14 @@ class OrchestratorNode(Node):
         self._publish_markers(res.keyframes, [], None, 0.0, res.target)
         # sample -> select (the executor plans IK + collisions, plan_only), in rounds whose gamma
         # disco_core.selection.ResamplePolicy picks: stronger when the feasible grasps are far from
-        # the keyframe, weaker when none is feasible. An explicit request gamma is used alone.
+        # the keyframe, weaker when none is feasible, none when the candidates near the keyframe were
+        # all planned and infeasible. An explicit request gamma is used alone.
         policy = ResamplePolicy(list(self.p["gamma_escalation"]), list(self.p["gamma_relaxation"]),
-                                int(self.p["max_sample_rounds"]))
+                                int(self.p["max_sample_rounds"]), int(self.p["far_round_min_near_infeasible"]),
+                                float(self.p["far_round_near_radius"]))
         g = policy.first(gamma)
         tol = float(self.p["keyframe_tolerance"])
+        r_near = min(policy.near_radius, tol)     # the policy's evidence radius (a far round plans all within tol)
         cfg = SelectionConfig(w_dkey=float(self.p["selection_w_dkey"]), w_approach=float(self.p["selection_w_approach"]),
                               max_candidates=int(self.p["max_candidates"]))
         best = None          # (plan response, ranked, T, W, order, smp, execute request)
@@ -452,17 +458,22 @@ class OrchestratorNode(Node):
                                           lift_height=float(self.p["lift_height"]), plan_only=True)
             plan = call("execute", ex_req)
             done("select", t0)
+            # the executor plans in rank order up to the first feasible candidate (all of them when
+            # none is; its max_candidates is not below ours), so those before chosen_index were tried;
+            # the policy counts the tried ones within r_near of the keyframe (all infeasible)
+            dk = [float(c.keyframe_deviation) if res.keyframes else np.inf for c in ranked.grasps]
             if plan.error_code != ErrorCode.SUCCESS:
                 last_err = GoalError(plan.error_code, f"select: {plan.message}")
-                g = policy.next("infeasible", have_feasible=best is not None)
+                g = policy.next("infeasible", have_feasible=best is not None,
+                                near_infeasible=sum(d <= r_near for d in dk))
                 if g is not None:
                     self.get_logger().info(f"round {rnd}: no feasible grasp ({plan.message[:80]}); "
                                            f"sampling again with a weaker pull (gamma {g:g})")
                 continue
             dev = float(plan.chosen.keyframe_deviation)
             order = list(sel.order)                 # sampler indices of `ranked`'s candidates
-            near = [k for k, c in enumerate(ranked.grasps)
-                    if k > plan.chosen_index and float(c.keyframe_deviation) <= tol] if res.keyframes else []
+            near = [k for k in range(plan.chosen_index + 1, len(dk)) if dk[k] <= tol]
+            tried = set(range(plan.chosen_index))   # the executor passed them: infeasible
             if dev > tol and near:
                 # before another round: the untried candidates within the tolerance, planned alone
                 t0 = stage("select", f"{len(near)} candidates within {tol * 100:.0f} cm of the keyframe")
@@ -473,17 +484,20 @@ class OrchestratorNode(Node):
                                            lift_height=float(self.p["lift_height"]), plan_only=True)
                 plan2 = call("execute", ex2)
                 done("select", t0)
-                if plan2.error_code == ErrorCode.SUCCESS:
+                if plan2.error_code == ErrorCode.SUCCESS:       # within the tolerance: this round ends it
                     plan, ranked, ex_req, order = plan2, ranked2, ex2, [order[k] for k in near]
                     dev = float(plan.chosen.keyframe_deviation)
+                else:                                           # every candidate within the tolerance failed
+                    tried.update(near)
             if best is None or dev < float(best[0].chosen.keyframe_deviation):
                 best = (plan, ranked, T, W, order, smp, ex_req)
             if not res.keyframes or dev <= tol:
                 break
-            g = policy.next("far")
-            if g is not None:
-                self.get_logger().info(f"round {rnd}: best feasible grasp is {dev * 100:.1f} cm from the keyframe "
-                                       f"(> {tol * 100:.1f} cm); sampling again with a stronger pull (gamma {g:g})")
+            # (reached with the round's first plan only: its chosen grasp lies beyond tol >= r_near)
+            g = policy.next("far", near_infeasible=sum(dk[k] <= r_near for k in tried),
+                            near_untried=sum(d <= r_near for k, d in enumerate(dk) if k not in tried))
+            self.get_logger().info(f"round {rnd}: best feasible grasp is {dev * 100:.1f} cm from the keyframe "
+                                   f"(> {tol * 100:.1f} cm): {policy.reason}")
         if best is None:
             raise last_err
         plan, ranked, T, W, order, smp, ex_req = best
