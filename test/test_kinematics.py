@@ -299,3 +299,18 @@ def test_toppra_is_never_slower_and_stays_within_the_limits(kin):
     assert np.median(gains) > 1.1
     with pytest.raises(ValueError, match="method"):
         parametrize_segment(Q, kin.vmax, kin.amax, method="fastest")
+
+
+def test_ik_keeps_a_margin_inside_the_joint_limits(kin):
+    """A target whose nearest solution has joint 7 at its limit is solved inside the margin (the
+    controller's interpolation refused a plan that touched the limit), or not at all."""
+    from disco_core.kinematics.panda import IK_LIMIT_MARGIN
+
+    rng = np.random.default_rng(3)
+    for k in range(6):
+        q = kin.random_q(rng, shrink=0.1)
+        q[6] = kin.upper[6] if k % 2 == 0 else kin.lower[6]
+        res = kin.ik(kin.fk(q), q_seed=q, rng=rng)
+        if res.success:
+            assert np.all(res.q >= kin.lower + IK_LIMIT_MARGIN - 1e-12)
+            assert np.all(res.q <= kin.upper - IK_LIMIT_MARGIN + 1e-12)

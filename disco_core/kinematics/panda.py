@@ -26,6 +26,11 @@ PANDA_JERK_LIMITS = np.array([7500.0, 3750.0, 5000.0, 6250.0, 7500.0, 10000.0, 1
 # 0.858 m, the maximum over 20 000 uniform configurations inside the joint limits (the test
 # test_kinematics.py::test_flange_reach_bound re-measures it). A pose beyond it has no IK solution.
 PANDA_FLANGE_REACH = 0.87   # m, with 1 cm to spare
+#: rad the IK keeps inside each joint limit. A plan with a joint exactly at its limit passes the
+#: planner's own checks, but the controller interpolates between the knots and can then read it a
+#: hair beyond (the sim bridge refused such a goal, panda_joint7 = 2.8973 of 2.8973); a real Panda
+#: also stops with a joint_position_limits error at the limit itself.
+IK_LIMIT_MARGIN = 0.01
 
 
 @dataclass
@@ -64,6 +69,7 @@ class PandaKinematics:
         self.tcp_id = self.model.getFrameId(d.tcp_frame)
         self.lower = self.model.lowerPositionLimit[self.arm_idx].copy()
         self.upper = self.model.upperPositionLimit[self.arm_idx].copy()
+        self.ik_lower, self.ik_upper = self.lower + IK_LIMIT_MARGIN, self.upper - IK_LIMIT_MARGIN
         self.vmax = self.model.velocityLimit[self.arm_idx].copy()
         self.amax = PANDA_ACC_LIMITS.copy()
         self.home = np.array(d.home, dtype=float)
@@ -110,7 +116,7 @@ class PandaKinematics:
     def _solve(self, oMdes: pin.SE3, q0: np.ndarray, finger_width: float, max_iter: int,
                damping: float, pos_tol: float, rot_tol: float):
         model, data = self.model, self.data
-        q = self.full_q(np.clip(q0, self.lower, self.upper), finger_width)
+        q = self.full_q(np.clip(q0, self.ik_lower, self.ik_upper), finger_width)
         err_p = err_r = np.inf
         for it in range(max_iter):
             pin.framesForwardKinematics(model, data, q)
@@ -127,7 +133,7 @@ class PandaKinematics:
             n = np.linalg.norm(dq)
             if n > 0.5:
                 dq *= 0.5 / n
-            qa = np.clip(q[self.arm_idx] + dq, self.lower, self.upper)   # joint limits
+            qa = np.clip(q[self.arm_idx] + dq, self.ik_lower, self.ik_upper)   # joint limits, minus the margin
             q[self.arm_idx] = qa
         return q[self.arm_idx].copy(), err_p, err_r, max_iter, False
 
