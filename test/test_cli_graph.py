@@ -74,12 +74,12 @@ def response_yaml(stdout: str) -> dict:
 
 
 def test_node_list_in_a_fresh_process_waits_for_discovery(context):
-    # a generous --spin-time for a loaded machine: the command returns once the graph settles
-    t0 = time.monotonic()
-    r = disco_process("node", "list", "--spin-time", "30")
+    # the command returns once the graph settles, not after the whole --spin-time: with a spin
+    # time far beyond the process timeout, a command that waited it out would time out (no bound
+    # on how fast it settles, which a loaded machine would break)
+    r = disco_process("node", "list", "--spin-time", "600", timeout=240)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == ["/cli_talker"], r  # the CLI's own node (_disco_cli_...) is hidden
-    assert time.monotonic() - t0 < 25  # not the whole --spin-time
 
 
 def test_node_list_hides_underscore_nodes_unless_all(disco):
