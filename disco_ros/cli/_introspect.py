@@ -128,8 +128,10 @@ def graph_snapshot(node: Any) -> tuple:
 
 
 def settled_graph(node: Any, spin_time: float) -> tuple:
-    """The graph once some other node is seen and nothing changed for QUIET_S (or spin_time)."""
-    return settle(lambda: graph_snapshot(node), spin_time, ready=lambda s: bool(s[0]))
+    """The graph once a visible (not hidden) node is seen and nothing changed for QUIET_S (or
+    spin_time). Hidden nodes don't count: tools' nodes (another CLI, a test probe) live in their
+    own participants, which can be discovered long before the cell's."""
+    return settle(lambda: graph_snapshot(node), spin_time, ready=lambda s: any(not is_hidden(n) for n in s[0]))
 
 
 def names_and_types(node: Any, what: str, include_hidden: bool = False) -> list[tuple[str, list[str]]]:
