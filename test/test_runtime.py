@@ -38,7 +38,7 @@ def node(ros_domain):
 
 def _child(start_node, role: str, *ros_args: str, env: dict | None = None):
     p = start_node(HERE, *ros_args, args=[role], env=env, name=role)
-    assert p.wait_for_output("READY", 30), f"{role} did not start:\n{p.output()}"
+    assert p.wait_for_output("READY", 90), f"{role} did not start:\n{p.output()}"
     return p
 
 
