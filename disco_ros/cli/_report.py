@@ -25,3 +25,15 @@ def write_texts(files) -> None:
             with open(path, "w") as f:
                 f.write(text)
             print(f"wrote {path}")
+
+
+def command_line(prog: str, args, skip=()) -> str:
+    """The command that reproduces a run, from its parsed ``args``: every option with its value,
+    store_true flags bare, unset ones ("", None, False) and ``skip`` left out."""
+    parts = [prog]
+    for k, v in vars(args).items():
+        if k in ("_module", "command", "subcommand", *skip) or v is None or v is False or v == "":
+            continue
+        flag = "--" + k.replace("_", "-")
+        parts.append(flag if v is True else f"{flag} {v}")
+    return " ".join(parts)

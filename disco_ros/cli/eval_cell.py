@@ -223,8 +223,7 @@ def report(args, rows, methods, scenes, splits, seconds: float) -> int:
     import json
 
     summary = summarise(rows, scenes, splits, methods)
-    cmd = "disco eval cell " + " ".join(f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items()
-                                        if k not in ("_module", "command", "subcommand", "from_json") and v not in ("", None))
+    cmd = _report.command_line("disco eval cell", args, skip=("from_json",))
     n = max((v["n"] for v in summary.values()), default=0)
     md = markdown(summary, methods, f"## The cell table (up to {n} goals per cell, execute on)\n\n`{cmd}`")
     print("\n" + md)

@@ -344,8 +344,7 @@ def main(args) -> int:
     bar.close()
     summary = summarise(rows, jobs, methods)
     clarity = clarity_table(rows, jobs)
-    cmd = "disco eval paper " + " ".join(f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items()
-                                         if k not in ("_module", "command", "subcommand") and v not in ("", None))
+    cmd = _report.command_line("disco eval paper", args)
     header = (f"## Grasp-pose table ({args.env} space, {args.trials} trials per task and method, "
               f"{sum(len(v) for v in by_family.values())} held-out instances of {args.data})\n\n`{cmd}`")
     md = markdown(summary, per_task, clarity, methods, header)

@@ -10,6 +10,8 @@ Writes a table to stdout, JSON to --out-json and PNGs to --fig-dir.
 """
 from __future__ import annotations
 
+from . import _report
+
 HELP = "evaluate the grasp sampler on held-out instances (physics trials): table, JSON, plots"
 
 
@@ -161,9 +163,7 @@ def main(args) -> int:
         pm = [t[0] and part is not None and t[1] == part for t in tr]
         return float(np.mean(ok)), float(np.mean(pm)), float(np.mean(out.dkey[list(idx)]))
 
-    res = dict(model=args.model, env=args.env, heldout_instances=len(cases), command="disco eval sampler " + " ".join(
-        f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items() if k not in ("_module", "command", "subcommand")
-        and not isinstance(v, bool) and v is not None))
+    res = dict(model=args.model, env=args.env, heldout_instances=len(cases), command=_report.command_line("disco eval sampler", args))
     # 1. unconditional
     unc = []
     for r, z, runner in tqdm([] if args.skip_cond else cases, desc="unconditional", unit="inst"):
