@@ -90,4 +90,10 @@ def test_side_words_pick_the_end_or_the_wall_seen_from_behind_the_robot():
     pts, _, _ = mug(c=(0.5, 0.0), yaw=0.0)  # handle toward +x (the front camera)
     scene = SceneInput([SceneObject(0, pts, np.full((len(pts), 3), 0.8), "mug", "white")])
     r = OfflineReasoner(use_embedder=False).reason("hold the cup on its left side", scene)
-    assert r.ok and r.keyframes[0].position[1] > 0.03  # left = base +y
+    # left = base +y: the hand comes from +y (moving towards -y), the TCP keyframe on the axis
+    app = [k for k in r.keyframes if k.direction is not None]
+    assert r.ok and len(app) == 1 and app[0].direction[1] < -0.9
+    assert np.linalg.norm(r.keyframes[0].position[:2] - (0.5, 0.0)) < 0.01
+    # with another approach asked, the side says where on the wall
+    r = OfflineReasoner(use_embedder=False).reason("hold the cup on its left side from the top", scene)
+    assert r.ok and r.keyframes[0].position[1] > 0.03

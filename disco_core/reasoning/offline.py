@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import categories, language, parts, references, resolve
-from .approach import approach_keyframe
+from .approach import approach_from_instruction, approach_keyframe
 from .types import (AMBIGUOUS_OBJECT, NO_OBJECTS, NO_SUCH_OBJECT, SUCCESS, TYPE_APPROACH, UNSUPPORTED_INSTRUCTION,
                     KeyframeOut, ReasonError, ReasonResult, SceneInput)
 
@@ -235,8 +235,17 @@ class OfflineReasoner:
             # that side: the approach is asked too (unless the instruction names another one)
             side_approach = np.array([-d[0], -d[1], 0.0])
             z = point[2]
-            point = parts.side_point(geo, d, z) if part != "bottom" else \
-                np.array([*(geo.center_xy + 0.7 * geo.radius * d), z])
+            if part == "bottom":
+                point = np.array([*(geo.center_xy + 0.7 * geo.radius * d), z])
+            elif approach_from_instruction(instruction) is None:
+                # Coming in from that side, the fingers close across the object and the TCP ends
+                # on its axis: the free-space data's horizontal bottle grasps hold it a median
+                # 0.4 cm past the axis (10-90 %: -2.0..+1.2 cm), none at the wall (+r, 3.4 cm).
+                # A wall keyframe asked for a fingertip grasp and cost the side tasks 0.1-0.2
+                # (docs/diffusion.md); the side itself is the approach keyframe below.
+                point = np.array([*geo.center_xy, z])
+            else:   # another approach is asked ("from the top"): the side is where on the wall
+                point = parts.side_point(geo, d, z)
             side_txt = f", on its {side} side as seen in the front view"
         top_scores = sorted(target.label_scores.items(), key=lambda kv: -kv[1])[:2]
         recognised = (f"recognised from its cloud: {', '.join(f'{k} {v:.2f}' for k, v in top_scores)}"
