@@ -24,6 +24,7 @@ GROUPS = {
     "service": "inspect and call services of a running cell",
     "node": "inspect nodes of a running cell",
     "param": "list, get, set and dump the parameters of a running node",
+    "security": "SROS2 keystore for the cell's enclaves, and whether Fast DDS can enforce it",
 }
 
 
