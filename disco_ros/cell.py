@@ -49,6 +49,8 @@ from typing import Any
 
 import yaml
 
+from disco_ros.security import enclave_arguments
+
 PACKAGE = "disco_ros"
 # Directory holding config/ when running from the source tree (editable install or a checkout).
 SOURCE_ROOT = Path(__file__).resolve().parents[1]
@@ -353,7 +355,7 @@ def ros_arguments(node: NodeSpec) -> list[str]:
         out += ["-p", f"{k}:={format_param_value(v)}"]
     for src, dst in node.remaps:
         out += ["-r", f"{src}:={dst}"]
-    return out
+    return out + enclave_arguments(node)  # --enclave /disco/<node> under ROS_SECURITY_ENABLE=true
 
 
 def launch_node_kwargs(node: NodeSpec, cwd: str | os.PathLike | None = None) -> dict[str, Any]:
@@ -385,6 +387,8 @@ def launch_node_kwargs(node: NodeSpec, cwd: str | os.PathLike | None = None) -> 
         kwargs["arguments"] = list(node.args)
     if node.env:
         kwargs["additional_env"] = dict(node.env)
+    if enclave_arguments(node):
+        kwargs["ros_arguments"] = enclave_arguments(node)
     return kwargs
 
 

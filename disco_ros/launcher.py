@@ -30,6 +30,8 @@ from dataclasses import dataclass, field
 from typing import IO, Callable
 
 from disco_ros.cell import Cell, CellError, NodeSpec, resolve_entry, ros_arguments
+from disco_ros.security import enclave_for
+from disco_ros.security.probe import security_preflight
 
 # Runs one node's entry point in a fresh interpreter: argv[1] is "module:function", the rest is
 # what the entry point sees as sys.argv[1:] (ros2 run passes the same).
@@ -93,6 +95,9 @@ class Launcher:
             nodes = [n for n in nodes if n.name in only]
         if skip:
             nodes = [n for n in nodes if n.name not in skip]
+        problem = security_preflight([enclave_for(n) for n in nodes])  # ROS_SECURITY_* set
+        if problem:
+            raise CellError(problem)
         self.procs = [_Proc(n.name, node_command(n, python), spec=n,
                             color=_COLORS[i % len(_COLORS)]) for i, n in enumerate(nodes)]
         self.width = max([len(p.name) for p in self.procs] + [len("disco up")])
