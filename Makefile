@@ -9,7 +9,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 # cmake + g++ build the interface packages; iproute2 gives `ip netns` to the multi-host test.
 APT_PACKAGES := libusb-1.0-0 libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 libgomp1 \
-                cmake g++ iproute2
+                cmake g++ iproute2 openssl
 # rosidl interface packages built with plain CMake into .venv (tools/build_interfaces.py): ours and
 # the subsets of control_msgs / tf2_msgs that are not published on PyPI.
 INTERFACES := interfaces/tf2_msgs interfaces/control_msgs disco_msgs
