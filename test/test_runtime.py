@@ -156,6 +156,46 @@ def test_a_server_that_goes_away_mid_call_is_unavailable_at_once_not_after_the_t
     assert time.monotonic() - t0 < 15
 
 
+def test_a_call_sent_to_a_killed_server_ends_when_it_leaves_even_after_a_respawn(node, start_node):
+    """kill -9 leaves the dead server's reader in the graph until its DDS lease expires (20 s); a
+    request sent meanwhile reaches only it, and a respawned server (which keeps service_is_ready()
+    true) never sees it. The call must end when the server it went to leaves, not at its timeout;
+    the next call reaches the new server."""
+    import signal
+
+    from std_srvs.srv import Trigger
+
+    from disco_ros import runtime as rt
+
+    first = _child(start_node, "server", "-r", "__node:=rt_server_respawned")
+    ping = node.create_client(Trigger, "/rt_server_respawned/ping")
+    assert rt.call_service(ping, Trigger.Request(), timeout_sec=20, node=node).success
+    dead = rt.service_servers(node, ping)
+    assert len(dead) == 1
+    first.proc.send_signal(signal.SIGKILL)
+    first.proc.wait(10)
+    out = {}
+
+    def call():
+        t0 = time.monotonic()
+        try:
+            out["res"] = rt.call_service(ping, Trigger.Request(), timeout_sec=150, node=node)
+        except rt.RuntimeCallError as e:
+            out["err"] = e
+        out["dt"] = time.monotonic() - t0
+
+    th = threading.Thread(target=call)
+    th.start()                      # sent to the dead server only: the new one is not up yet
+    _child(start_node, "server", "-r", "__node:=rt_server_respawned")
+    th.join(150)
+    assert not th.is_alive()
+    assert isinstance(out.get("err"), rt.ServiceUnavailableError), out
+    assert "went away during the call" in str(out["err"])
+    assert out["dt"] < 100, out    # the lease (20 s) plus start-up under load, not the 150 s timeout
+    assert not (dead & rt.service_servers(node, ping))
+    assert rt.call_service(ping, Trigger.Request(), timeout_sec=30, node=node).message == "pong"
+
+
 # ------------------------------------------------------------------------------------------------
 # actions
 

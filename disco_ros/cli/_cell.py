@@ -66,7 +66,7 @@ class CellClient:
             d.setdefault("families", list(families))
             d.setdefault("num_objects", num_objects)
         r = self.rt.call_service(self.reset, self.Reset.Request(seed=int(seed), scene_spec=json.dumps(d) if d else ""),
-                                 timeout_sec=timeout)
+                                 timeout_sec=timeout, node=self.node)
         if not r.success:
             raise RuntimeError(f"reset_scene failed: {r.message}")
         time.sleep(settle)
@@ -88,7 +88,7 @@ class CellClient:
         while time.time() - t0 < timeout:
             try:
                 snap = self.rt.call_service(self.capture, self.Capture.Request(include_images=False, max_age=max_age),
-                                             timeout_sec=30)
+                                             timeout_sec=30, node=self.node)
             except self.rt.RuntimeCallError:
                 time.sleep(1.0)
                 continue
@@ -102,13 +102,13 @@ class CellClient:
         return False
 
     def ground_truth(self, timeout: float = 10.0):
-        return self.rt.call_service(self.gt, self.GT.Request(), timeout_sec=timeout)
+        return self.rt.call_service(self.gt, self.GT.Request(), timeout_sec=timeout, node=self.node)
 
     def language_grasp(self, instruction: str, execute: bool = True, seed: int = 0, mode: str = "",
                        num_samples: int = 0, gamma: float = 0.0, timeout: float = 300.0):
         req = self.LG.Request(instruction=instruction, mode=mode, gamma=gamma, num_samples=num_samples,
                               execute=execute, seed=seed)
-        return self.rt.call_service(self.lg, req, timeout_sec=timeout)
+        return self.rt.call_service(self.lg, req, timeout_sec=timeout, node=self.node)
 
     def arm_q(self, fresh: float = 2.0):
         """Latest 7 arm joint positions from /joint_states (None if none within `fresh` s)."""

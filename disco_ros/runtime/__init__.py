@@ -19,7 +19,9 @@ from .calls import (  # noqa: F401
     ServiceTimeoutError,
     ServiceUnavailableError,
     call_service,
+    reached_server_alive,
     run_action,
+    service_servers,
 )
 from .interfaces import get_interface, interface_name  # noqa: F401
 from .process import (  # noqa: F401
@@ -34,5 +36,6 @@ from .process import (  # noqa: F401
 __all__ = [
     "GoalRejectedError", "RuntimeCallError", "ServiceCallFailedError", "ServiceTimeoutError",
     "ServiceUnavailableError", "background_spin", "call_service", "declare_read_only", "get_interface",
-    "init", "interface_name", "run_action", "shutdown", "spin", "spin_node",
+    "init", "interface_name", "reached_server_alive", "run_action", "service_servers", "shutdown", "spin",
+    "spin_node",
 ]

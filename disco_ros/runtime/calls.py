@@ -45,6 +45,33 @@ DEFAULT_SERVER_WAIT_S = 10.0
 GONE_GRACE_S = 1.0
 
 
+def service_servers(node: Any, client: Any) -> frozenset:
+    """The servers a call from `client` reaches now: the endpoint gids (bytes) of its service's
+    request readers, from `node`'s graph cache (empty when none is known).
+
+    rmw_fastrtps (and rmw_cyclonedds) carry a service's requests on the DDS topic
+    ``rq<service name>Request``; rclpy lists its readers only with ``no_mangle=True``."""
+    name = getattr(getattr(client, "handle", None), "service_name", None) or client.srv_name
+    info = node.get_subscriptions_info_by_topic(f"rq{name}Request", no_mangle=True)
+    return frozenset(bytes(i.endpoint_gid) for i in info)
+
+
+def reached_server_alive(node: Any, client: Any) -> Callable[[], bool]:
+    """A liveness test for a call about to be sent: true while one of the servers in the graph
+    *now* (the ones the request goes to) is still there.
+
+    Why not ``client.service_is_ready()``: a server killed and respawned before DDS noticed (its
+    participant's lease, 20 s by default) leaves a dead reader and a new one in the graph. A
+    request sent then reaches only the dead one (requests are volatile: a reader matched later
+    never gets it), and the new server keeps ``service_is_ready()`` true, so the call would wait
+    out its whole timeout. Tracking the endpoints it was sent to, the call ends as soon as those
+    have all left, and the caller can send it again to the new server."""
+    sent_to = service_servers(node, client)
+    if not sent_to:        # graph not readable this way (another rmw): the plain readiness test
+        return client.service_is_ready
+    return lambda: bool(sent_to & service_servers(node, client))
+
+
 class _ServerGone(Exception):
     pass
 
@@ -83,18 +110,23 @@ def _name(client: Any) -> str:
     return getattr(client, "srv_name", None) or getattr(client, "resolved_name", None) or "?"
 
 
-def call_service(client: Any, request: Any, timeout_sec: float | None = 5.0) -> Any:
+def call_service(client: Any, request: Any, timeout_sec: float | None = 5.0, node: Any = None) -> Any:
     """Call a service and return its response.
 
     Raises ServiceUnavailableError if no server appears within `timeout_sec` or the server leaves
     the graph during the call, ServiceTimeoutError if the server does not answer within the rest
     of it, and ServiceCallFailedError if the call completed with an exception. All subclass
     RuntimeCallError.
+
+    node: the node that created `client`. With it, "the server left" means the servers the
+    request was sent to left, even when a respawned one took their place
+    (:func:`reached_server_alive`); without it, that no server is ready any more.
     """
     t0 = time.monotonic()
     if not client.wait_for_service(timeout_sec=timeout_sec):
         raise ServiceUnavailableError(
             f"service {_name(client)} is not available (waited {timeout_sec} s): is its node running?")
+    alive = client.service_is_ready if node is None else reached_server_alive(node, client)
     future = client.call_async(request)
     left = None if timeout_sec is None else max(0.0, timeout_sec - (time.monotonic() - t0))
 
@@ -105,11 +137,11 @@ def call_service(client: Any, request: Any, timeout_sec: float | None = 5.0) -> 
             pass
 
     try:
-        done = _wait(future, left, alive=client.service_is_ready)
+        done = _wait(future, left, alive=alive)
     except _ServerGone:
         drop()
         raise ServiceUnavailableError(f"service {_name(client)} went away during the call, after "
-                                      f"{time.monotonic() - t0:.1f} s (its node stopped?)") from None
+                                      f"{time.monotonic() - t0:.1f} s (its node stopped or restarted?)") from None
     if not done:
         drop()
         raise ServiceTimeoutError(f"service {_name(client)} did not answer within {timeout_sec} s")
