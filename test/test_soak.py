@@ -7,6 +7,13 @@ def test_growth_is_measured_from_the_first_sample_after_warmup():
     assert growth_after_warmup(s, 20) == {"capture": 10}
 
 
+def test_anonymous_memory_is_measured_apart_from_the_whole_rss():
+    s = [{"goal": g, "pid": {"capture": 10}, "rss": {"capture": mb}, "anon": {"capture": an}}
+         for g, mb, an in ((0, 100, 50), (20, 150, 90), (40, 130, 92))]
+    assert growth_after_warmup(s, 20) == {"capture": -20}
+    assert growth_after_warmup(s, 20, "anon") == {"capture": 2}
+
+
 def test_a_respawned_node_is_measured_under_its_new_pid_only():
     s = [{"goal": 0, "pid": {"executor": 1}, "rss": {"executor": 300}},
          {"goal": 20, "pid": {"executor": 1}, "rss": {"executor": 400}},
@@ -19,5 +26,6 @@ def test_rss_of_this_process_and_no_cell_nodes_here():
     import os
 
     assert rss_mb(os.getpid()) > 1
+    assert 1 < rss_mb(os.getpid(), "RssAnon") < rss_mb(os.getpid())
     assert rss_mb(10 ** 9) is None
     assert isinstance(node_pids(), dict)

@@ -59,24 +59,34 @@ def node_pids() -> dict[str, int]:
     return found
 
 
-def rss_mb(pid: int) -> float | None:
+def rss_mb(pid: int, field: str = "VmRSS") -> float | None:
+    """A process's resident memory in MB from /proc/PID/status: ``VmRSS`` (all of it) or
+    ``RssAnon`` (its private heap and stacks: what a leak grows; without swap the kernel cannot
+    page it out, unlike the library pages in ``RssFile`` that reclaim drops and faults back)."""
     try:
         for line in open(f"/proc/{pid}/status"):
-            if line.startswith("VmRSS:"):
+            if line.startswith(field + ":"):
                 return int(line.split()[1]) / 1024.0
     except OSError:
         return None
     return None
 
 
-def growth_after_warmup(samples: list[dict], warmup: int) -> dict[str, float]:
+def _sample(goal: int) -> dict:
+    pids = node_pids()
+    return {"goal": goal, "pid": pids, "rss": {n: rss_mb(p) for n, p in pids.items()},
+            "anon": {n: rss_mb(p, "RssAnon") for n, p in pids.items()}}
+
+
+def growth_after_warmup(samples: list[dict], warmup: int, key: str = "rss") -> dict[str, float]:
     """RSS growth (MB) per node from the first sample at or after `warmup` goals to the last one.
 
-    samples: [{"goal": k, "rss": {node: MB}}] in goal order. A node restarted in between (its pid
-    changed) is measured from its first sample under the new pid."""
+    samples: [{"goal": k, "pid": {node: pid}, "rss": {node: MB}, "anon": {node: MB}}] in goal
+    order; key: which figure ("rss" = VmRSS, "anon" = RssAnon). A node restarted in between (its
+    pid changed) is measured from its first sample under the new pid."""
     out: dict[str, float] = {}
     for node in NODES:
-        series = [(s["goal"], s["rss"].get(node), s["pid"].get(node)) for s in samples]
+        series = [(s["goal"], s.get(key, {}).get(node), s["pid"].get(node)) for s in samples]
         series = [(g, r, p) for g, r, p in series if r is not None]
         if not series:
             continue
@@ -112,8 +122,7 @@ def main(args) -> int:
                 return 1
             for k in tqdm(range(args.goals), desc="soak", disable=args.json):
                 if k % max(1, args.rss_every) == 0:
-                    pids = node_pids()
-                    samples.append({"goal": k, "pid": pids, "rss": {n: rss_mb(p) for n, p in pids.items()}})
+                    samples.append(_sample(k))
                 n_obj = int(rng.integers(1, 4))
                 fams = [str(f) for f in rng.choice(FAMILIES, size=n_obj, replace=False)]
                 seed = int(rng.integers(0, 1_000_000))
@@ -143,8 +152,7 @@ def main(args) -> int:
                               "code": error_name(res.error_code), "wall_s": wall})
                 (out / "soak.json").write_text(json.dumps({**_report(args, goals, samples), "partial": True},
                                                           indent=2))
-            pids = node_pids()
-            samples.append({"goal": args.goals, "pid": pids, "rss": {n: rss_mb(p) for n, p in pids.items()}})
+            samples.append(_sample(args.goals))
         finally:
             client.close()
 
@@ -162,9 +170,10 @@ def main(args) -> int:
         if walls:
             print(f"goal wall time median: first decile {report['latency_first_decile_s']:.1f} s, "
                   f"last decile {report['latency_last_decile_s']:.1f} s")
-        print(f"{'node':<20}{'RSS growth after warm-up (MB)':>32}")
+        anon = report["rss_anon_growth_after_warmup_mb"]
+        print(f"{'node':<20}{'RSS growth after warm-up (MB)':>32}{'of it RssAnon (MB)':>20}")
         for node, v in growth.items():
-            print(f"{node:<20}{v:>32.1f}{'   > bound' if node in bad else ''}")
+            print(f"{node:<20}{v:>32.1f}{anon.get(node, float('nan')):>20.1f}{'   > bound' if node in bad else ''}")
         print(f"report: {out / 'soak.json'}, plot: {out / 'soak.png'}")
     return 1 if bad else 0
 
@@ -177,12 +186,14 @@ def _report(args, goals: list, samples: list) -> dict:
     n = len(goals)
     dec = max(1, n // 10)
     walls = [g["wall_s"] for g in goals]
-    growth = growth_after_warmup(samples, min(args.warmup, max(0, args.goals - 1)))
+    warmup = min(args.warmup, max(0, args.goals - 1))
+    growth = growth_after_warmup(samples, warmup)
     report = {
         "goals": n, "success_rate": sum(g["ok"] for g in goals) / max(1, n),
         "latency_first_decile_s": float(np.median(walls[:dec])) if walls else None,
         "latency_last_decile_s": float(np.median(walls[-dec:])) if walls else None,
         "rss_growth_after_warmup_mb": growth, "max_rss_growth_mb": args.max_rss_growth_mb,
+        "rss_anon_growth_after_warmup_mb": growth_after_warmup(samples, warmup, "anon"),
         "rss_samples": samples, "per_goal": goals,
         "command": f"disco soak --goals {args.goals} --seed {args.seed}",
     }
