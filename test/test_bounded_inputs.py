@@ -153,7 +153,9 @@ def test_trickled_reply_hits_the_whole_request_deadline(scene, mode):
         srv.close()
     assert out.error_code == "TIMEOUT", (out.error_code, out.message)
     assert "timed out" in out.message and "1 s" in out.message
-    assert 0.9 < dt < 1.6, dt           # the 1 s deadline + a small margin, not 40 bytes x 0.2 s
+    # the 1 s deadline, not the 40 bytes x 0.2 s = 8 s the server would take; the margin is for a
+    # loaded CI machine (1.64 s seen under a full test run), still far from the trickle's end
+    assert 0.9 < dt < 4.0, dt
     assert srv.requests == 1
 
 
