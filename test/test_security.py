@@ -1,9 +1,9 @@
 """SROS2 for the cell (docs/security.md): the keystore `disco security create-keystore` writes, the
 launchers' enclaves, `disco security check`, and what a node does with security on.
 
-Verified here on the PyPI Fast DDS (no security plugins): the keystore's layout, certificates,
-key modes and signatures (each checked with `cryptography` and, where the CLI is installed, with
-OpenSSL, which Fast DDS uses to read them), the enclave set, the launcher's `--enclave` per node
+Verified here on the PyPI Fast DDS (no security plugins): the keystore's layout, certificates
+(checked with `cryptography` and OpenSSL), key modes and signatures (checked with the OpenSSL CLI,
+as Fast DDS reads them with OpenSSL; without the CLI those tests skip), the enclave set, the launcher's `--enclave` per node
 and its early failure, and the exact refusal of a node started with security enforced. The
 enforcement itself (a participant without the cell's certificates sees and reaches nothing) needs
 a Fast DDS built with security, so that test is skipped here and runs on a ROS 2 workstation.
@@ -34,7 +34,6 @@ from disco_ros.launcher import Launcher, node_command
 from disco_ros.security.keystore import cell_enclaves, create_keystore, keystore_enclaves
 from disco_ros.security.probe import (FastDDSSecurity, fast_dds_has_security,
                                       security_preflight)
-from disco_ros.security.smime import SignatureError, verify_smime
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
@@ -47,6 +46,7 @@ ENCLAVE = ("cert.pem", "key.pem", "identity_ca.cert.pem", "permissions_ca.cert.p
 NO_SECURITY_LIBS = "This Fast DDS version doesn't have the security libraries"
 HAS_SECURITY = fast_dds_has_security()
 EXTRA = "/disco/operator"
+OPENSSL = shutil.which("openssl")
 
 
 def _described_enclaves() -> set[str]:
@@ -86,6 +86,35 @@ def _signed(root: Path) -> list[Path]:
 
 def _text(el, path: str) -> list[str]:
     return [e.text for e in el.findall(path)]
+
+
+def _openssl(*args: str, stdin: bytes = b"") -> subprocess.CompletedProcess:
+    """The openssl CLI's answer (bytes); the test skips where the CLI is not installed."""
+    if OPENSSL is None:
+        pytest.skip("no openssl CLI: the signatures are verified with OpenSSL, as Fast DDS does "
+                    "(make installs the apt package openssl)")
+    return subprocess.run([OPENSSL, *args], input=stdin, capture_output=True, timeout=30)
+
+
+def _smime_verify(p7s: bytes, root: Path) -> subprocess.CompletedProcess:
+    """``p7s`` checked as Fast DDS checks it (SMIME_read_PKCS7 + PKCS7_verify, text mode) with the
+    permissions CA of keystore ``root`` as the only trust. OpenSSL prints the document even when
+    the check fails: only the exit status says it verified."""
+    return _openssl("smime", "-verify", "-text", "-CAfile", str(root / "public/permissions_ca.cert.pem"),
+                    "-no-CApath", "-no-CAstore", stdin=p7s)
+
+
+def _signed_document(p7s: Path, root: Path) -> bytes:
+    """The document ``p7s`` signs, if it verifies against ``root``'s permissions CA."""
+    r = _smime_verify(p7s.read_bytes(), root)
+    assert r.returncode == 0, (p7s, r.stderr.decode())
+    return r.stdout.replace(b"\r\n", b"\n")
+
+
+def _refused(p7s: bytes, root: Path, why: bytes) -> None:
+    """OpenSSL refuses ``p7s`` against ``root``'s permissions CA, for the reason ``why``."""
+    r = _smime_verify(p7s, root)
+    assert r.returncode != 0 and why in r.stderr, r.stderr.decode()
 
 
 # ------------------------------------------------------------------------------------------------
@@ -143,67 +172,60 @@ def test_private_keys_are_readable_by_the_owner_only(keystore):
 
 
 def test_governance_and_permissions_are_signed_by_the_permissions_ca_over_exactly_the_xml(keystore):
-    ca = _ca(keystore, "permissions_ca")
+    """Fast DDS reads the .p7s with OpenSSL; the CLI does the same, so it must accept every file
+    and give back exactly the XML beside it."""
     for xml in _signed(keystore):
-        assert verify_smime(xml.with_suffix(".p7s").read_bytes(), ca) == xml.read_bytes(), xml
+        assert _signed_document(xml.with_suffix(".p7s"), keystore) == xml.read_bytes(), xml
 
 
-@pytest.mark.skipif(shutil.which("openssl") is None, reason="no openssl CLI (make installs it)")
-def test_openssl_verifies_the_signatures_as_fast_dds_does(keystore):
-    """Fast DDS reads the .p7s with OpenSSL (SMIME_read_PKCS7 + PKCS7_verify, text mode); the
-    CLI does the same, so it must accept every file and give back exactly the XML."""
-    for xml in _signed(keystore):
-        r = subprocess.run(["openssl", "smime", "-verify", "-text", "-in", str(xml.with_suffix(".p7s")),
-                            "-CAfile", str(keystore / "public" / "permissions_ca.cert.pem")],
-                           capture_output=True, timeout=30)
-        assert r.returncode == 0, r.stderr.decode()
-        assert r.stdout.replace(b"\r\n", b"\n") == xml.read_bytes(), xml
+def test_openssl_verifies_the_enclave_certificates(keystore):
     for e in keystore_enclaves(keystore):
-        r = subprocess.run(["openssl", "verify", "-CAfile", str(keystore / "public/identity_ca.cert.pem"),
-                            str(keystore / "enclaves" / e.lstrip("/") / "cert.pem")],
-                           capture_output=True, text=True, timeout=30)
-        assert r.returncode == 0 and r.stdout.strip().endswith(": OK"), r.stdout + r.stderr
+        r = _openssl("verify", "-CAfile", str(keystore / "public/identity_ca.cert.pem"),
+                     str(keystore / "enclaves" / e.lstrip("/") / "cert.pem"))
+        assert r.returncode == 0 and r.stdout.strip().endswith(b": OK"), r.stdout + r.stderr
 
 
 def test_a_tampered_document_fails_verification(keystore, tmp_path):
-    ca = _ca(keystore, "permissions_ca")
     gov = (keystore / "enclaves" / "governance.p7s").read_bytes()
     perm = (keystore / "enclaves/disco/capture/permissions.p7s").read_bytes()
+    _signed_document(keystore / "enclaves/disco/capture/permissions.p7s", keystore)   # untouched: fine
     # the document inside the signed file changed: weaker protection, a wider grant
     for p7s, old, new in ((gov, b"<rtps_protection_kind>ENCRYPT", b"<rtps_protection_kind>NONE"),
                           (perm, b"<default>DENY", b"<default>ALLOW"),
                           (perm, b"CN=/disco/capture", b"CN=/disco/capturf")):
         assert old in p7s
-        with pytest.raises(SignatureError, match="changed"):
-            verify_smime(p7s.replace(old, new), ca)
-        if shutil.which("openssl"):
-            bad = tmp_path / "bad.p7s"
-            bad.write_bytes(p7s.replace(old, new))
-            r = subprocess.run(["openssl", "smime", "-verify", "-in", str(bad), "-CAfile",
-                                str(keystore / "public/permissions_ca.cert.pem"), "-out", "/dev/null"],
-                               capture_output=True, timeout=30)
-            assert r.returncode != 0
-    # the signature changed (its last byte, the end of the ECDSA value)
+        _refused(p7s.replace(old, new), keystore, b"digest failure")
+    # the signature changed (its last byte, the end of the ECDSA value): the digest still matches
     head, sep, tail = perm.rpartition(b'filename="smime.p7s"\r\n\r\n')
     b64, sep2, end = tail.partition(b"\r\n\r\n")
     der = bytearray(base64.b64decode(b"".join(b64.split())))
     der[-1] ^= 0x01
     flipped = head + sep + base64.encodebytes(bytes(der)).replace(b"\n", b"\r\n") + sep2[2:] + end
-    with pytest.raises(SignatureError, match="does not verify"):
-        verify_smime(flipped, ca)
-    # signed by someone else's CA
-    with pytest.raises(SignatureError, match="another certificate"):
-        verify_smime(gov, _ca(_make(tmp_path / "other", []), "permissions_ca"))
+    _refused(flipped, keystore, b"signature failure")
+    assert b"digest failure" not in _smime_verify(flipped, keystore).stderr
+    # signed by someone else's CA (a CA of the same name, another key)
+    other = _make(tmp_path / "other", [])
+    _refused(gov, other, b"certificate verify error")
+    _refused((other / "enclaves/governance.p7s").read_bytes(), keystore, b"certificate verify error")
     # the .xml beside it edited: it is no longer the signed document (Fast DDS reads the .p7s),
     # and a re-run of the generator puts back the document and a valid signature
     root = _make(tmp_path / "ks", ["/disco/capture"])
     xml = root / "enclaves/disco/capture/permissions.xml"
     good = xml.read_bytes()
     xml.write_bytes(good.replace(b"<default>DENY", b"<default>ALLOW"))
-    assert verify_smime(xml.with_suffix(".p7s").read_bytes(), _ca(root, "permissions_ca")) != xml.read_bytes()
+    assert _signed_document(xml.with_suffix(".p7s"), root) != xml.read_bytes()
     report = create_keystore(root, ["/disco/capture"])
     assert xml in report.written and xml.read_bytes() == good
-    assert verify_smime(xml.with_suffix(".p7s").read_bytes(), _ca(root, "permissions_ca")) == good
+    assert _signed_document(xml.with_suffix(".p7s"), root) == good
+    # a re-run also re-signs a .p7s whose signed text was changed, or that another CA signed (the
+    # same governance, from the other keystore), though the .xml beside it is right
+    gov_xml, gov_p7s = root / "enclaves/governance.xml", root / "enclaves/governance.p7s"
+    assert gov_xml.read_bytes() == (other / "enclaves/governance.xml").read_bytes()
+    for bad in (gov_p7s.read_bytes().replace(b"ENCRYPT", b"NONE", 1),
+                (other / "enclaves/governance.p7s").read_bytes()):
+        gov_p7s.write_bytes(bad)
+        assert create_keystore(root, ["/disco/capture"]).written == (gov_xml, gov_p7s)
+        assert _signed_document(gov_p7s, root) == gov_xml.read_bytes()
 
 
 def test_governance_protects_and_permissions_grant_each_certificate_its_subject(keystore, ros_domain):
@@ -292,13 +314,14 @@ def test_rerunning_keeps_the_ca_and_the_enclaves_unless_forced(tmp_path):
     assert (root / "public/ca.cert.pem").read_bytes() != ca
     for e in ("capture", "executor", "operator"):
         _cert(root / "enclaves/disco" / e / "cert.pem").verify_directly_issued_by(new_ca)
-    for xml in _signed(root):
-        assert verify_smime(xml.with_suffix(".p7s").read_bytes(), new_ca) == xml.read_bytes()
     # an enclave whose certificate is not the CA's is reissued on the next run
     stranger = _make(tmp_path / "stranger", ["/disco/capture"])
     shutil.copy(stranger / "enclaves/disco/capture/cert.pem", root / "enclaves/disco/capture/cert.pem")
     assert create_keystore(root, ["/disco/capture"]).created == ("/disco/capture",)
     _cert(root / "enclaves/disco/capture/cert.pem").verify_directly_issued_by(new_ca)
+    # every signed file is the new CA's (last: this needs the openssl CLI)
+    for xml in _signed(root):
+        assert _signed_document(xml.with_suffix(".p7s"), root) == xml.read_bytes()
 
 
 # ------------------------------------------------------------------------------------------------

@@ -14,7 +14,8 @@ Each node picks its enclave with ``--ros-args --enclave /disco/<node>``; the lau
 
 This module is light on purpose (``disco_ros.cell`` imports it): the keystore writer is in
 :mod:`disco_ros.security.keystore`, the check for the Fast DDS security plugins in
-:mod:`disco_ros.security.probe`, the S/MIME verifier in :mod:`disco_ros.security.smime`.
+:mod:`disco_ros.security.probe`. No module here verifies the signed files: Fast DDS does, with
+OpenSSL, and the tests do the same with the ``openssl`` CLI.
 """
 from __future__ import annotations
 

@@ -30,12 +30,17 @@ The enclaves come from the cell descriptions (:func:`cell_enclaves`: ``/disco/<n
 node of ``config/cells/*.yaml``), plus any extra clients asked for (an operator's tools).
 
 Re-running keeps what is valid: the CA, each enclave's key and certificate (while they chain to
-the CA and name the enclave), and any signed file whose document did not change; ``force``
-makes a new CA and reissues everything.
+the CA and name the enclave), and any signed file that holds this run's document signed by this
+CA (:func:`_sign_if_changed`); ``force`` makes a new CA and reissues everything.
+
+Nothing here verifies a signature: ``cryptography`` writes S/MIME but has no API to verify it, and
+a hand-written CMS verifier is not worth keeping. Verification is OpenSSL's, as Fast DDS does it
+(``openssl smime -verify -text -CAfile public/permissions_ca.cert.pem``; test/test_security.py).
 """
 from __future__ import annotations
 
 import datetime as dt
+import email
 import os
 import tempfile
 import xml.etree.ElementTree as ET
@@ -51,7 +56,6 @@ from cryptography.hazmat.primitives.serialization import pkcs7
 from cryptography.x509.oid import NameOID
 
 from disco_ros.security import check_enclave_name, enclave_for
-from disco_ros.security.smime import SignatureError, verify_smime
 
 DEFAULT_DAYS = 3650           # sros2's validity for the CA and each enclave certificate
 CA_COMMON_NAME = "disco_ros keystore CA"
@@ -312,17 +316,43 @@ def _valid_enclave_cert(d: Path, enclave: str, ca_cert: x509.Certificate,
 
 def _sign_if_changed(xml_path: Path, document: bytes, ca_cert: x509.Certificate,
                      ca_key: ec.EllipticCurvePrivateKey, written: list[Path]) -> None:
-    """Write ``document`` and its signature (``.p7s`` beside it) unless both are there already
-    and the signature is the CA's over exactly this document."""
+    """Write ``document`` and its signature (``.p7s`` beside it) unless both are there already:
+    the ``.xml`` is ``document`` and the ``.p7s`` is signed by this CA over it
+    (:func:`_holds_signed`); otherwise (an edited file, another CA, after ``--force``) re-sign.
+
+    The kept ``.p7s`` is not verified (that needs a CMS verifier, see the module docstring), and
+    need not be: only this writer signs with the CA's key, and a file with this document and this
+    signer is what re-signing would write again (but for the random ECDSA nonce). What that leaves
+    out is a ``.p7s`` damaged only in its signature bytes: it is kept, and Fast DDS refuses it when
+    a node starts; delete it and re-run to re-sign."""
     p7s = xml_path.with_suffix(".p7s")
     try:
-        if (xml_path.read_bytes() == document
-                and verify_smime(p7s.read_bytes(), ca_cert) == document):
+        if xml_path.read_bytes() == document and _holds_signed(p7s.read_bytes(), document, ca_cert):
             return
-    except (OSError, SignatureError):
+    except OSError:
         pass
     _write(xml_path, document, 0o644, written)
     _write(p7s, sign_smime(document, ca_cert, ca_key), 0o644, written)
+
+
+def _holds_signed(p7s: bytes, document: bytes, ca_cert: x509.Certificate) -> bool:
+    """True if ``p7s`` is a detached S/MIME message (read with :mod:`email`) whose signed text
+    part is ``document`` as :func:`sign_smime` signs it (CRLF line ends) and whose PKCS #7
+    signature carries ``ca_cert`` and no other certificate (the signer's, which
+    ``PKCS7SignatureBuilder`` embeds)."""
+    message = email.message_from_bytes(p7s)
+    parts = message.get_payload() if message.get_content_type() == "multipart/signed" else None
+    if not isinstance(parts, list) or len(parts) != 2:
+        return False
+    text, signature = parts
+    if (text.get_content_type() != "text/plain"
+            or text.get_payload(decode=True) != document.replace(b"\n", b"\r\n")):
+        return False
+    try:
+        certificates = pkcs7.load_der_pkcs7_certificates(signature.get_payload(decode=True) or b"")
+    except ValueError:
+        return False
+    return certificates == [ca_cert]
 
 
 # ------------------------------------------------------------------------------------------------
