@@ -8,7 +8,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 # cmake + g++ build the interface packages; iproute2 gives `ip netns` to the multi-host test;
-# openssl cross-checks the SROS2 keystore's signatures the way Fast DDS reads them.
+# openssl verifies the SROS2 keystore's signatures in the tests, the way Fast DDS reads them.
 APT_PACKAGES := libusb-1.0-0 libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 libgomp1 \
                 cmake g++ iproute2 openssl
 # rosidl interface packages built with plain CMake into .venv (tools/build_interfaces.py): ours and
