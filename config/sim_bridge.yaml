@@ -15,6 +15,10 @@ sim_bridge:
     rate: 1.0                   # real-time factor when realtime
     arm_action: /panda_arm_controller/follow_joint_trajectory
     gripper_action: /panda_gripper/gripper_action
+    action_result_timeout: 30.0 # s the arm and gripper action servers keep a finished goal (its request,
+                                # trajectory and all, and its result) for a late get_result; rclpy's
+                                # default, 900 s, held every trajectory of the last 15 minutes: sim_bridge
+                                # grew 36 MB over a 200-goal soak, flat once goals expired
     goal_tolerance: 0.0005      # rad per joint, unless the goal gives goal_tolerance
     goal_time_tolerance: 1.0    # s after the trajectory's end to reach the tolerance
     # Controller-side limits (the second check behind the executor's, like a real robot's): a

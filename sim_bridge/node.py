@@ -133,6 +133,7 @@ class SimBridge(Node):
         P("tf_rate", 10.0)             # Hz of sim time for the Panda links' /tf (<= joint_state_rate)
         P("realtime", True)
         P("rate", 1.0)
+        P("action_result_timeout", 30.0)   # s a finished arm/gripper goal is kept (see config/sim_bridge.yaml)
         P("arm_action", "/panda_arm_controller/follow_joint_trajectory")
         P("gripper_action", "/panda_gripper/gripper_action")
         P("goal_tolerance", 0.0005)    # rad, default per-joint goal tolerance
@@ -192,14 +193,15 @@ class SimBridge(Node):
         self.create_service(ResetScene, "~/reset_scene", self.on_reset, callback_group=self.group)
         self.create_service(GetGroundTruth, "~/ground_truth", self.on_ground_truth, callback_group=self.group)
         self.create_service(SetSimRate, "~/set_rate", self.on_set_rate, callback_group=self.group)
+        keep = float(g("action_result_timeout"))
         self.arm_server = ActionServer(self, FJT, str(g("arm_action")), self.execute_trajectory,
                                        goal_callback=self.on_trajectory_goal,
                                        cancel_callback=lambda gh: CancelResponse.ACCEPT,
-                                       callback_group=self.group)
+                                       callback_group=self.group, result_timeout=keep)
         self.grip_server = ActionServer(self, GripperCommand, str(g("gripper_action")), self.execute_gripper,
                                         goal_callback=self.on_gripper_goal,
                                         cancel_callback=lambda gh: CancelResponse.ACCEPT,
-                                        callback_group=self.group)
+                                        callback_group=self.group, result_timeout=keep)
         self._publish_static()
         self.running = True
         self.physics = threading.Thread(target=self._physics_loop, name="sim_physics", daemon=True)

@@ -28,7 +28,7 @@ from conftest import NodeProcess
 def cell(ros_domain):
     node = NodeProcess([sys.executable, "-m", "sim_bridge.node"],
                        ["-p", "seed:=4", "-p", "camera_rate:=1.0", "-p", "cameras:=[top]",
-                        "-p", "depth_noise:=false", "-p", "realtime:=false"],
+                        "-p", "depth_noise:=false", "-p", "realtime:=false", "-p", "action_result_timeout:=2.0"],
                        env={"MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1"}, name="sim_bridge")
     from disco_ros import runtime as rt
 
@@ -142,6 +142,34 @@ def test_a_goal_below_the_table_is_refused_by_the_controller(cell):
     assert js.ev.wait(10)
     assert np.max(np.abs(np.asarray(js.msg.position, float)[:7] - q0)) < 1e-3     # nothing moved
     assert "INVALID_GOAL" in proc.output()
+
+
+def test_a_finished_goal_is_forgotten_after_action_result_timeout(cell):
+    """The action servers keep a finished goal (request and result) only action_result_timeout
+    (here 2 s): with rclpy's default, 900 s, every trajectory of the last 15 minutes stayed in
+    the simulator's memory (+36 MB over a 200-goal soak)."""
+    rt, node, proc = cell
+    client = rclpy.action.ActionClient(node, GC, "/panda_gripper/gripper_action")
+    assert client.wait_for_server(timeout_sec=60)
+    g = GC.Goal()
+    g.command.position, g.command.max_effort = 0.02, 30.0
+    fut = client.send_goal_async(g)
+    t0 = time.monotonic()
+    while not fut.done() and time.monotonic() - t0 < 60:
+        time.sleep(0.05)
+    handle = fut.result()
+    assert handle.accepted
+
+    def result_status():
+        f = handle.get_result_async()
+        t = time.monotonic()
+        while not f.done() and time.monotonic() - t < 60:
+            time.sleep(0.05)
+        return f.result().status
+
+    assert result_status() == GoalStatus.STATUS_SUCCEEDED      # finished, and still kept
+    time.sleep(5.0)                                            # past the 2 s (+ the expiry timer)
+    assert result_status() == GoalStatus.STATUS_UNKNOWN        # forgotten: nothing left to grow
 
 
 def test_gripper_services_and_camera_topics(cell):
