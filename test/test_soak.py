@@ -29,3 +29,22 @@ def test_rss_of_this_process_and_no_cell_nodes_here():
     assert 1 < rss_mb(os.getpid(), "RssAnon") < rss_mb(os.getpid())
     assert rss_mb(10 ** 9) is None
     assert isinstance(node_pids(), dict)
+
+
+def test_only_the_nodes_of_this_cells_domain_are_measured():
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, ROS_DOMAIN_ID="197")
+    p = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)", "--ros-args", "-r", "__node:=capture"],
+                         env=env)
+    try:
+        import time
+
+        time.sleep(0.5)
+        assert node_pids("197").get("capture") == p.pid
+        assert "capture" not in node_pids("198") or node_pids("198")["capture"] != p.pid
+    finally:
+        p.kill()
+        p.wait()

@@ -39,17 +39,27 @@ def add_arguments(p) -> None:
     p.add_argument("--json", action="store_true")
 
 
-def node_pids() -> dict[str, int]:
-    """pid of every cell node on this machine, from the ``__node:=NAME`` remap `disco up` passes."""
+def node_pids(domain_id: str | None = None) -> dict[str, int]:
+    """pid of every node of the cell on ROS domain `domain_id` (default: this process's
+    ROS_DOMAIN_ID), from the ``__node:=NAME`` remap `disco up` passes. Other cells on this machine
+    (a test run's, another soak's) run the same node names on other domains: their processes are
+    told apart by the ROS_DOMAIN_ID in their environment."""
     import os
 
+    domain_id = os.environ.get("ROS_DOMAIN_ID", "") if domain_id is None else str(domain_id)
+    mine = f"ROS_DOMAIN_ID={domain_id}".encode()
     found: dict[str, int] = {}
     for d in os.listdir("/proc"):
         if not d.isdigit():
             continue
         try:
             args = open(f"/proc/{d}/cmdline", "rb").read().split(b"\0")
+            if not any(a.startswith(b"__node:=") for a in args):
+                continue
+            env = open(f"/proc/{d}/environ", "rb").read().split(b"\0")
         except OSError:
+            continue
+        if domain_id and mine not in env:
             continue
         for a in args:
             if a.startswith(b"__node:="):
