@@ -357,6 +357,7 @@ class SimBridge(Node):
                 if gen != self.generation:
                     if scene is not None:
                         scene.close()
+                        rt.release_freed_memory()   # the old scene's model, data and renderers
                     gen, scene, next_t = self.generation, self.scene, t
                 due = t >= next_t
                 if due:
@@ -408,6 +409,12 @@ class SimBridge(Node):
         return GoalResponse.ACCEPT
 
     def execute_trajectory(self, gh):
+        try:
+            return self._execute_trajectory(gh)
+        finally:   # a goal's points and interpolation arrays were freed in this executor thread's arena
+            rt.release_freed_memory()
+
+    def _execute_trajectory(self, gh):
         res = FJT.Result()
         traj, err = self._validate(gh.request)  # against the state at start
         if traj is None:

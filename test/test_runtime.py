@@ -78,6 +78,24 @@ def test_get_interface_finds_generated_classes_and_names_what_is_missing():
 # process life
 
 
+def test_release_freed_memory_gives_freed_heap_pages_back():
+    """Blocks freed below a block still in use stay in the heap (RSS) until malloc_trim."""
+    from disco_ros import runtime as rt
+
+    def anon_mb():
+        for line in open("/proc/self/status"):
+            if line.startswith("RssAnon:"):
+                return int(line.split()[1]) / 1024
+
+    blocks = [bytes(8192) + bytes([i % 256]) for i in range(20000)]   # ~160 MB of malloc'd blocks
+    pin = bytes(8192) + b"pin"                                          # above them: no sbrk shrink
+    del blocks
+    before = anon_mb()
+    rt.release_freed_memory()
+    assert before - anon_mb() > 80, (before, anon_mb())
+    assert pin
+
+
 def test_spin_node_is_a_whole_main_and_shuts_down_when_the_constructor_raises():
     code = ("import sys\nfrom rclpy.node import Node\nimport rclpy\nfrom disco_ros import runtime as rt\n"
             "class Boom(Node):\n    def __init__(self):\n        super().__init__('boom')\n"

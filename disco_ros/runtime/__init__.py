@@ -28,6 +28,7 @@ from .process import (  # noqa: F401
     background_spin,
     declare_read_only,
     init,
+    release_freed_memory,
     shutdown,
     spin,
     spin_node,
@@ -36,6 +37,6 @@ from .process import (  # noqa: F401
 __all__ = [
     "GoalRejectedError", "RuntimeCallError", "ServiceCallFailedError", "ServiceTimeoutError",
     "ServiceUnavailableError", "background_spin", "call_service", "declare_read_only", "get_interface",
-    "init", "interface_name", "reached_server_alive", "run_action", "service_servers", "shutdown", "spin",
-    "spin_node",
+    "init", "interface_name", "reached_server_alive", "release_freed_memory", "run_action", "service_servers",
+    "shutdown", "spin", "spin_node",
 ]

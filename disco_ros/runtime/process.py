@@ -16,6 +16,36 @@ from . import fastdds
 EXECUTOR_THREADS = 8
 
 
+def release_freed_memory() -> None:
+    """Give the heap pages this process has freed back to the OS (glibc ``malloc_trim(0)``,
+    every arena). A node whose executor threads free large blocks of varying size (a simulator
+    rebuilding its scene, trajectory goals as rclpy messages) otherwise keeps them in per-thread
+    malloc arenas, and its RSS climbs for a hundred goals before it levels off. A no-op where the
+    C library has no malloc_trim (not glibc)."""
+    trim = _malloc_trim()
+    if trim is not None:
+        trim(0)
+
+
+def _malloc_trim():
+    global _MALLOC_TRIM
+    if _MALLOC_TRIM is False:
+        import ctypes
+        import ctypes.util
+
+        _MALLOC_TRIM = None
+        for name in ("libc.so.6", ctypes.util.find_library("c")):
+            try:
+                _MALLOC_TRIM = ctypes.CDLL(name).malloc_trim
+                break
+            except (OSError, AttributeError, TypeError):
+                continue
+    return _MALLOC_TRIM
+
+
+_MALLOC_TRIM: Any = False      # resolved on first use
+
+
 def init(args: list[str] | None = None, **kwargs: Any) -> None:
     """``rclpy.init`` after pointing Fast DDS at the cell's profile (config/fastdds_profile.xml,
     unless the user set their own; see docs/transport.md). Safe to call when already initialised."""
