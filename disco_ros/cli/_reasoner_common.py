@@ -92,7 +92,11 @@ def score_trial(res, scene_input, gt_by_id: dict, target_gt, expect: list, side:
         out["reason"] = f"wrong object: chose {res.target.describe()} (gt {g.family if g else 'none'})"
         return out
     p = np.asarray(res.keyframes[0].position)
-    dists = {q: float(np.min(np.linalg.norm(v - p, axis=1))) for q, v in g.part_points.items()}
+    # with an approach asked too, a key point inside the part is on it: the TCP of a grasp from
+    # the side of a bottle ends on its axis (without one, the point must be near the surface)
+    approach = len(res.keyframes) > 1 and any(k.direction is not None for k in res.keyframes[1:])
+    dists = {q: 0.0 if approach and _inside(p, v) else float(np.min(np.linalg.norm(v - p, axis=1)))
+             for q, v in g.part_points.items()}
     d = min(dists[q] for q in expect if q in dists)
     out["dist"] = d
     out["nearest_part"] = min(dists, key=dists.get)
@@ -100,13 +104,27 @@ def score_trial(res, scene_input, gt_by_id: dict, target_gt, expect: list, side:
         out["reason"] = f"keyframe {d * 100:.1f} cm from the {'/'.join(expect)} (nearest part: {out['nearest_part']})"
         return out
     if side:
+        # that side either by where the key point is (a lying tool's end) or by where the hand
+        # comes from (an approach keyframe moving in from that side, for an upright object)
         dvec = reasoner.side_dir(side, scene_input)
         c = np.concatenate([v for v in g.part_points.values()]).mean(axis=0)
-        if float((p[:2] - c[:2]) @ dvec) <= 0.005:
-            out["reason"] = f"keyframe not on the {side} side"
+        from_side = any(k.direction is not None and float(np.asarray(k.direction)[:2] @ dvec) < -0.7
+                        for k in res.keyframes[1:])
+        if float((p[:2] - c[:2]) @ dvec) <= 0.005 and not from_side:
+            out["reason"] = f"keyframe not on the {side} side, and no approach from it"
             return out
     out["ok"] = True
     return out
+
+
+def _inside(p: np.ndarray, points: np.ndarray) -> bool:
+    """Whether p (3,) lies in the convex hull of points (N, 3)."""
+    from scipy.spatial import Delaunay, QhullError
+
+    try:
+        return bool(Delaunay(points).find_simplex(p) >= 0)
+    except (QhullError, ValueError):   # too few or flat points: no volume to be inside
+        return False
 
 
 def evaluate(eval_set: dict, scenes_per_family: int = 8, base_seed: int = 7000, max_objects: int = 3,
