@@ -387,8 +387,9 @@ def launch_node_kwargs(node: NodeSpec, cwd: str | os.PathLike | None = None) -> 
         kwargs["arguments"] = list(node.args)
     if node.env:
         kwargs["additional_env"] = dict(node.env)
-    if enclave_arguments(node):
-        kwargs["ros_arguments"] = enclave_arguments(node)
+    enclave = enclave_arguments(node)
+    if enclave:
+        kwargs["ros_arguments"] = enclave
     return kwargs
 
 

@@ -81,11 +81,10 @@ def test_get_interface_finds_generated_classes_and_names_what_is_missing():
 def test_release_freed_memory_gives_freed_heap_pages_back():
     """Blocks freed below a block still in use stay in the heap (RSS) until malloc_trim."""
     from disco_ros import runtime as rt
+    from disco_ros.cli.soak import rss_mb
 
     def anon_mb():
-        for line in open("/proc/self/status"):
-            if line.startswith("RssAnon:"):
-                return int(line.split()[1]) / 1024
+        return rss_mb(os.getpid(), "RssAnon")
 
     blocks = [bytes(8192) + bytes([i % 256]) for i in range(20000)]   # ~160 MB of malloc'd blocks
     pin = bytes(8192) + b"pin"                                          # above them: no sbrk shrink

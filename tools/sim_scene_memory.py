@@ -17,17 +17,11 @@ from concurrent.futures import ThreadPoolExecutor
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
-def rss_anon_mb() -> float:
-    for line in open("/proc/self/status"):
-        if line.startswith("RssAnon:"):
-            return int(line.split()[1]) / 1024.0
-    return float("nan")
-
-
 def main() -> None:
     import numpy as np
 
     from disco_ros import runtime as rt
+    from disco_ros.cli.soak import rss_mb
     from sim_bridge.scene import SceneSpec, make_scene
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -58,7 +52,7 @@ def main() -> None:
             if a.trim:
                 rt.release_freed_memory()
             if i % 20 == 0 or i == a.scenes - 1:
-                print(f"scene {i:4d}  RssAnon {rss_anon_mb():7.1f} MB", flush=True)
+                print(f"scene {i:4d}  RssAnon {rss_mb(os.getpid(), 'RssAnon'):7.1f} MB", flush=True)
 
 if __name__ == "__main__":
     main()

@@ -94,7 +94,7 @@ def score_trial(res, scene_input, gt_by_id: dict, target_gt, expect: list, side:
     p = np.asarray(res.keyframes[0].position)
     # with an approach asked too, a key point inside the part is on it: the TCP of a grasp from
     # the side of a bottle ends on its axis (without one, the point must be near the surface)
-    approach = len(res.keyframes) > 1 and any(k.direction is not None for k in res.keyframes[1:])
+    approach = any(k.direction is not None for k in res.keyframes[1:])
     dists = {q: 0.0 if approach and _inside(p, v) else float(np.min(np.linalg.norm(v - p, axis=1)))
              for q, v in g.part_points.items()}
     d = min(dists[q] for q in expect if q in dists)

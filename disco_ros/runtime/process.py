@@ -1,6 +1,7 @@
 """A node process's life: init with the cell's Fast DDS profile, spin, clean shutdown."""
 from __future__ import annotations
 
+import functools
 import threading
 from typing import Any, Callable
 
@@ -27,23 +28,18 @@ def release_freed_memory() -> None:
         trim(0)
 
 
+@functools.cache
 def _malloc_trim():
-    global _MALLOC_TRIM
-    if _MALLOC_TRIM is False:
-        import ctypes
-        import ctypes.util
+    """glibc's ``malloc_trim``, or None where the C library has none (looked up once)."""
+    import ctypes
+    import ctypes.util
 
-        _MALLOC_TRIM = None
-        for name in ("libc.so.6", ctypes.util.find_library("c")):
-            try:
-                _MALLOC_TRIM = ctypes.CDLL(name).malloc_trim
-                break
-            except (OSError, AttributeError, TypeError):
-                continue
-    return _MALLOC_TRIM
-
-
-_MALLOC_TRIM: Any = False      # resolved on first use
+    for name in ("libc.so.6", ctypes.util.find_library("c")):
+        try:
+            return ctypes.CDLL(name).malloc_trim
+        except (OSError, AttributeError, TypeError):
+            continue
+    return None
 
 
 def init(args: list[str] | None = None, **kwargs: Any) -> None:
