@@ -58,6 +58,21 @@ def test_yellow_mug_direct():
     assert min(np.min(np.linalg.norm(v - p, axis=1)) for v in mug.part_points.values()) < 0.03
 
 
+def test_a_fork_whose_tines_the_capture_thinned_still_gets_its_head_keyframe():
+    # Scene 159 (held-out instance 159 of data/grasps_free): the capture's sparse-point filter
+    # keeps 66 % of this fork's head and the cloud stops 2.8 cm short of the tip; from the cloud
+    # alone the head keyframe sat 2.2 cm towards the neck and DISCO held the head in 3 of 10
+    # trials. The tines are still in the images (parts.end_extension_from_views).
+    from disco_core.reasoning.offline import OfflineReasoner
+    from sim_bridge import SceneSpec
+
+    si, gt, _ = C.sim_scene_input(159, SceneSpec(families=["fork"], num_objects=1))
+    head = np.asarray(gt[0].part_points["head"]).mean(axis=0)
+    r = OfflineReasoner().reason("grasp the fork head", si)
+    assert r.ok and r.part == "head"
+    assert np.linalg.norm(r.keyframes[0].position - head) < 0.012, r.keyframes[0].position - head
+
+
 def test_reasoning_code_never_reads_simulator_ground_truth():
     for d in ("disco_core/reasoning", "disco_core/perception"):
         for f in os.listdir(os.path.join(ROOT, d)):

@@ -97,3 +97,72 @@ def test_side_words_pick_the_end_or_the_wall_seen_from_behind_the_robot():
     # with another approach asked, the side says where on the wall
     r = OfflineReasoner(use_embedder=False).reason("hold the cup on its left side from the top", scene)
     assert r.ok and r.keyframes[0].position[1] > 0.03
+
+
+# ------------------------------------------------------- thin ends the cloud lost, from the views
+def painted_top_view(obj_points, obj_rgb, table_rgb, f=600.0, W=640, H=480, eye=(0.55, -0.1, 0.9)):
+    """A camera looking straight down at the table (z = 0): every pixel the table's colour and
+    depth, the object's points painted over it (nearest first). Returns a CalibratedView."""
+    from disco_core.perception.camera import project
+    from disco_core.perception.views import CalibratedView
+
+    K = np.array([[f, 0, W / 2], [0, f, H / 2], [0, 0, 1]])
+    T = np.eye(4)
+    T[:3, :3] = [[1, 0, 0], [0, -1, 0], [0, 0, -1]]    # optical z down, x along base x
+    T[:3, 3] = eye
+    rgb = np.tile(np.asarray(table_rgb, float) * 255, (H, W, 1)).astype(np.uint8)
+    depth = np.full((H, W), eye[2] * 1000, np.uint16)   # the table plane is z = 0
+    px, z = project(obj_points, K, T)
+    col, row = np.round(px[:, 0]).astype(int), np.round(px[:, 1]).astype(int)
+    for k in np.argsort(-z):                             # far first, near last: a z-buffer
+        if 0 <= row[k] < H and 0 <= col[k] < W:
+            rgb[row[k], col[k]] = np.asarray(obj_rgb) * 255
+            depth[row[k], col[k]] = int(z[k] * 1000)
+    return CalibratedView("top", K, T, W, H, rgb=rgb, depth=depth)
+
+
+def dense_fork(c, a, n=40000):
+    """Surface points of the synthetic fork of ``lying_tool`` dense enough to fill every pixel."""
+    p = np.array([-a[1], a[0]])
+    s = np.concatenate([RNG.uniform(-0.12, 0, n // 2), RNG.uniform(0, 0.06, n // 2)])
+    t = RNG.uniform(-1, 1, n) * np.where(s < 0, 0.006, 0.0125)
+    z = np.where(s < 0, 0.015 * (1 + s / 0.12), 0.015 * (1 - s / 0.06)) + 0.003
+    return np.column_stack([np.asarray(c) + s[:, None] * a + t[:, None] * p, z])
+
+
+PURPLE, ORANGE = (0.5, 0.1, 0.7), (0.8, 0.5, 0.2)
+
+
+def test_a_fork_whose_tines_the_cloud_lost_gets_its_head_from_the_views():
+    pts, (c, spans), a = lying_tool("fork", yaw=0.6)
+    s = (pts[:, :2] - c) @ a
+    cut = pts[s < 0.035]                                 # the tines' last 2.5 cm dropped (sparse)
+    head_true = 0.5 * (spans["head"][0] + 0.06)          # middle of the head's span along the tool
+    view = painted_top_view(dense_fork(c, a), PURPLE, ORANGE)
+    geo = parts.analyse(cut, "fork")
+    assert geo.axis @ a > 0.95
+    before = (geo.parts["head"].point[:2] - c) @ a
+    assert head_true - before > 0.01                     # from the cloud alone: slid to the neck
+    ext = parts.end_extension_from_views(geo, cut, {"top": view}, "purple")
+    lost = 0.06 - np.percentile(s[s < 0.035], 99)
+    assert abs(ext["head"] - lost) < 0.006, (ext, lost)
+    assert ext["handle"] == 0.0                          # that end is whole
+    geo2 = parts.analyse(cut, "fork", end_extension=ext)
+    after = (geo2.parts["head"].point[:2] - c) @ a
+    assert abs(after - head_true) < 0.006 and spans["head"][0] <= after <= spans["head"][1]
+    # the reasoner does the same when given the view
+    scene = SceneInput([SceneObject(0, cut, np.tile(PURPLE, (len(cut), 1)), "fork", "purple")], {"top": view})
+    r = OfflineReasoner(use_embedder=False).reason("grasp the fork by its head", scene)
+    assert r.ok and r.part == "head"
+    assert abs((r.keyframes[0].position[:2] - c) @ a - head_true) < 0.006
+
+
+def test_end_extension_needs_a_view_that_tells_the_object_from_the_table():
+    pts, (c, spans), a = lying_tool("fork", yaw=0.6)
+    cut = pts[(pts[:, :2] - c) @ a < 0.035]
+    geo = parts.analyse(cut, "fork")
+    same_as_table = painted_top_view(dense_fork(c, a), PURPLE, PURPLE)   # purple fork on a purple table
+    assert parts.end_extension_from_views(geo, cut, {"top": same_as_table}, "purple") == {"head": 0.0, "handle": 0.0}
+    whole = painted_top_view(dense_fork(c, a), PURPLE, ORANGE)           # nothing lost: nothing added
+    geo_whole = parts.analyse(pts, "fork")
+    assert parts.end_extension_from_views(geo_whole, pts, {"top": whole}, "purple") == {"head": 0.0, "handle": 0.0}

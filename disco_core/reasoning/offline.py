@@ -206,6 +206,10 @@ class OfflineReasoner:
         family = target.label
         part, why = self.choose_part(P, family)
         geo = parts.analyse(target.points, family, scene.table_height, self.robot_xy)
+        if geo.kind == "lying" and scene.views:   # thin ends the cloud lost, seen in the images
+            ext = parts.end_extension_from_views(geo, target.points, scene.views, target.color)
+            if any(ext.values()):
+                geo = parts.analyse(target.points, family, scene.table_height, self.robot_xy, end_extension=ext)
         side = P.side if not P.side_selected_object else None
         if part == SIDE_END:
             d = self.side_dir(side, scene)

@@ -45,13 +45,18 @@ def _unit(v):
     return v / n if n > 1e-9 else v
 
 
-def analyse(points: np.ndarray, family: str, table_z: float = 0.0, robot_xy=(0.0, 0.0)) -> ObjectGeometry:
-    """Locate every part of ``family`` on the cloud. points (N, 3) base frame."""
+def analyse(points: np.ndarray, family: str, table_z: float = 0.0, robot_xy=(0.0, 0.0),
+            end_extension: dict | None = None) -> ObjectGeometry:
+    """Locate every part of ``family`` on the cloud. points (N, 3) base frame.
+
+    end_extension (lying tools): {"head": m, "handle": m}, how far the object reaches past its
+    cloud's ends (``end_extension_from_views``); the parts are placed on the whole length.
+    """
     p = np.asarray(points, float)
     if len(p) < 20:
         raise ValueError(f"object cloud has only {len(p)} points")
     if family in ("hammer", "fork"):
-        return _lying(p, family, table_z)
+        return _lying(p, family, table_z, end_extension or {})
     return _upright(p, family, table_z, np.asarray(robot_xy, float))
 
 
@@ -138,7 +143,7 @@ def _upright(p, family, table_z, robot_xy) -> ObjectGeometry:
     return geo
 
 
-def _lying(p, family, table_z) -> ObjectGeometry:
+def _lying(p, family, table_z, extend: dict) -> ObjectGeometry:
     c, a = principal_axis_xy(p)
     perp = np.array([-a[1], a[0]])
     s = (p[:, :2] - c) @ a
@@ -182,9 +187,18 @@ def _lying(p, family, table_z) -> ObjectGeometry:
                          table_z=table_z, axis=axis)
     ss = head_sign * s  # along the axis from the handle end (-) to the head end (+)
     s_lo, s_hi = np.percentile(ss, 1), np.percentile(ss, 99)
+    ext_head, ext_handle = float(extend.get("head", 0.0)), float(extend.get("handle", 0.0))
+    if ext_head or ext_handle:
+        s_lo, s_hi = s_lo - ext_handle, s_hi + ext_head
+        L = s_hi - s_lo
+        geo.radius = 0.5 * L
+        evidence.append(f"ends {100 * ext_head:.1f} / {100 * ext_handle:.1f} cm past the cloud in the views")
     head_len = 0.06 if family == "hammer" else 0.35 * L
     hm = ss > s_hi - head_len
     head = p[hm].mean(axis=0) if hm.sum() else p[np.argmax(ss)]
+    if ext_head:
+        # the head's far part has no points: its key point is the middle of the head's span
+        head[:2] += (s_hi - 0.5 * head_len - (head[:2] - c) @ axis) * axis
     conf = float(np.clip(0.5 + abs(score), 0.5, 0.95))
     geo.parts["head"] = PartEstimate("head", head, "; ".join(evidence) + "; head = wide end", conf)
     frac = 0.35 if family == "hammer" else 0.3   # handle key point: on the grip, toward its end
@@ -194,6 +208,93 @@ def _lying(p, family, table_z) -> ObjectGeometry:
     geo.parts["handle"] = PartEstimate("handle", hpt, "on the principal axis, away from the wide end", conf)
     geo.notes.append(f"{family}: length {L:.3f} m, head toward ({axis[0]:+.2f}, {axis[1]:+.2f})")
     return geo
+
+
+def end_extension_from_views(geo: ObjectGeometry, points: np.ndarray, views: dict, color: str,
+                             step: float = 0.003, max_extension: float = 0.05, min_extension: float = 0.006) -> dict:
+    """How far a lying tool reaches past its cloud's ends, read from the object's colour in the views.
+
+    Thin ends lose points before the cloud is built: a fork's tines are 1-2 mm prongs, sparse
+    after back-projection, and the capture's sparse-point filter drops them (on one held-out fork
+    it kept 66 % of the head, 2.4 cm short of the tip), so the head's key point slid towards the
+    neck. The images still show them. From each end of the cloud, march outwards along the axis
+    in ``step`` (m) increments; at every step, points across the end's width at its height are
+    projected into every view. A step is supported when at least 40 % of the projections not
+    hidden behind a nearer surface land on pixels of the object's colour name; the march stops
+    after two unsupported steps. A view whose background beside the end has the object's colour
+    name cannot tell the two apart and is skipped.
+
+    geo: ``analyse`` of ``points`` (N, 3) for a lying family; views: name -> CalibratedView with
+    rgb and depth. Returns {"head": m, "handle": m}, 0 where the extension is below
+    ``min_extension`` (pixel blur at the edge) or no view could tell.
+    """
+    from ..perception.camera import project
+    from ..perception.color import name_pixel_colors
+
+    out = {"head": 0.0, "handle": 0.0}
+    if geo.kind != "lying" or geo.axis is None or not views:
+        return out
+    p = np.asarray(points, float)
+    c, a = geo.center_xy, geo.axis
+    perp = np.array([-a[1], a[0]])
+    ss, tt = (p[:, :2] - c) @ a, (p[:, :2] - c) @ perp
+    usable = [v for v in views.values() if v.rgb is not None and v.depth is not None]
+
+    def sample(view, pts):
+        """Per point of pts (M, 3): (in the image, of the object's colour, hidden behind a nearer surface)."""
+        px, zc = project(pts, view.K, view.T_base_optical)
+        H, W = view.depth.shape
+        col, row = np.round(np.nan_to_num(px[:, 0], nan=-1)).astype(int), np.round(np.nan_to_num(px[:, 1], nan=-1)).astype(int)
+        inside = np.isfinite(px).all(axis=1) & (zc > 0) & (col >= 0) & (col < W) & (row >= 0) & (row < H)
+        same, hidden = np.zeros(len(pts), bool), np.zeros(len(pts), bool)
+        r_, c_ = row[inside], col[inside]
+        same[inside] = name_pixel_colors(view.rgb[r_, c_].astype(float) / 255.0).astype(str) == color
+        depth = view.depth[r_, c_].astype(float) * 1e-3
+        hidden[inside] = (depth > 0) & (depth < zc[inside] - 0.01)
+        return inside, same, hidden
+
+    for part, sign in (("head", 1.0), ("handle", -1.0)):
+        s_end = np.percentile(sign * ss, 99)
+        end = sign * ss > s_end - 0.01
+        t0, t1 = (np.percentile(tt[end], 10), np.percentile(tt[end], 90)) if end.sum() >= 3 else (-0.003, 0.003)
+        t0, t1 = min(t0, -0.003 + 0.5 * (t0 + t1)), max(t1, 0.003 + 0.5 * (t0 + t1))
+        z = float(np.median(p[end, 2])) if end.sum() else geo.table_z + 0.005
+        lateral = np.linspace(t0, t1, 5)
+        # an end may slope down to the table (a fork's tines): heights from the table to the
+        # cloud's end, and a lateral position counts as the object's if any of them is
+        heights = np.linspace(geo.table_z + 0.003, max(z, geo.table_z + 0.004), 3)
+
+        def across(s_along, offset=0.0, height=None):
+            """(5 lateral x 3 heights, 3) points across the end at s_along (one height if given)."""
+            hs = heights if height is None else np.array([height])
+            xy = c + (sign * s_along) * a + (lateral[:, None] + offset) * perp
+            return np.column_stack([np.repeat(xy, len(hs), axis=0), np.tile(hs, len(lateral))])
+
+        # background beside the end, on the table: views where it looks like the object cannot tell
+        informative = []
+        for v in usable:
+            bg = [sample(v, across(s_end, off, geo.table_z + 0.001)) for off in (t1 - t0 + 0.03, -(t1 - t0) - 0.03)]
+            inside = np.concatenate([b[0] for b in bg])
+            if inside.any() and np.mean(np.concatenate([b[1] for b in bg])[inside]) < 0.5:
+                informative.append(v)
+        if not informative:
+            continue
+        reach, misses = 0.0, 0
+        for k in range(1, int(round(max_extension / step)) + 1):
+            hits = seen = 0
+            for v in informative:
+                inside, same, hidden = (x.reshape(len(lateral), len(heights)) for x in sample(v, across(s_end + k * step)))
+                visible = (inside & ~hidden).any(axis=1)
+                hits += int(np.sum((same & inside & ~hidden).any(axis=1)))
+                seen += int(np.sum(visible))
+            if seen and hits >= 0.4 * seen:
+                reach, misses = k * step, 0
+            else:
+                misses += 1
+                if misses >= 2:
+                    break
+        out[part] = reach if reach >= min_extension else 0.0
+    return out
 
 
 def handle_from_views(geo: ObjectGeometry, views: dict, color: str, n_dirs: int = 36):
