@@ -12,8 +12,9 @@ servo on the finger sum, fingers coupled); lifts 10 cm; shakes (vertical +-1.5 c
 a twist of +-0.3 rad about the approach axis at 3 Hz, signs and phases drawn from the seed).
 
 TrialResult.success = object still lifted >= 7 cm after the shake, moved with the hand during the
-shake (< 3 cm relative drift), the approach did not touch the table or another object, and MuJoCo
-raised no warning. Physical details are reported separately (held, lift_height, ...).
+shake (< 3 cm relative drift), the approach did not touch the table or another object, in free
+space the approach did not push the held object more than ``MAX_HOLD_PUSH``, and MuJoCo raised no
+warning. Physical details are reported separately (held, lift_height, ...).
 
 Two environments (``GraspTrialRunner(..., free_space=...)``):
 
@@ -22,6 +23,11 @@ Two environments (``GraspTrialRunner(..., free_space=...)``):
   paper's grasp-pose table uses: there is no table, the object is held in space at its pose (a
   weld to the world, gravity compensated) while the hand approaches and closes, then released
   under gravity when the fingers have closed, lifted and shaken. Grasps from below exist there.
+  The hold is a soft constraint and the hand's servo pushes with up to 300 N, so a hand that runs
+  into the object on its way in shoves it aside (by up to 9 cm) and may then close on it anyway.
+  An object held in space would have stopped the hand there, and the paper's evaluator places the
+  hand at the grasp pose without an approach: a free-space trial whose approach moved the held
+  object more than ``MAX_HOLD_PUSH`` is a failure (``pushed_held_object``).
 
 The hand is a 6-DoF chain (slide x, y, z; hinge x, y, z intrinsic) rooted at the TCP, so a grasp
 pose is reached exactly by joint targets; the hand bodies are gravity-compensated like an arm.
@@ -44,6 +50,9 @@ from .objects import ObjectInstance
 DT = 0.002
 PREGRASP_DIST = 0.10
 LIFT = 0.10
+# free space: how far the approach may move the held object (m) before it counts as the hand
+# running into it (a clean grasp moves it < 2 mm: test_sim_trial)
+MAX_HOLD_PUSH = 0.005
 
 # per-phase durations (s)
 T_SETTLE, T_APPROACH, T_CLOSE, T_HOLD, T_LIFT, T_LIFT_HOLD, T_SHAKE_Z, T_SHAKE_R = (
@@ -64,7 +73,9 @@ class TrialResult:
     approach_collision: bool         # hand touched the table or another object before closing
     collided_with: list              # names: "table" / "obj<id>:<family>"
     pregrasp_in_contact: bool        # hand already touching something at the pre-grasp pose
+    pregrasp_penetration: float      # m, deepest overlap of the open hand with anything there
     approach_displacement: float     # m the target was pushed before the fingers closed
+    pushed_held_object: bool         # free space: the approach moved the held target > MAX_HOLD_PUSH
     width_closed: float              # m, finger opening when the lift starts
     warnings: list = field(default_factory=list)   # MuJoCo mjtWarning names raised
     wall_time: float = 0.0           # s
@@ -309,7 +320,9 @@ class GraspTrialRunner:
         self._hold(True)
         mujoco.mj_forward(m, d)
         g0 = d.contact.geom[:d.ncon]
-        pre_contact = bool(d.ncon and self._is_hand[g0].any())
+        hand_rows = self._is_hand[g0].any(axis=1) if d.ncon else np.zeros(0, bool)
+        pre_contact = bool(hand_rows.any())
+        pre_pen = float(max(0.0, -d.contact.dist[:d.ncon][hand_rows].min())) if pre_contact else 0.0
         z0 = float(d.xpos[self.target_body][2])
         p_obj0 = d.xpos[self.target_body].copy()
 
@@ -362,7 +375,7 @@ class GraspTrialRunner:
         p_top = p_grasp + LIFT * up
         rel0 = self._rel()
         if early_exit and lift_h < 0.03:   # not coming up: the shake cannot make it held
-            return self._result(False, lift_h, lift_h, touched, collided, pre_contact, width_closed, t0, pushed)
+            return self._result(False, lift_h, lift_h, touched, collided, (pre_contact, pre_pen), width_closed, t0, pushed)
         sz, ph = rng.choice([-1.0, 1.0]), rng.uniform(0, 0.5)
         run_phase(T_SHAKE_Z, lambda s: self._set_hand(p_top + sz * 0.015 * math.sin(2 * math.pi * (4 * T_SHAKE_Z * s + ph)) * up
                                                       * math.sin(math.pi * s), eul))
@@ -378,7 +391,7 @@ class GraspTrialRunner:
         final_h = float(d.xpos[self.target_body][2]) - z0
         drift = float(np.linalg.norm(self._rel() - rel0))
         held = final_h >= 0.07 and drift < 0.03
-        return self._result(held, lift_h, final_h, touched, collided, pre_contact, width_closed, t0, pushed)
+        return self._result(held, lift_h, final_h, touched, collided, (pre_contact, pre_pen), width_closed, t0, pushed)
 
     def _hold(self, on: bool) -> None:
         """Free space: hold (weld + gravity compensation) or release the target; no-op on a table."""
@@ -387,15 +400,17 @@ class GraspTrialRunner:
         self.data.eq_active[self.hold_eq] = int(on)
         self.model.body_gravcomp[self.target_body] = 1.0 if on else 0.0
 
-    def _result(self, held, lift_h, final_h, touched, collided, pre_contact, width_closed, t0, pushed) -> TrialResult:
+    def _result(self, held, lift_h, final_h, touched, collided, pre, width_closed, t0, pushed) -> TrialResult:
         warns = warning_names(self.data)
+        pre_contact, pre_pen = pre
         approach_collision = bool(collided)
+        pushed_held = bool(self.free_space and pushed > MAX_HOLD_PUSH)
         return TrialResult(
-            success=bool(held and not approach_collision and not warns), held=bool(held),
+            success=bool(held and not approach_collision and not pushed_held and not warns), held=bool(held),
             lift_height=lift_h, final_height=final_h,
             parts_touched={k: sorted(v) for k, v in touched.items()},
             approach_collision=approach_collision, collided_with=sorted(collided),
-            pregrasp_in_contact=pre_contact, approach_displacement=pushed, width_closed=width_closed, warnings=warns,
+            pregrasp_in_contact=pre_contact, pregrasp_penetration=pre_pen, approach_displacement=pushed, pushed_held_object=pushed_held, width_closed=width_closed, warnings=warns,
             wall_time=time.perf_counter() - t0, sim_time=float(self.data.time))
 
     def _rel(self):

@@ -174,6 +174,39 @@ def test_free_space_holds_the_object_until_the_fingers_close_then_releases_it():
     assert runner.run(T, w, seed=1).success
 
 
+def test_free_space_a_hand_that_shoves_the_held_object_fails_though_it_holds_it():
+    # From the side, the TCP 3 cm past the bottle's axis: the palm runs into the body. The hold
+    # is soft, so the hand shoves the bottle ~3 cm and still closes on it; an object held in
+    # space would have stopped the hand, so the trial fails. On the axis it passes.
+    from disco_core.geometry import make_transform
+
+    obj = make_object("bottle", np.random.default_rng(3))
+    R = np.stack([np.cross([0.0, 1.0, 0.0], [1.0, 0.0, 0.0]), [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]], 1)
+    runner = GraspTrialRunner(obj, free_space=True)
+    w = min(0.08, 2 * obj.params["radius"] + 0.01)
+    on_axis = _ok(runner.run(obj.pose @ make_transform(R, np.array([0.0, 0.0, 0.08])), w, seed=0))
+    assert on_axis.success and on_axis.approach_displacement < 2e-3 and not on_axis.pushed_held_object
+    deep = _ok(runner.run(obj.pose @ make_transform(R, np.array([0.03, 0.0, 0.08])), w, seed=0))
+    assert deep.held and deep.approach_displacement > 0.01
+    assert deep.pushed_held_object and not deep.success
+    # on a table the rule does not apply: pushing a resting object is physical there
+    assert not GraspTrialRunner(obj).run(obj.pose @ make_transform(R, np.array([0.03, 0.0, 0.08])), w,
+                                         seed=0).pushed_held_object
+
+
+def test_pregrasp_penetration_measures_how_deep_the_open_hand_starts_inside_the_object():
+    from disco_core.geometry import make_transform
+
+    obj = make_object("bottle", np.random.default_rng(3))
+    R = np.stack([np.cross([0.0, 1.0, 0.0], [1.0, 0.0, 0.0]), [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]], 1)
+    w = min(0.08, 2 * obj.params["radius"] + 0.01)
+    placed = GraspTrialRunner(obj, free_space=True, pregrasp_dist=0.0)   # the hand put at the grasp pose
+    assert placed.run(obj.pose @ make_transform(R, np.array([0.0, 0.0, 0.08])), w, seed=0).pregrasp_penetration < 1e-3
+    deep = obj.pose @ make_transform(R, np.array([0.03, 0.0, 0.08]))      # the palm inside the body
+    assert placed.run(deep, w, seed=0).pregrasp_penetration > 0.005
+    assert GraspTrialRunner(obj, free_space=True).run(deep, w, seed=0).pregrasp_penetration == 0.0  # 10 cm back
+
+
 def test_free_space_candidates_come_from_the_whole_sphere():
     from disco_core.grasps.antipodal import antipodal_candidates
 
