@@ -244,7 +244,7 @@ class OfflineReasoner:
             elif approach_from_instruction(instruction) is None:
                 # Coming in from that side, the fingers close across the object and the TCP ends
                 # on its axis: the free-space data's horizontal bottle grasps hold it a median
-                # 0.4 cm past the axis (10-90 %: -2.0..+1.2 cm), none at the wall (+r, 3.4 cm).
+                # 0.2 cm past the axis (10-90 %: -0.5..+0.9 cm), none at the wall (+r, 3.4 cm).
                 # A wall keyframe asked for a fingertip grasp and cost the side tasks 0.1-0.2
                 # (docs/diffusion.md); the side itself is the approach keyframe below.
                 point = np.array([*geo.center_xy, z])
