@@ -216,12 +216,13 @@ def end_extension_from_views(geo: ObjectGeometry, points: np.ndarray, views: dic
 
     Thin ends lose points before the cloud is built: a fork's tines are 1-2 mm prongs, sparse
     after back-projection, and the capture's sparse-point filter drops them (on one held-out fork
-    it kept 66 % of the head, 2.4 cm short of the tip), so the head's key point slid towards the
-    neck. The images still show them. From each end of the cloud, march outwards along the axis
-    in ``step`` (m) increments; at every step, points across the end's width at its height are
-    projected into every view. A step is supported when at least 40 % of the projections not
-    hidden behind a nearer surface land on pixels of the object's colour name; the march stops
-    after two unsupported steps. A view whose background beside the end has the object's colour
+    it kept 66 % of the head and stopped 2.8 cm short of the tip), so the head's key point slid
+    towards the neck. The images still show them. From each end of the cloud, march outwards
+    along the axis in ``step`` (m) increments; at every step, 5 points across the end's width,
+    each at 3 heights from the table up to the end's height, are projected into every view. A
+    step is supported when at least 40 % of the lateral positions not hidden behind a nearer
+    surface land, at some height, on pixels of the object's colour name; the march stops after
+    two unsupported steps. A view whose background beside the end has the object's colour
     name cannot tell the two apart and is skipped.
 
     geo: ``analyse`` of ``points`` (N, 3) for a lying family; views: name -> CalibratedView with
