@@ -49,8 +49,10 @@ def test_play_publishes_every_message_in_order_at_the_bag_pace(listener, tmp_pat
             done.set()
 
     node.create_subscription(String, "/play_test/chatter", on_msg, 10)
+    # the listener is known to exist: wait for it to be matched, however long discovery takes
     out = subprocess.run([sys.executable, "-m", "disco_ros", "play", str(bag), "--rate", str(rate),
-                          "--start-delay", "1.5"], cwd=REPO_ROOT, capture_output=True, text=True, timeout=120)
+                          "--start-delay", "0.5", "--wait-for-subscribers", "1"], cwd=REPO_ROOT,
+                         capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr
     assert f"played {count} messages on 1 topics" in out.stdout
     assert done.wait(10), f"received {got}"

@@ -19,6 +19,10 @@ def add_arguments(p) -> None:
     p.add_argument("--start-delay", type=float, default=1.0,
                    help="seconds to let subscribers discover the publishers before playing (default "
                         "1); then up to 10 s more until each subscriber seen in the graph is matched")
+    p.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
+                   help="also wait (within those 10 s) until every played topic has at least N matched "
+                        "subscribers: on a loaded machine a subscriber may not be in the graph yet after "
+                        "the start delay (default 0)")
 
 
 def main(args) -> int:
@@ -68,7 +72,8 @@ def main(args) -> int:
         time.sleep(args.start_delay)
         deadline = time.monotonic() + 10.0
         while time.monotonic() < deadline and any(
-                node.count_subscribers(t) > pub.get_subscription_count() for t, pub in pubs.items()):
+                max(args.wait_for_subscribers, node.count_subscribers(t)) > pub.get_subscription_count()
+                for t, pub in pubs.items()):
             time.sleep(0.02)
         while True:
             t_bag0 = t_wall0 = None
