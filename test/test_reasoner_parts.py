@@ -166,3 +166,35 @@ def test_end_extension_needs_a_view_that_tells_the_object_from_the_table():
     whole = painted_top_view(dense_fork(c, a), PURPLE, ORANGE)           # nothing lost: nothing added
     geo_whole = parts.analyse(pts, "fork")
     assert parts.end_extension_from_views(geo_whole, pts, {"top": whole}, "purple") == {"head": 0.0, "handle": 0.0}
+
+
+# these draw from RNG last: the tests above keep the draws they were written with
+@pytest.mark.parametrize("yaw", [-2.5, -0.4, 1.2, 2.9])
+def test_a_hammer_head_key_point_sits_on_its_lobe_clear_of_the_handle(yaw):
+    # the synthetic head spans -3.5 .. +6.5 cm across the handle's axis, the handle +-1 cm: the
+    # head's centroid (+1.5 cm) is where a finger lands on the handle, the +lobe is clear of it
+    pts, (c, _), a = lying_tool("hammer", yaw=yaw)
+    across = np.array([-a[1], a[0]])
+    head = parts.analyse(pts, "hammer").parts["head"]
+    t = (head.point[:2] - c) @ across
+    assert 0.025 < t < 0.065, t
+    assert "lobe" in head.evidence
+
+
+def test_a_fork_head_has_no_lobe_and_keeps_its_centroid():
+    pts, (c, _), a = lying_tool("fork")
+    head = parts.analyse(pts, "fork").parts["head"]
+    assert abs((head.point[:2] - c) @ np.array([-a[1], a[0]])) < 0.004
+    assert "lobe" not in head.evidence
+
+
+def test_head_lobe_offset_needs_a_lobe_a_finger_pad_fits_on():
+    s_grip, t_grip = RNG.uniform(-0.15, 0.1, 400), RNG.uniform(-0.012, 0.012, 400)
+    s_head = RNG.uniform(0.12, 0.15, 400)
+    narrow = parts.head_lobe_offset(s_head, RNG.uniform(-0.03, 0.03, 400), s_grip, t_grip)
+    assert narrow is None                      # 1.8 cm past the handle, less the clearance
+    wide = parts.head_lobe_offset(s_head, RNG.uniform(-0.03, 0.07, 400), s_grip, t_grip)
+    assert wide is not None and 0.035 < wide < 0.06
+    tilted = parts.head_lobe_offset(s_head, RNG.uniform(-0.07, 0.03, 400) + 0.1 * s_head,
+                                    s_grip, t_grip + 0.1 * s_grip)   # axis 6 degrees off the handle
+    assert tilted is not None and -0.06 + 0.0135 < tilted < -0.035 + 0.0135

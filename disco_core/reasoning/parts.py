@@ -40,6 +40,10 @@ class ObjectGeometry:
     notes: list = field(default_factory=list)
 
 
+LOBE_CLEARANCE = 0.01   # m outside the handle's surface: half a Panda finger pad
+LOBE_MIN_SPAN = 0.02    # m: a lobe narrower than a finger pad is no place to hold the head
+
+
 def _unit(v):
     n = np.linalg.norm(v)
     return v / n if n > 1e-9 else v
@@ -199,6 +203,11 @@ def _lying(p, family, table_z, extend: dict) -> ObjectGeometry:
     if ext_head:
         # the head's far part has no points: its key point is the middle of the head's span
         head[:2] += (s_hi - 0.5 * head_len - (head[:2] - c) @ axis) * axis
+    grip = ss < s_hi - head_len - 0.02
+    lobe = head_lobe_offset(s[hm], t[hm], s[grip], t[grip])
+    if lobe is not None:
+        head[:2] += (lobe - (head[:2] - c) @ perp) * perp
+        evidence.append(f"head key point on its lobe {100 * lobe:+.1f} cm across the axis, clear of the handle")
     conf = float(np.clip(0.5 + abs(score), 0.5, 0.95))
     geo.parts["head"] = PartEstimate("head", head, "; ".join(evidence) + "; head = wide end", conf)
     frac = 0.35 if family == "hammer" else 0.3   # handle key point: on the grip, toward its end
@@ -208,6 +217,40 @@ def _lying(p, family, table_z, extend: dict) -> ObjectGeometry:
     geo.parts["handle"] = PartEstimate("handle", hpt, "on the principal axis, away from the wide end", conf)
     geo.notes.append(f"{family}: length {L:.3f} m, head toward ({axis[0]:+.2f}, {axis[1]:+.2f})")
     return geo
+
+
+def head_lobe_offset(s_head: np.ndarray, t_head: np.ndarray, s_handle: np.ndarray, t_handle: np.ndarray,
+                     clearance: float = LOBE_CLEARANCE, min_span: float = LOBE_MIN_SPAN) -> float | None:
+    """Where across the axis a T-shaped head is best held: the offset (metres, along the axis's
+    perpendicular) of the middle of its longer lobe beside the handle, or None when the head has
+    no lobe a finger pad fits on.
+
+    A hammer's head crosses the handle, and its centroid sits where the handle enters it: a hand
+    closing along the handle there puts a finger on the handle and shoves the tool. The held head
+    grasps of the free-space data lie on the lobes either side (docs/reasoner.md, "Key points").
+    A fork's tines are only a little wider than its handle, have no lobe, and keep their centroid.
+
+    s_* (N,), t_* (N,): the head's and the handle's points along and across the cloud's principal
+    axis. The head tilts that axis off the handle's, so the handle's own line is fitted
+    (t = a + b s) and carried into the head. clearance: how far outside the handle's surface a
+    lobe starts; min_span: the least lobe width that holds a finger pad.
+    """
+    if len(t_head) < 10 or len(t_handle) < 10:
+        return None
+    b, a = np.polyfit(np.asarray(s_handle, float), np.asarray(t_handle, float), 1)
+    resid = np.asarray(t_handle, float) - (a + b * np.asarray(s_handle, float))
+    half_width = 0.5 * float(np.percentile(resid, 95) - np.percentile(resid, 5))
+    rel = np.asarray(t_head, float) - (a + b * np.asarray(s_head, float))
+    centre = a + b * float(np.median(s_head))
+    best, best_span = None, 0.0
+    for sign in (1.0, -1.0):
+        lobe = sign * rel[sign * rel > half_width + clearance]
+        if len(lobe) < 5:
+            continue
+        span = float(np.percentile(lobe, 95)) - (half_width + clearance)
+        if span > best_span:
+            best, best_span = centre + sign * float(np.mean(lobe)), span
+    return best if best_span >= min_span else None
 
 
 def end_extension_from_views(geo: ObjectGeometry, points: np.ndarray, views: dict, color: str,

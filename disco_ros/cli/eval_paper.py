@@ -88,13 +88,18 @@ def _leaves(pred):
 
 def ground_truth_keyframes(task, z):
     """Keyframes from the task's own predicate and the instance's ground truth: a position
-    keyframe at the centroid of the first part the task wants held, and an approach keyframe
-    along the side the task names (the TCP z points from that side into the object)."""
+    keyframe at the key point of the first part the task wants held (its centroid, or the centre
+    of its largest region clear of the other parts, ``disco_core.grasps.keypoints``), and an
+    approach keyframe along the side the task names (the TCP z points from that side into the
+    object)."""
     import numpy as np
 
     from disco_core import inpainting as ip
+    from disco_core.geometry import transform_points
+    from disco_core.grasps.keypoints import part_key_point
     from disco_core.grasps.sampler import KeyframeSpec
     from disco_core.grasps.tasks import side_direction
+    from disco_ros.cli.data_generate import shard_object
 
     names = [str(n) for n in z["part_names"]]
     kfs = []
@@ -102,8 +107,9 @@ def ground_truth_keyframes(task, z):
         if leaf.kind == "holds_part" and not any(k.type != ip.TYPE_APPROACH for k in kfs):
             part = next((p for p in leaf.args["parts"] if p in names), None)
             if part is not None:
-                kfs.append(KeyframeSpec(np.asarray(z["part_centroids"][names.index(part)], float), (True, True, True),
-                                        0, part))
+                key_obj = part_key_point(shard_object(z).surface_points(n_per_part=1024), part)
+                key = transform_points(np.asarray(z["T_base_obj"], float), key_obj[None])[0]
+                kfs.append(KeyframeSpec(key, (True, True, True), 0, part))
         elif leaf.kind == "approach_side":
             d = -side_direction(leaf.args["side"], np.asarray(z["T_base_obj"])[:3, 3])
             kfs.append(KeyframeSpec(np.asarray(z["cloud"], float).mean(0), (True, True, True), ip.TYPE_APPROACH,
