@@ -198,3 +198,17 @@ def test_head_lobe_offset_needs_a_lobe_a_finger_pad_fits_on():
     tilted = parts.head_lobe_offset(s_head, RNG.uniform(-0.07, 0.03, 400) + 0.1 * s_head,
                                     s_grip, t_grip + 0.1 * s_grip)   # axis 6 degrees off the handle
     assert tilted is not None and -0.06 + 0.0135 < tilted < -0.035 + 0.0135
+
+
+@pytest.mark.parametrize("r,across", [(0.035, True), (0.042, False)])
+def test_a_mug_body_is_held_across_when_it_fits_the_gripper_else_pinched_below_the_rim(r, across):
+    pts, _, d = mug(r=r)
+    geo = parts.analyse(pts, "mug")
+    body, c = geo.parts["body"].point, np.array([0.5, 0.1])
+    if across:   # 7 cm + margin fits the 8 cm opening: TCP on the axis, low on the body
+        assert np.linalg.norm(body[:2] - c) < 0.005
+        assert abs(body[2] - parts.MUG_ACROSS_HEIGHT * geo.height) < 0.005
+    else:        # 8.4 cm does not: on the wall opposite the handle, deep enough to reach the body
+        assert abs(np.linalg.norm(body[:2] - c) - r) < 0.006 and (body[:2] - c) @ d < -0.9 * r
+        assert abs(body[2] - parts.MUG_PINCH_HEIGHT * geo.height) < 0.005
+    assert geo.parts["body"].evidence.startswith("across") == across

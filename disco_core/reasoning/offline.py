@@ -224,7 +224,7 @@ class OfflineReasoner:
                                                          f"views by render-and-compare (score {score:.0f})", 0.6)
                 top = geo.height
                 geo.parts["rim"].point = parts.side_point(geo, -hd, geo.table_z + top - 0.006)
-                geo.parts["body"].point = parts.side_point(geo, -hd, geo.table_z + 0.5 * top)
+                geo.parts["body"] = parts.mug_body_point(geo, -hd, top)
         est = geo.parts.get(part)
         if est is None:
             est = geo.parts.get("body") or next(iter(geo.parts.values()))

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..robot_description import PandaDescription
 from .geometry import fit_circle, principal_axis_xy
 
 
@@ -42,6 +43,9 @@ class ObjectGeometry:
 
 LOBE_CLEARANCE = 0.01   # m outside the handle's surface: half a Panda finger pad
 LOBE_MIN_SPAN = 0.02    # m: a lobe narrower than a finger pad is no place to hold the head
+SPAN_MARGIN = 0.005     # m: clearance left between the open fingers and a body held across
+MUG_ACROSS_HEIGHT = 0.3 # of the mug's height: TCP of a grasp across the body, below the handle's root
+MUG_PINCH_HEIGHT = 0.7  # of the mug's height: TCP of a wall pinch whose pads reach below the rim
 
 
 def _unit(v):
@@ -70,6 +74,25 @@ def side_point(geo: ObjectGeometry, direction_xy: np.ndarray, z: float | None = 
     zz = geo.table_z + 0.5 * geo.height if z is None else z
     xy = geo.center_xy + geo.radius * d
     return np.array([xy[0], xy[1], zz])
+
+
+def mug_body_point(geo: ObjectGeometry, away_xy: np.ndarray, top: float,
+                   opening: float = PandaDescription.max_width) -> PartEstimate:
+    """Where a parallel gripper holds a mug's body, opposite the handle (``away_xy``, unit (2,)).
+
+    A mug narrower than the open gripper (with ``SPAN_MARGIN``) is held across its body: the TCP
+    ends on the axis, low on the body. A wider one can only be pinched through its wall from the
+    top, deep enough that both finger pads reach below the rim. The free-space data's held body
+    grasps say the same: across the axis on mugs of radius 3.6-3.7 cm (TCP at a median 0.18 of
+    the height), pinching the wall on mugs of 3.8-4.3 cm (at a median 0.71 of the height).
+    """
+    if 2.0 * geo.radius + SPAN_MARGIN <= opening:
+        z = geo.table_z + MUG_ACROSS_HEIGHT * top
+        return PartEstimate("body", np.array([geo.center_xy[0], geo.center_xy[1], z]),
+                            f"across the body on its axis: diameter {2 * geo.radius:.3f} m fits the gripper", 0.85)
+    return PartEstimate("body", side_point(geo, away_xy, geo.table_z + MUG_PINCH_HEIGHT * top),
+                        f"wall opposite the handle, pinched below the rim: diameter {2 * geo.radius:.3f} m "
+                        f"is too wide to hold across", 0.8)
 
 
 def _upright(p, family, table_z, robot_xy) -> ObjectGeometry:
@@ -132,8 +155,7 @@ def _upright(p, family, table_z, robot_xy) -> ObjectGeometry:
         away = -geo.handle_dir
         geo.parts["rim"] = PartEstimate("rim", side_point(geo, away, table_z + top - 0.006),
                                         "rim ring opposite the handle", 0.85)
-        geo.parts["body"] = PartEstimate("body", side_point(geo, away, table_z + 0.5 * top),
-                                         "wall opposite the handle at mid height", 0.85)
+        geo.parts["body"] = mug_body_point(geo, away, top)
         geo.parts["bottom"] = PartEstimate("bottom", np.array([c[0], c[1], table_z + 0.005]),
                                            "centre of the base on the table", 0.75)
         geo.notes.append(f"mug: radius {r:.3f} m, height {top:.3f} m, handle toward "
