@@ -46,6 +46,7 @@ LOBE_MIN_SPAN = 0.02    # m: a lobe narrower than a finger pad is no place to ho
 SPAN_MARGIN = 0.005     # m: clearance left between the open fingers and a body held across
 MUG_ACROSS_HEIGHT = 0.3 # of the mug's height: TCP of a grasp across the body, below the handle's root
 MUG_PINCH_HEIGHT = 0.7  # of the mug's height: TCP of a wall pinch whose pads reach below the rim
+BOTTOM_HEIGHT = 0.01    # m above the table: TCP of a grasp across an upright object's base
 
 
 def _unit(v):
@@ -76,19 +77,27 @@ def side_point(geo: ObjectGeometry, direction_xy: np.ndarray, z: float | None = 
     return np.array([xy[0], xy[1], zz])
 
 
-def mug_body_point(geo: ObjectGeometry, away_xy: np.ndarray, top: float,
-                   opening: float = PandaDescription.max_width) -> PartEstimate:
+def fits_across(geo: ObjectGeometry, opening: float = PandaDescription.max_width) -> bool:
+    """Whether an upright object's body fits between the open fingers (with ``SPAN_MARGIN``)."""
+    return 2.0 * geo.radius + SPAN_MARGIN <= opening
+
+
+def axis_point(geo: ObjectGeometry, z: float) -> np.ndarray:
+    """(3,) point on an upright object's axis at height z: where the TCP of a grasp across it ends."""
+    return np.array([geo.center_xy[0], geo.center_xy[1], z])
+
+
+def mug_body_point(geo: ObjectGeometry, away_xy: np.ndarray, top: float) -> PartEstimate:
     """Where a parallel gripper holds a mug's body, opposite the handle (``away_xy``, unit (2,)).
 
-    A mug narrower than the open gripper (with ``SPAN_MARGIN``) is held across its body: the TCP
-    ends on the axis, low on the body. A wider one can only be pinched through its wall from the
-    top, deep enough that both finger pads reach below the rim. The free-space data's held body
-    grasps say the same: across the axis on mugs of radius 3.6-3.7 cm (TCP at a median 0.18 of
-    the height), pinching the wall on mugs of 3.8-4.3 cm (at a median 0.71 of the height).
+    A mug narrower than the open gripper is held across its body: the TCP ends on the axis, low
+    on the body. A wider one can only be pinched through its wall from the top, deep enough that
+    both finger pads reach below the rim. The free-space data's held body grasps say the same:
+    across the axis on mugs of radius 3.6-3.7 cm (TCP at a median 0.18 of the height), pinching
+    the wall on mugs of 3.8-4.3 cm (at a median 0.71 of the height).
     """
-    if 2.0 * geo.radius + SPAN_MARGIN <= opening:
-        z = geo.table_z + MUG_ACROSS_HEIGHT * top
-        return PartEstimate("body", np.array([geo.center_xy[0], geo.center_xy[1], z]),
+    if fits_across(geo):
+        return PartEstimate("body", axis_point(geo, geo.table_z + MUG_ACROSS_HEIGHT * top),
                             f"across the body on its axis: diameter {2 * geo.radius:.3f} m fits the gripper", 0.85)
     return PartEstimate("body", side_point(geo, away_xy, geo.table_z + MUG_PINCH_HEIGHT * top),
                         f"wall opposite the handle, pinched below the rim: diameter {2 * geo.radius:.3f} m "
@@ -124,10 +133,18 @@ def _upright(p, family, table_z, robot_xy) -> ObjectGeometry:
         geo.parts["neck"] = PartEstimate("neck", np.array([c[0], c[1], table_z + neck_z]),
                                          f"axis where the radius narrows (from z={neck_lo:.3f})", 0.8)
         body_z = 0.5 * (0.02 + neck_lo)
-        geo.parts["body"] = PartEstimate("body", side_point(geo, to_robot, table_z + body_z),
-                                         f"wall at mid-body height, radius {r:.3f}", 0.85)
-        geo.parts["bottom"] = PartEstimate("bottom", side_point(geo, to_robot, table_z + 0.008),
-                                           "wall just above the table", 0.8)
+        # a bottle fits the open gripper and is held across: the TCP ends on its axis (the
+        # free-space data's held body and bottom grasps: a median 0.12 r from it, none at the wall)
+        if fits_across(geo):
+            geo.parts["body"] = PartEstimate("body", axis_point(geo, table_z + body_z),
+                                             f"axis at mid-body height, held across (radius {r:.3f})", 0.85)
+            geo.parts["bottom"] = PartEstimate("bottom", axis_point(geo, table_z + BOTTOM_HEIGHT),
+                                               "axis just above the table, held across", 0.8)
+        else:
+            geo.parts["body"] = PartEstimate("body", side_point(geo, to_robot, table_z + body_z),
+                                             f"wall at mid-body height, radius {r:.3f}", 0.85)
+            geo.parts["bottom"] = PartEstimate("bottom", side_point(geo, to_robot, table_z + BOTTOM_HEIGHT),
+                                               "wall just above the table", 0.8)
         geo.notes.append(f"bottle: body radius {r:.3f} m, height {top:.3f} m, neck from {neck_lo:.3f} m")
         return geo
     if family == "mug":

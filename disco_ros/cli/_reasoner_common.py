@@ -80,6 +80,9 @@ def eval_scene_specs(family: str, n: int, base_seed: int, max_objects: int = 3):
         yield base_seed + k, SceneSpec(families=fams, num_objects=m)
 
 
+DEEP_INSIDE = 0.01   # m from every surface sample: a key point this far inside a part is on it
+
+
 def score_trial(res, scene_input, gt_by_id: dict, target_gt, expect: list, side: str | None, reasoner,
                 tol: float = 0.03) -> dict:
     """Judge one reasoner result against ground truth (evaluation only)."""
@@ -92,11 +95,11 @@ def score_trial(res, scene_input, gt_by_id: dict, target_gt, expect: list, side:
         out["reason"] = f"wrong object: chose {res.target.describe()} (gt {g.family if g else 'none'})"
         return out
     p = np.asarray(res.keyframes[0].position)
-    # with an approach asked too, a key point inside the part is on it: the TCP of a grasp from
-    # the side of a bottle ends on its axis (without one, the point must be near the surface)
-    approach = any(k.direction is not None for k in res.keyframes[1:])
-    dists = {q: 0.0 if approach and _inside(p, v) else float(np.min(np.linalg.norm(v - p, axis=1)))
-             for q, v in g.part_points.items()}
+    # a key point deep inside a part's hull is on it: the TCP of a grasp across a part ends there
+    # (a bottle taken from its side, a narrow mug held across its body: on the axis). A point near
+    # the surface is judged by its distance to it, so surface key points keep their measure.
+    surface = {q: float(np.min(np.linalg.norm(v - p, axis=1))) for q, v in g.part_points.items()}
+    dists = {q: 0.0 if d > DEEP_INSIDE and _inside(p, g.part_points[q]) else d for q, d in surface.items()}
     d = min(dists[q] for q in expect if q in dists)
     out["dist"] = d
     out["nearest_part"] = min(dists, key=dists.get)
