@@ -212,3 +212,14 @@ def test_a_mug_body_is_held_across_when_it_fits_the_gripper_else_pinched_below_t
         assert abs(np.linalg.norm(body[:2] - c) - r) < 0.006 and (body[:2] - c) @ d < -0.9 * r
         assert abs(body[2] - parts.MUG_PINCH_HEIGHT * geo.height) < 0.005
     assert geo.parts["body"].evidence.startswith("across") == across
+
+
+def test_a_bottle_body_and_bottom_are_held_across_on_the_axis():
+    c = np.array([0.45, -0.05])
+    pts = np.concatenate([cylinder_wall(c, 0.032, 0.0, 0.14, 1500), cylinder_wall(c, 0.022, 0.14, 0.16, 200),
+                          cylinder_wall(c, 0.013, 0.16, 0.22, 400), disc(c, 0.013, 0.22, 60)])
+    geo = parts.analyse(pts, "bottle")
+    body, bottom = geo.parts["body"].point, geo.parts["bottom"].point
+    assert np.linalg.norm(body[:2] - c) < 0.005 and 0.04 < body[2] < 0.12
+    assert np.linalg.norm(bottom[:2] - c) < 0.005 and abs(bottom[2] - parts.BOTTOM_HEIGHT) < 1e-9
+    assert parts.fits_across(geo)
