@@ -35,7 +35,28 @@ def test_one_task_two_trials_every_method(tmp_path):
     (["--methods", "disco,magic"], "unknown"),
     (["--langdiff", "/nonexistent/model", "--methods", "langdiff"], "no checkpoint"),
     (["--tasks", "/nonexistent/tasks.yaml"], "cannot read"),
+    (["--keyframe-noise-cm", "-1"], "--keyframe-noise-cm"),
+    (["--keyframe-noise-cm", "nan"], "--keyframe-noise-cm"),
 ])
 def test_bad_arguments_fail_with_a_message(args, needle):
     r = _run(args + ["--trials", "1"], timeout=120)
     assert r.returncode == 1 and needle in r.stdout, r.stdout + r.stderr
+
+
+def test_keyframe_noise_gives_every_trial_its_own_keyframes_the_same_for_every_method():
+    import numpy as np
+
+    from disco_core import inpainting as ip
+    from disco_core.grasps.sampler import KeyframeSpec
+    from disco_ros.cli.eval_paper import noisy_case
+
+    kfs = [KeyframeSpec(np.array([0.5, 0.0, 0.1])),
+           KeyframeSpec(np.array([0.5, 0.0, 0.1]), type=ip.TYPE_APPROACH, direction=(0.0, 0.0, -1.0))]
+    case = dict(keyframes=kfs, gt_keyframes=kfs[:1])
+    a, b, again = noisy_case(case, 0.02, 7, 0), noisy_case(case, 0.02, 7, 1), noisy_case(case, 0.02, 7, 0)
+    moved = [np.linalg.norm(c["keyframes"][0].position - kfs[0].position) for c in (a, b)]
+    assert all(0.0 < d < 0.2 for d in moved)
+    assert not np.allclose(a["keyframes"][0].position, b["keyframes"][0].position)   # per trial
+    np.testing.assert_array_equal(a["keyframes"][0].position, again["keyframes"][0].position)  # per method
+    assert a["keyframes"][1] is kfs[1]                                               # approach kept
+    np.testing.assert_array_equal(kfs[0].position, [0.5, 0.0, 0.1])                   # input untouched

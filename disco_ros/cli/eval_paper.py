@@ -58,6 +58,9 @@ def add_arguments(p):
     p.add_argument("--instances", type=int, default=0, help="limit held-out instances per family (0 = all)")
     p.add_argument("--env", default="free", choices=("free", "table"), help="trial environment")
     p.add_argument("--gamma", type=float, default=0.0, help="DISCO's gamma (0 = the sampler's default per type)")
+    p.add_argument("--keyframe-noise-cm", type=float, default=0.0,
+                   help="move every trial's position keyframes by this much Gaussian noise (cm per axis; "
+                        "the same noisy keyframes for every method): a VLM's imprecision")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--out-json", default="models/grasp_diffusion_free/eval_paper.json")
@@ -118,9 +121,43 @@ def ground_truth_keyframes(task, z):
 
 
 # ------------------------------------------------------------------------------------ one cell
-def run_method(method, samplers, task, case, n, seed, gamma, rng, embed):
-    """Sample ``n`` grasps for one (method, task, instance) and trial each: dict of counts."""
+KEYFRAME_METHODS = ("goaldiff", "vanilla", "disco", "disco_gt")   # the methods a keyframe steers
+
+
+def noisy_case(case, sigma: float, seed: int, trial: int) -> dict:
+    """The case with its reasoner and ground-truth keyframes moved by noise (``with_position_noise``)."""
     import numpy as np
+
+    rng = np.random.default_rng([seed, trial])
+    return dict(case, keyframes=with_position_noise(case["keyframes"], sigma, rng),
+                gt_keyframes=with_position_noise(case["gt_keyframes"], sigma, rng))
+
+
+def with_position_noise(keyframes, sigma: float, rng):
+    """Copies of ``keyframes`` whose position keyframes moved by isotropic Gaussian noise of
+    ``sigma`` metres per axis (approach keyframes keep their direction and point)."""
+    import dataclasses
+
+    from disco_core import inpainting as ip
+
+    return [dataclasses.replace(k, position=k.position + rng.normal(scale=sigma, size=3))
+            if k.type != ip.TYPE_APPROACH else k for k in keyframes]
+
+
+def run_method(method, samplers, task, case, n, seed, gamma, rng, embed, noise: float = 0.0):
+    """Sample ``n`` grasps for one (method, task, instance) and trial each: dict of counts.
+
+    noise > 0: every trial gets its own keyframes moved by that much Gaussian noise (metres per
+    axis), drawn from ``seed`` and the trial's index, so every method of a (task, instance)
+    sees the same noisy keyframes."""
+    import numpy as np
+
+    if noise > 0 and method in KEYFRAME_METHODS:
+        parts = [run_method(method, samplers, task, noisy_case(case, noise, seed, j), 1, seed * 1000 + j,
+                            gamma, rng, embed) for j in range(n)]
+        dev = [p["dkey_norm"] for p in parts if np.isfinite(p["dkey_norm"])]
+        return dict(n=sum(p["n"] for p in parts), ok=sum(p["ok"] for p in parts),
+                    lifted=sum(p["lifted"] for p in parts), dkey_norm=float(np.mean(dev)) if dev else float("nan"))
 
     from disco_core import inpainting as ip
     from disco_core.grasps.tasks import GraspOutcome
@@ -282,6 +319,9 @@ def main(args) -> int:
     if bad:
         print(f"error: --methods: unknown {bad}; choose from {METHODS}")
         return 1
+    if not (0.0 <= args.keyframe_noise_cm <= 50.0):   # NaN fails too
+        print(f"error: --keyframe-noise-cm: {args.keyframe_noise_cm} is not in [0, 50] cm")
+        return 1
     samplers = {}
     for key, path, needed in (("model", args.model, {"none", "vanilla", "disco", "disco_gt"}),
                               ("langdiff", args.langdiff, {"langdiff"}), ("goaldiff", args.goaldiff, {"goaldiff"})):
@@ -333,7 +373,8 @@ def main(args) -> int:
             for k, c in enumerate(cases):
                 if per[k] == 0:
                     continue
-                r = run_method(m, samplers, task, c, per[k], args.seed + 1000 * ti + k, args.gamma, rng, embed)
+                r = run_method(m, samplers, task, c, per[k], args.seed + 1000 * ti + k, args.gamma, rng, embed,
+                               noise=args.keyframe_noise_cm / 100.0)
                 acc["n"] += r["n"]
                 acc["ok"] += r["ok"]
                 acc["lifted"] += r["lifted"]
@@ -351,11 +392,13 @@ def main(args) -> int:
     summary = summarise(rows, jobs, methods)
     clarity = clarity_table(rows, jobs)
     cmd = _report.command_line("disco eval paper", args)
+    noise = f", keyframe noise {args.keyframe_noise_cm:g} cm" if args.keyframe_noise_cm > 0 else ""
     header = (f"## Grasp-pose table ({args.env} space, {args.trials} trials per task and method, "
-              f"{sum(len(v) for v in by_family.values())} held-out instances of {args.data})\n\n`{cmd}`")
+              f"{sum(len(v) for v in by_family.values())} held-out instances of {args.data}{noise})\n\n`{cmd}`")
     md = markdown(summary, per_task, clarity, methods, header)
     print("\n" + md)
-    res = dict(command=cmd, env=args.env, trials=args.trials, methods=methods, rows=rows, per_task=per_task,
+    res = dict(command=cmd, env=args.env, trials=args.trials, keyframe_noise_cm=args.keyframe_noise_cm,
+               methods=methods, rows=rows, per_task=per_task,
                summary=summary, clarity=clarity, paper=PAPER, paper_clarity=PAPER_CLARITY,
                seconds=round(time.time() - t0, 1))
     _report.write_texts([(args.out_json, json.dumps(res, indent=1)), (args.out_md, md)])
