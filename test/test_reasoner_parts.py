@@ -223,3 +223,22 @@ def test_a_bottle_body_and_bottom_are_held_across_on_the_axis():
     assert np.linalg.norm(body[:2] - c) < 0.005 and 0.04 < body[2] < 0.12
     assert np.linalg.norm(bottom[:2] - c) < 0.005 and abs(bottom[2] - parts.BOTTOM_HEIGHT) < 1e-9
     assert parts.fits_across(geo)
+
+
+def test_a_bottle_body_held_across_is_approached_from_the_robots_side_unless_asked_otherwise():
+    from disco_core.reasoning.types import TYPE_APPROACH
+
+    c = np.array([0.45, 0.15])
+    pts = np.concatenate([cylinder_wall(c, 0.032, 0.0, 0.14, 1500), cylinder_wall(c, 0.022, 0.14, 0.16, 200),
+                          cylinder_wall(c, 0.013, 0.16, 0.22, 400), disc(c, 0.013, 0.22, 60)])
+    scene = SceneInput([SceneObject(0, pts, np.full((len(pts), 3), 0.8), "bottle", "red")])
+    r = OfflineReasoner(use_embedder=False).reason("lift the bottle", scene)
+    assert r.ok and r.part == "body"
+    app = [k for k in r.keyframes if k.type == TYPE_APPROACH]
+    assert len(app) == 1 and abs(app[0].direction[2]) < 1e-9            # horizontal
+    assert np.asarray(app[0].direction[:2]) @ (c / np.linalg.norm(c)) > 0.99   # from the robot outwards
+    top = OfflineReasoner(use_embedder=False).reason("grasp the bottle cap", scene)
+    assert top.ok and not [k for k in top.keyframes if k.type == TYPE_APPROACH]   # the cap is on top
+    asked = OfflineReasoner(use_embedder=False).reason("lift the bottle from the left", scene)
+    dirs = [k.direction for k in asked.keyframes if k.type == TYPE_APPROACH]
+    assert len(dirs) == 1 and dirs[0][1] < -0.9                           # the asked approach wins: from +y

@@ -271,6 +271,15 @@ class OfflineReasoner:
                          f"move the gripper to the {target.color} {family}'s {part}{side_txt} and grasp")
         keyframes = [kf]
         app = approach_keyframe(instruction, point, part, target.centroid)
+        if app is None and side_approach is None and parts.needs_side_approach(geo, est):
+            # held across deep below the top: only a hand from the side fits, and the side a robot
+            # reaches is its own (an approach from behind puts the arm around the object)
+            towards = geo.center_xy - np.asarray(self.robot_xy, float)
+            towards = towards / max(float(np.linalg.norm(towards)), 1e-9)
+            app = KeyframeOut(np.asarray(point, float), (True, True, True), part,
+                              f"approach the {part} from the robot's side: held across, {geo.table_z + geo.height - point[2]:.2f} m "
+                              f"below the top, it is out of reach from above", TYPE_APPROACH,
+                              (float(towards[0]), float(towards[1]), 0.0))
         if app is None and side_approach is not None:
             app = KeyframeOut(np.asarray(point, float), (True, True, True), part,
                               f"approach the {part} from its {side} side", TYPE_APPROACH, tuple(side_approach))

@@ -25,6 +25,7 @@ class PartEstimate:
     point: np.ndarray          # (3,) base frame
     evidence: str
     confidence: float = 0.8
+    held_across: bool = False  # the key point is where the TCP of a grasp across the part ends
 
 
 @dataclass
@@ -47,6 +48,7 @@ SPAN_MARGIN = 0.005     # m: clearance left between the open fingers and a body 
 MUG_ACROSS_HEIGHT = 0.3 # of the mug's height: TCP of a grasp across the body, below the handle's root
 MUG_PINCH_HEIGHT = 0.7  # of the mug's height: TCP of a wall pinch whose pads reach below the rim
 BOTTOM_HEIGHT = 0.01    # m above the table: TCP of a grasp across an upright object's base
+FINGER_REACH = 0.04     # m: deepest a Panda TCP goes below an object's top with the palm above it
 
 
 def _unit(v):
@@ -87,6 +89,14 @@ def axis_point(geo: ObjectGeometry, z: float) -> np.ndarray:
     return np.array([geo.center_xy[0], geo.center_xy[1], z])
 
 
+def needs_side_approach(geo: ObjectGeometry, est: PartEstimate) -> bool:
+    """Whether a grasp across an upright part at ``est`` can only come from the side: its TCP
+    would sit deeper below the object's top than the fingers reach, so a hand from above would
+    put its palm on the object (a bottle's body under its neck, a narrow mug's body)."""
+    return (geo.kind == "upright" and est.held_across
+            and geo.table_z + geo.height - float(est.point[2]) > FINGER_REACH)
+
+
 def mug_body_point(geo: ObjectGeometry, away_xy: np.ndarray, top: float) -> PartEstimate:
     """Where a parallel gripper holds a mug's body, opposite the handle (``away_xy``, unit (2,)).
 
@@ -98,7 +108,7 @@ def mug_body_point(geo: ObjectGeometry, away_xy: np.ndarray, top: float) -> Part
     """
     if fits_across(geo):
         return PartEstimate("body", axis_point(geo, geo.table_z + MUG_ACROSS_HEIGHT * top),
-                            f"across the body on its axis: diameter {2 * geo.radius:.3f} m fits the gripper", 0.85)
+                            f"across the body on its axis: diameter {2 * geo.radius:.3f} m fits the gripper", 0.85, True)
     return PartEstimate("body", side_point(geo, away_xy, geo.table_z + MUG_PINCH_HEIGHT * top),
                         f"wall opposite the handle, pinched below the rim: diameter {2 * geo.radius:.3f} m "
                         f"is too wide to hold across", 0.8)
@@ -137,9 +147,9 @@ def _upright(p, family, table_z, robot_xy) -> ObjectGeometry:
         # free-space data's held body and bottom grasps: a median 0.12 r from it, none at the wall)
         if fits_across(geo):
             geo.parts["body"] = PartEstimate("body", axis_point(geo, table_z + body_z),
-                                             f"axis at mid-body height, held across (radius {r:.3f})", 0.85)
+                                             f"axis at mid-body height, held across (radius {r:.3f})", 0.85, True)
             geo.parts["bottom"] = PartEstimate("bottom", axis_point(geo, table_z + BOTTOM_HEIGHT),
-                                               "axis just above the table, held across", 0.8)
+                                               "axis just above the table, held across", 0.8, True)
         else:
             geo.parts["body"] = PartEstimate("body", side_point(geo, to_robot, table_z + body_z),
                                              f"wall at mid-body height, radius {r:.3f}", 0.85)
