@@ -195,7 +195,8 @@ def test_a_bag_recorded_before_rclpy_still_replays(tmp_path):
     for _t, rec in recs:
         assert rec.error_code == 0, rec.message
         assert rec.target.label or rec.target.id
-        (kf,) = rec.keyframes
+        kf, *rest = rec.keyframes       # a bottle held across also gets its approach from the robot's side
+        assert kf.type == kf.TYPE_POSITION and all(k.type == k.TYPE_APPROACH for k in rest), rec.keyframes
         assert np.allclose([kf.position.x, kf.position.y], [0.55, -0.10], atol=0.05)   # the red bottle
     for t, c in bag_connections(out).items():
         assert c["type_description_hash"] == rosidl_hash(c["type"]), t
