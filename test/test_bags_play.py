@@ -101,14 +101,22 @@ def test_play_a_pre_rclpy_bag_into_record_then_replay_gives_the_same_keyframes(l
                             "--max-messages", "19"], cwd=REPO_ROOT, stdout=subprocess.PIPE,
                            stderr=subprocess.STDOUT, text=True)
     try:
-        time.sleep(2.0)
+        # the recorder's subscriptions exist once it says "recording"; play then waits until each
+        # played topic has matched one (a recorder still importing when play starts lost the
+        # first frames on a loaded machine)
+        import select
+
+        ready, _, _ = select.select([rec.stdout], [], [], 90)
+        first = rec.stdout.readline() if ready else ""
+        assert first.startswith("recording"), first
         out = subprocess.run([sys.executable, "-m", "disco_ros", "play", str(FIXTURE), "--rate", "0.5",
-                              "--start-delay", "2", "--topics", ",".join(
+                              "--start-delay", "1", "--wait-for-subscribers", "1", "--topics", ",".join(
                                   f"/{c}/{s}" for c in ("front", "left", "top") for s in (
                                       "color/image_raw", "aligned_depth_to_color/image_raw", "color/camera_info")) +
                               ",/tf_static"], cwd=REPO_ROOT, capture_output=True, text=True, timeout=120)
         assert out.returncode == 0, out.stdout + out.stderr
         text, _ = rec.communicate(timeout=60)
+        text = first + text
     finally:
         if rec.poll() is None:
             rec.kill()
