@@ -24,22 +24,15 @@ def clear_regions(points: np.ndarray, link_radius: float = LINK_RADIUS) -> list[
 
     points (N, 3). Returns a list of index arrays into ``points``.
     """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
     p = np.asarray(points, float)
-    n = len(p)
-    near = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=-1) <= link_radius   # (N, N)
-    label = -np.ones(n, int)
-    regions = []
-    for seed in range(n):
-        if label[seed] >= 0:
-            continue
-        label[seed] = len(regions)
-        frontier, members = [seed], [seed]
-        while frontier:
-            nxt = np.flatnonzero(near[frontier].any(axis=0) & (label < 0))
-            label[nxt] = len(regions)
-            members.extend(nxt.tolist())
-            frontier = nxt.tolist()
-        regions.append(np.array(members))
+    pairs = cKDTree(p).query_pairs(link_radius, output_type="ndarray")          # (E, 2)
+    links = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(p), len(p)))
+    _, label = connected_components(links, directed=False)
+    regions = [np.flatnonzero(label == k) for k in np.unique(label)]
     return sorted(regions, key=len, reverse=True)
 
 
@@ -51,12 +44,13 @@ def part_key_point(part_points: dict, part: str, clearance: float = CLEARANCE) -
     for our objects); sparser samples leave false gaps beside the other parts. Falls back to the
     part's centroid when no region of at least ``MIN_SHARE`` of its samples is clear.
     """
+    from scipy.spatial import cKDTree
+
     own = np.asarray(part_points[part], float)
     others = [np.asarray(v, float) for k, v in part_points.items() if k != part and len(v)]
     if not others:
         return own.mean(axis=0)
-    other = np.concatenate(others)
-    gap = np.min(np.linalg.norm(own[:, None, :] - other[None, :, :], axis=-1), axis=1)   # (K,)
+    gap, _ = cKDTree(np.concatenate(others)).query(own)                          # (K,)
     clear = own[gap > clearance]
     if len(clear) < MIN_SHARE * len(own):
         return own.mean(axis=0)

@@ -224,7 +224,7 @@ class OfflineReasoner:
                                                          f"views by render-and-compare (score {score:.0f})", 0.6)
                 top = geo.height
                 geo.parts["rim"].point = parts.side_point(geo, -hd, geo.table_z + top - 0.006)
-                geo.parts["body"] = parts.mug_body_point(geo, -hd, top)
+                geo.parts["body"] = parts.mug_body_point(geo, -hd)
         est = geo.parts.get(part)
         if est is None:
             est = geo.parts.get("body") or next(iter(geo.parts.values()))
@@ -271,18 +271,19 @@ class OfflineReasoner:
                          f"move the gripper to the {target.color} {family}'s {part}{side_txt} and grasp")
         keyframes = [kf]
         app = approach_keyframe(instruction, point, part, target.centroid)
+        side_text = f"from its {side} side"
         if app is None and side_approach is None and parts.needs_side_approach(geo, est):
             # held across deep below the top: only a hand from the side fits, and the side a robot
             # reaches is its own (an approach from behind puts the arm around the object)
             towards = geo.center_xy - np.asarray(self.robot_xy, float)
             towards = towards / max(float(np.linalg.norm(towards)), 1e-9)
-            app = KeyframeOut(np.asarray(point, float), (True, True, True), part,
-                              f"approach the {part} from the robot's side: held across, {geo.table_z + geo.height - point[2]:.2f} m "
-                              f"below the top, it is out of reach from above", TYPE_APPROACH,
-                              (float(towards[0]), float(towards[1]), 0.0))
+            side_approach = np.array([towards[0], towards[1], 0.0])
+            side_text = (f"from the robot's side: held across, {geo.table_z + geo.height - point[2]:.2f} m "
+                         f"below the top, it is out of reach from above")
         if app is None and side_approach is not None:
             app = KeyframeOut(np.asarray(point, float), (True, True, True), part,
-                              f"approach the {part} from its {side} side", TYPE_APPROACH, tuple(side_approach))
+                              f"approach the {part} {side_text}", TYPE_APPROACH,
+                              tuple(float(v) for v in side_approach))
         if app is not None:      # "from the top / side / left": the approach itself is asked as well
             keyframes.append(app)
             steps.append(f"Approach: {app.description}, moving in along ({app.direction[0]:.2f}, "

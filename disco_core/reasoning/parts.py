@@ -97,7 +97,7 @@ def needs_side_approach(geo: ObjectGeometry, est: PartEstimate) -> bool:
             and geo.table_z + geo.height - float(est.point[2]) > FINGER_REACH)
 
 
-def mug_body_point(geo: ObjectGeometry, away_xy: np.ndarray, top: float) -> PartEstimate:
+def mug_body_point(geo: ObjectGeometry, away_xy: np.ndarray) -> PartEstimate:
     """Where a parallel gripper holds a mug's body, opposite the handle (``away_xy``, unit (2,)).
 
     A mug narrower than the open gripper is held across its body: the TCP ends on the axis, low
@@ -106,6 +106,7 @@ def mug_body_point(geo: ObjectGeometry, away_xy: np.ndarray, top: float) -> Part
     across the axis on mugs of radius 3.6-3.7 cm (TCP at a median 0.18 of the height), pinching
     the wall on mugs of 3.8-4.3 cm (at a median 0.71 of the height).
     """
+    top = geo.height
     if fits_across(geo):
         return PartEstimate("body", axis_point(geo, geo.table_z + MUG_ACROSS_HEIGHT * top),
                             f"across the body on its axis: diameter {2 * geo.radius:.3f} m fits the gripper", 0.85, True)
@@ -182,7 +183,7 @@ def _upright(p, family, table_z, robot_xy) -> ObjectGeometry:
         away = -geo.handle_dir
         geo.parts["rim"] = PartEstimate("rim", side_point(geo, away, table_z + top - 0.006),
                                         "rim ring opposite the handle", 0.85)
-        geo.parts["body"] = mug_body_point(geo, away, top)
+        geo.parts["body"] = mug_body_point(geo, away)
         geo.parts["bottom"] = PartEstimate("bottom", np.array([c[0], c[1], table_z + 0.005]),
                                            "centre of the base on the table", 0.75)
         geo.notes.append(f"mug: radius {r:.3f} m, height {top:.3f} m, handle toward "

@@ -89,12 +89,13 @@ def _leaves(pred):
     return [q for p in pred.of for q in _leaves(p)] if pred.of else [pred]
 
 
-def ground_truth_keyframes(task, z):
+def ground_truth_keyframes(task, z, key_points: dict | None = None):
     """Keyframes from the task's own predicate and the instance's ground truth: a position
     keyframe at the key point of the first part the task wants held (its centroid, or the centre
     of its largest region clear of the other parts, ``disco_core.grasps.keypoints``), and an
     approach keyframe along the side the task names (the TCP z points from that side into the
-    object)."""
+    object). key_points: the instance's part -> base-frame key point found so far, filled here, so
+    the tasks of one instance compute each key point once."""
     import numpy as np
 
     from disco_core import inpainting as ip
@@ -110,9 +111,11 @@ def ground_truth_keyframes(task, z):
         if leaf.kind == "holds_part" and not any(k.type != ip.TYPE_APPROACH for k in kfs):
             part = next((p for p in leaf.args["parts"] if p in names), None)
             if part is not None:
-                key_obj = part_key_point(shard_object(z).surface_points(n_per_part=1024), part)
-                key = transform_points(np.asarray(z["T_base_obj"], float), key_obj[None])[0]
-                kfs.append(KeyframeSpec(key, (True, True, True), 0, part))
+                key_points = {} if key_points is None else key_points
+                if part not in key_points:
+                    key_obj = part_key_point(shard_object(z).surface_points(n_per_part=1024), part)
+                    key_points[part] = transform_points(np.asarray(z["T_base_obj"], float), key_obj[None])[0]
+                kfs.append(KeyframeSpec(key_points[part], (True, True, True), 0, part))
         elif leaf.kind == "approach_side":
             d = -side_direction(leaf.args["side"], np.asarray(z["T_base_obj"])[:3, 3])
             kfs.append(KeyframeSpec(np.asarray(z["cloud"], float).mean(0), (True, True, True), ip.TYPE_APPROACH,
@@ -363,7 +366,7 @@ def main(args) -> int:
         reasons = []
         for c in cases:
             c["keyframes"], why = reasoner_keyframes(reasoner, task.instruction, int(c["rec"]["seed"]), task.family)
-            c["gt_keyframes"] = ground_truth_keyframes(task, c["z"])
+            c["gt_keyframes"] = ground_truth_keyframes(task, c["z"], c.setdefault("gt_key_points", {}))
             reasons.append(why)
         # the trials are spread over the instances: the first (trials mod instances) get one more
         per = [args.trials // len(cases) + (1 if k < args.trials % len(cases) else 0) for k in range(len(cases))]
