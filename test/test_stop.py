@@ -70,6 +70,24 @@ def stop_time(cell, t_cancel, hold=1.0):
     return None, peak
 
 
+def wait_still(cell, t_cancel, hold=1.0):
+    """Wait until the arm has been still for `hold` s, or until it could no longer meet
+    STOP_BOUND_S; then stop_time. (A fixed sleep would cut the record short on a loaded machine
+    and report a slow stop as no stop at all.)"""
+    wait_for(lambda: stop_time(cell, t_cancel, hold)[0] is not None, STOP_BOUND_S + hold + 1.0, 0.05)
+    return stop_time(cell, t_cancel, hold)
+
+
+def speed_trace(cell, t_cancel):
+    """The max joint speed and the fastest joint every ~0.1 s after t_cancel, for a failure message."""
+    out, last = [], -1.0
+    for t, _, qd in list(cell.js):
+        if t >= t_cancel and t - last >= 0.1:
+            last = t
+            out.append(f"{t - t_cancel:.2f}s:{float(np.max(np.abs(qd))):.3f}(j{int(np.argmax(np.abs(qd))) + 1})")
+    return " ".join(out)
+
+
 def wait_moving(cell, timeout=60.0):
     return wait_for(lambda: speed_now(cell) > MOVING_RAD_S, timeout, 0.01)
 
@@ -136,17 +154,19 @@ def test_cancel_while_the_arm_moves_stops_it(cell):
     handle.cancel_goal_async()
     status, res = result_of(handle, 30)
     t_res = time.monotonic() - t0
-    time.sleep(1.5)
-    dt, peak = stop_time(cell, t0)
+    dt, peak = wait_still(cell, t0)
     print(f"action cancel in execute: result after {t_res:.2f} s, arm still after {dt} s "
           f"(peak {peak:.3f} rad/s after the cancel): [{res.error_code}] {res.message}")
     assert status == 5 and res.error_code == E(cell).CANCELLED, (status, res.message)
     assert "execute" in res.message
-    assert dt is not None and dt < STOP_BOUND_S, (dt, peak)
+    assert dt is not None and dt < STOP_BOUND_S, (dt, peak, speed_trace(cell, t0))
     q_end = cell.js[-1][1]
-    # stopped near where it was cancelled: at the <= 0.4 rad/s this goal moves and within the stop
-    # bound (q_cancel is the last /joint_states this process had taken, which lags on a loaded machine)
-    assert np.max(np.abs(q_end - q_cancel)) < 0.4 * STOP_BOUND_S
+    # stopped near where it was cancelled: braking from the goal's peak speed (0.75-0.85 rad/s) at
+    # half the datasheet accelerations travels < 0.05 rad; 0.4 rad leaves room for q_cancel being the
+    # last /joint_states this process had taken, which lags on a loaded machine
+    travel = float(np.max(np.abs(q_end - q_cancel)))
+    print(f"travel after the cancel: {travel:.3f} rad")
+    assert travel < 0.4, travel
     time.sleep(1.0)
     assert np.max(np.abs(cell.js[-1][1] - q_end)) < 1e-3    # and holds
 
@@ -166,14 +186,13 @@ def test_disco_stop_during_a_service_goal_stops_the_arm(cell):
     stop = cell.client.rt.call_service(cell.stop_cli, cell.Trigger.Request(), timeout_sec=20)
     t_ans = time.monotonic() - t0
     th.join(30)
-    time.sleep(1.5)
-    dt, peak = stop_time(cell, t0)
+    dt, peak = wait_still(cell, t0)
     r = out["r"]
     print(f"/disco/stop in execute: answered after {t_ans:.2f} s ({stop.message}); arm still after {dt} s "
           f"(peak {peak:.3f} rad/s); goal: [{r.error_code}] {r.message}")
     assert stop.success and "execute" in stop.message, stop.message
     assert r.error_code == E(cell).CANCELLED and not r.success, r.message
-    assert dt is not None and dt < STOP_BOUND_S, (dt, peak)
+    assert dt is not None and dt < STOP_BOUND_S, (dt, peak, speed_trace(cell, t0))
 
 
 def test_disco_stop_with_no_goal_running(cell):
