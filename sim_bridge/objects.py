@@ -183,8 +183,11 @@ def make_mug(rng):
     r, h, t = _u(rng, R["radius"]), _u(rng, R["height"]), _u(rng, R["wall"])
     hd, hh, hr = _u(rng, R["handle_depth"]), _u(rng, R["handle_half_height"]), _u(rng, R["handle_radius"])
     bottom_t, rim_h, n = 0.008, 0.012, 12
-    prims = [Prim("bottom", "cylinder", (r, bottom_t / 2), (0, 0, bottom_t / 2), shade=0.75)]
-    prims += _ring("body", r - t / 2, t, bottom_t, h - rim_h, n)
+    body = _ring("body", r - t / 2, t, bottom_t, h - rim_h, n)
+    # the base reaches the wall's outer corners (up to 2 mm beyond r): with a base of radius r the
+    # corners stood proud of it, and a finger closing across the base touched the wall instead
+    r_base = math.hypot(r, body[0].size[1])
+    prims = [Prim("bottom", "cylinder", (r_base, bottom_t / 2), (0, 0, bottom_t / 2), shade=0.75)] + body
     prims += _ring("rim", r - t / 2, t, h - rim_h, h, n, shade=1.25)
     # handle: half-ellipse of capsules in the xz plane on the +x side
     zc, cx, m = bottom_t + 0.5 * (h - bottom_t), r - 0.004, 6

@@ -171,3 +171,15 @@ def test_grasp_outlines_are_drawn_where_the_grasp_projects():
     assert np.hypot(uu.mean() - u, vv.mean() - v) < 40   # the outline sits on the grasp
     r = GraspTrialRunner.from_scene(s, target_id=1).run(T, w)
     assert r.success and not r.warnings
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_mug_base_reaches_the_outer_corners_of_its_wall(seed):
+    """A finger closing across a mug at its base must meet the base disc: the wall is a ring of
+    flat boxes, and a base of the wall's mean radius left the boxes' corners standing proud of it."""
+    from sim_bridge.objects import make_object
+
+    prims = make_object("mug", np.random.default_rng(seed)).prims
+    base = next(p for p in prims if p.part == "bottom")
+    corner = max(np.hypot(np.hypot(*p.pos[:2]) + p.size[0], p.size[1]) for p in prims if p.part == "body")
+    assert base.size[0] >= corner - 1e-9, (base.size[0], corner)

@@ -172,6 +172,8 @@ def main(args) -> int:
         man["instances"] = [r for r in man["instances"] if r["idx"] != idx] + [dict(
             idx=idx, seed=int(z["seed"]), family=str(z["family"]), file=os.path.relpath(path, args.out),
             n_trials=int(len(z["success"])), n_success=int(z["success"].sum()), n_points=int(len(z["cloud"])),
+            # per instance: a family can be regenerated with other limits than the rest of the set
+            max_trials=args.max_trials, success_per_instance=args.success_per_instance,
             split=ds.split_of(idx, args.heldout_every, len(families)))]
         man["instances"].sort(key=lambda r: r["idx"])
         ds.save_manifest(args.out, man)
