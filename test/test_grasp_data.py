@@ -13,9 +13,9 @@ from sim_bridge.objects import ObjectInstance
 from sim_bridge.trial import GraspTrialRunner
 
 
-def _generate(root, instances):
+def _generate(root, instances, *extra, max_trials=30):
     cmd = [sys.executable, "-c", "import sys; from disco_ros.cli import main; sys.exit(main())", "data", "generate", "--out", str(root), "--instances",
-           str(instances), "--success-per-instance", "6", "--max-trials", "30", "--batch", "15"]
+           str(instances), "--success-per-instance", "6", "--max-trials", str(max_trials), "--batch", "15", *extra]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=240)
 
 
@@ -47,6 +47,26 @@ def test_resume_adds_only_missing_instances(small_set):
     assert [rec["idx"] for rec in man["instances"]] == [0, 1, 2]
     for f, t in before.items():   # finished shards are not regenerated
         assert os.path.getmtime(os.path.join(small_set, "shards", f)) == t
+
+
+def test_one_family_with_its_own_limits_and_the_commands_that_regenerate_the_set(small_set):
+    """--only-families adds that family's instances only, each manifest entry keeps its limits, and
+    the training record's commands regenerate the set group by group."""
+    from disco_ros.cli.train import data_seed_record
+
+    r = _generate(small_set, 5, "--only-families", "fork", max_trials=40)   # instance 3; 4 is a mug
+    assert r.returncode == 0, r.stdout + r.stderr
+    man = ds.load_manifest(str(small_set))
+    by_idx = {rec["idx"]: rec for rec in man["instances"]}
+    assert sorted(by_idx) == [0, 1, 2, 3] and by_idx[3]["family"] == "fork"
+    assert by_idx[3]["max_trials"] == 40 and by_idx[0]["max_trials"] == 30
+    rec = data_seed_record(str(small_set), man["config"], man["instances"])
+    assert len(rec["commands"]) == 2 and "note" not in rec
+    assert "--max-trials 30 --seed 0 --only-families mug,bottle,hammer" in rec["commands"][0]
+    assert rec["commands"][1].endswith("--max-trials 40 --seed 0 --only-families fork")
+    assert rec["generator"]["limits_by_family"]["bottle"]["max_trials"] == 30
+    bad = _generate(small_set, 5, "--only-families", "spoon")
+    assert bad.returncode == 1 and "--only-families" in bad.stdout
 
 
 def test_object_json_round_trip(small_set):

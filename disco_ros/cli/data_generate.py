@@ -15,6 +15,9 @@ def add_arguments(p):
     p.add_argument("--points", type=int, default=1024, help="points kept of the partial cloud")
     p.add_argument("--heldout-every", type=int, default=10)
     p.add_argument("--shard", default="0/1", help="k/n: this process does instances with idx %% n == k")
+    p.add_argument("--only-families", default="",
+                   help="generate only the instances of these families (comma list; the set's family cycle and "
+                        "seeds stay those of --families), e.g. to give one family other --max-trials")
     p.add_argument("--free-space", action="store_true",
                    help="label grasps in free space (no table; the object is held until the fingers close, then "
                         "released): the paper's grasp-pose protocol; approaches over the whole sphere")
@@ -139,6 +142,10 @@ def main(args) -> int:
     from disco_core.grasps import dataset as ds
 
     families = [f.strip() for f in args.families.split(",") if f.strip()]
+    only = [f.strip() for f in getattr(args, "only_families", "").split(",") if f.strip()] or families
+    if set(only) - set(families):
+        print(f"error: --only-families: {sorted(set(only) - set(families))} not in --families {families}")
+        return 1
     k, n = (int(x) for x in args.shard.split("/"))
     man = ds.load_manifest(args.out)
     cfg = dict(instances=args.instances, families=families, success_per_instance=args.success_per_instance,
@@ -152,7 +159,7 @@ def main(args) -> int:
         return 1
     done = {r["idx"] for r in man["instances"]}
     os.makedirs(args.out, exist_ok=True)
-    todo = [i for i in range(args.instances) if i % n == k and i not in done]
+    todo = [i for i in range(args.instances) if i % n == k and i not in done and families[i % len(families)] in only]
     # shards written by an interrupted run but not yet in the manifest are re-read
     t0 = time.time()
     trials = 0

@@ -47,13 +47,41 @@ def add_arguments(p):
                         "will get are keyframes, not the grasp's own position")
 
 
-def data_seed_record(root: str, config: dict) -> dict:
-    """data_seed.json: the data set's generator config and the command that regenerates it."""
-    flags = [f"--out {root}"] + [f"--{k.replace('_', '-')} {config[k]}" for k in
-                                 ("instances", "success_per_instance", "max_trials", "seed") if k in config]
-    if config.get("free_space"):
-        flags.append("--free-space")
-    return dict(seed=config.get("seed"), generator=config, command="disco data generate " + " ".join(flags))
+def data_seed_record(root: str, config: dict, instances: list | None = None) -> dict:
+    """data_seed.json: the data set's generator config and the commands that regenerate it.
+
+    ``instances`` are the manifest's entries; those that record their own limits (``max_trials``,
+    ``success_per_instance``) are grouped by them, one command per group with ``--only-families``
+    (a family regenerated with other limits than the rest of the set)."""
+    def command(limits: dict, only: list | None) -> str:
+        cfg = {**config, **limits}
+        flags = [f"--out {root}"] + [f"--{k.replace('_', '-')} {cfg[k]}" for k in
+                                     ("instances", "success_per_instance", "max_trials", "seed") if k in cfg]
+        if only:
+            flags.append("--only-families " + ",".join(only))
+        if cfg.get("free_space"):
+            flags.append("--free-space")
+        return "disco data generate " + " ".join(flags)
+
+    groups: dict = {}
+    for r in instances or []:
+        if "max_trials" in r:
+            key = (r["max_trials"], r.get("success_per_instance", config.get("success_per_instance")))
+            groups.setdefault(key, set()).add(r["family"])
+    if len(groups) <= 1:
+        limits = dict(zip(("max_trials", "success_per_instance"), next(iter(groups)))) if groups else {}
+        return dict(seed=config.get("seed"), generator={**config, **limits}, command=command(limits, None))
+    order = list(config.get("families", []))
+    cmds = [command(dict(max_trials=mt, success_per_instance=spi), sorted(fams, key=order.index))
+            for (mt, spi), fams in sorted(groups.items())]
+    generator = {k: v for k, v in config.items() if k not in ("max_trials", "success_per_instance")}
+    generator["limits_by_family"] = {f: dict(max_trials=mt, success_per_instance=spi)
+                                     for (mt, spi), fams in groups.items() for f in fams}
+    out = dict(seed=config.get("seed"), generator=generator, command=" && ".join(cmds), commands=cmds)
+    mixed = sorted(f for f in order if sum(f in fams for fams in groups.values()) > 1)
+    if mixed:   # --only-families cannot tell these instances apart: the first command makes them all
+        out["note"] = f"{', '.join(mixed)}: instances with different limits; the commands do not reproduce them"
+    return out
 
 
 def conditional_examples(ds, tasks, condition: str):
@@ -246,7 +274,7 @@ def main(args) -> int:
     with open(os.path.join(args.out, "train_metrics.json"), "w") as f:
         json.dump(metrics, f, indent=1)
     with open(os.path.join(args.out, "data_seed.json"), "w") as f:
-        json.dump(data_seed_record(args.data, man.get("config", {})), f, indent=1)
+        json.dump(data_seed_record(args.data, man.get("config", {}), man.get("instances")), f, indent=1)
     if args.loss_plot:
         print("wrote", plot_losses(log, args.loss_plot, f"{args.out}: {it + 1} iterations, "
                                    f"{len(tr.clouds)} train instances, {len(tr.grasps)} grasps"))
