@@ -23,10 +23,13 @@ def test_one_task_two_trials_every_method(tmp_path):
     for m, row in methods.items():
         assert row["task"] == "hammer_use" and row["split"] == "unseen" and row["n"] == 2, (m, row)
         assert 0 <= row["ok"] <= row["lifted"] <= 2, (m, row)     # satisfied implies lifted
+        # every trial is a success or has exactly one failure kind
+        assert row["ok"] + sum(row[f] for f in ("pushed", "dropped", "wrong_part", "other")) == row["n"], (m, row)
     # the keyframes came from the reasoner reading "use the hammer" (its handle), not from ground truth
     assert res["per_task"][0]["reasoner_parts"] and set(res["per_task"][0]["reasoner_parts"]) == {"handle"}
     md = (tmp_path / "paper.md").read_text()
     assert "| unseen | DISCO |" in md and "(0.80)" in md            # ours beside the paper's hammer figure
+    assert "Why trials failed" in md
     assert (tmp_path / "paper.png").stat().st_size > 5000
 
 
@@ -60,3 +63,16 @@ def test_keyframe_noise_gives_every_trial_its_own_keyframes_the_same_for_every_m
     np.testing.assert_array_equal(a["keyframes"][0].position, again["keyframes"][0].position)  # per method
     assert a["keyframes"][1] is kfs[1]                                               # approach kept
     np.testing.assert_array_equal(kfs[0].position, [0.5, 0.0, 0.1])                   # input untouched
+
+
+def test_each_failed_trial_has_one_reason():
+    from types import SimpleNamespace as T
+
+    from disco_ros.cli.eval_paper import failure_kind
+
+    assert failure_kind(T(success=True, held=True, pushed_held_object=False), True) is None
+    assert failure_kind(T(success=True, held=True, pushed_held_object=False), False) == "wrong_part"
+    assert failure_kind(T(success=False, held=True, pushed_held_object=True), False) == "pushed"
+    assert failure_kind(T(success=False, held=False, pushed_held_object=True), False) == "pushed"
+    assert failure_kind(T(success=False, held=False, pushed_held_object=False), False) == "dropped"
+    assert failure_kind(T(success=False, held=True, pushed_held_object=False), False) == "other"

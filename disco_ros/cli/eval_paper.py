@@ -147,6 +147,22 @@ def with_position_noise(keyframes, sigma: float, rng):
             if k.type != ip.TYPE_APPROACH else k for k in keyframes]
 
 
+FAILURES = ("pushed", "dropped", "wrong_part", "other")
+
+
+def failure_kind(trial, satisfied: bool) -> str | None:
+    """Why a trial failed (None: it did not): the approach shoved the held object (free space),
+    the object was not held through lift and shake, it was held but not as the task asks, or
+    another failure of the judge (an approach collision, a MuJoCo warning)."""
+    if satisfied:
+        return None
+    if trial.success:
+        return "wrong_part"
+    if trial.pushed_held_object:
+        return "pushed"
+    return "dropped" if not trial.held else "other"
+
+
 def run_method(method, samplers, task, case, n, seed, gamma, rng, embed, noise: float = 0.0):
     """Sample ``n`` grasps for one (method, task, instance) and trial each: dict of counts.
 
@@ -160,7 +176,8 @@ def run_method(method, samplers, task, case, n, seed, gamma, rng, embed, noise: 
                             gamma, rng, embed) for j in range(n)]
         dev = [p["dkey_norm"] for p in parts if np.isfinite(p["dkey_norm"])]
         return dict(n=sum(p["n"] for p in parts), ok=sum(p["ok"] for p in parts),
-                    lifted=sum(p["lifted"] for p in parts), dkey_norm=float(np.mean(dev)) if dev else float("nan"))
+                    lifted=sum(p["lifted"] for p in parts), dkey_norm=float(np.mean(dev)) if dev else float("nan"),
+                    **{f: sum(p[f] for p in parts) for f in FAILURES})
 
     from disco_core import inpainting as ip
     from disco_core.grasps.tasks import GraspOutcome
@@ -186,14 +203,19 @@ def run_method(method, samplers, task, case, n, seed, gamma, rng, embed, noise: 
         raise ValueError(f"method: unknown {method!r}")
     ok = 0
     lifted = 0
+    failed = dict.fromkeys(FAILURES, 0)
     for k in range(len(out.T)):
         tr = runner.run(out.T[k], float(out.widths[k]), seed=int(rng.integers(1 << 30)))
         o = GraspOutcome.from_trial(tr, out.T[k], np.asarray(z["T_base_obj"], float), task.family)
-        ok += int(task.satisfied(o))
+        sat = bool(task.satisfied(o))
+        ok += int(sat)
         lifted += int(tr.success)
+        why = failure_kind(tr, sat)
+        if why:
+            failed[why] += 1
     scale = float(out.stats["frame"]["scale"])
     dev = float(np.mean(out.dkey)) / scale if method in ("vanilla", "disco", "disco_gt") and pos else float("nan")
-    return dict(n=len(out.T), ok=ok, lifted=lifted, dkey_norm=dev)
+    return dict(n=len(out.T), ok=ok, lifted=lifted, dkey_norm=dev, **failed)
 
 
 # ------------------------------------------------------------------------------------ tables
@@ -233,7 +255,7 @@ def clarity_table(rows, tasks):
     return out
 
 
-def markdown(summary, per_task, clarity, methods, header: str) -> str:
+def markdown(summary, per_task, clarity, methods, header: str, rows=()) -> str:
     fmt = lambda d: "–" if d is None else f"{d['success']:.2f} ± {d['se']:.2f}"  # noqa: E731
     lines = [header, "", "| split | method | " + " | ".join(FAMILIES) + " |", "|---|---|" + "---|" * len(FAMILIES)]
     for split in ("seen", "unseen"):
@@ -248,6 +270,17 @@ def markdown(summary, per_task, clarity, methods, header: str) -> str:
     for t in per_task:
         lines.append(f"| {t['instruction']} | {t['split']} | {t['clarity']} | "
                      + " | ".join(f"{t['rates'].get(m, float('nan')):.2f}" for m in methods) + " |")
+    lines += ["", "Why trials failed, as shares of each method's trials on the family (both splits): "
+              "pushed (the approach shoved the held object) / dropped (not held through lift and shake) / "
+              "wrong part (held, not as asked) / other.", "",
+              "| method | " + " | ".join(FAMILIES) + " |", "|---|" + "---|" * len(FAMILIES)]
+    for m in methods:
+        cells = []
+        for fam in FAMILIES:
+            rs = [r for r in rows if r["method"] == m and r["family"] == fam]
+            n = sum(r["n"] for r in rs)
+            cells.append("–" if not n else " / ".join(f"{sum(r.get(f, 0) for r in rs) / n:.2f}" for f in FAILURES))
+        lines.append(f"| {LABELS[m]} | " + " | ".join(cells) + " |")
     lines += ["", "| clarity | task portion | DISCO − vanilla | keyframe deviation (D_key / scale) |", "|---|---|---|---|"]
     for c, v in clarity.items():
         pp = PAPER_CLARITY[c]
@@ -372,7 +405,7 @@ def main(args) -> int:
         per = [args.trials // len(cases) + (1 if k < args.trials % len(cases) else 0) for k in range(len(cases))]
         rates = {}
         for m in methods:
-            acc = dict(n=0, ok=0, lifted=0, dev=[])
+            acc = dict(n=0, ok=0, lifted=0, dev=[], **dict.fromkeys(FAILURES, 0))
             for k, c in enumerate(cases):
                 if per[k] == 0:
                     continue
@@ -381,11 +414,13 @@ def main(args) -> int:
                 acc["n"] += r["n"]
                 acc["ok"] += r["ok"]
                 acc["lifted"] += r["lifted"]
+                for f in FAILURES:
+                    acc[f] += r[f]
                 acc["dev"].append(r["dkey_norm"])
             dev = [d for d in acc["dev"] if np.isfinite(d)]
             rows.append(dict(task=task.name, family=task.family, split=task.split, clarity=task.clarity, method=m,
                              n=acc["n"], ok=acc["ok"], lifted=acc["lifted"],
-                             dkey_norm=float(np.mean(dev)) if dev else None))
+                             dkey_norm=float(np.mean(dev)) if dev else None, **{f: acc[f] for f in FAILURES}))
             rates[m] = acc["ok"] / max(acc["n"], 1)
             bar.update(1)
             bar.set_postfix(task=task.name, **{m: f"{rates[m]:.2f}"})
@@ -398,7 +433,7 @@ def main(args) -> int:
     noise = f", keyframe noise {args.keyframe_noise_cm:g} cm" if args.keyframe_noise_cm > 0 else ""
     header = (f"## Grasp-pose table ({args.env} space, {args.trials} trials per task and method, "
               f"{sum(len(v) for v in by_family.values())} held-out instances of {args.data}{noise})\n\n`{cmd}`")
-    md = markdown(summary, per_task, clarity, methods, header)
+    md = markdown(summary, per_task, clarity, methods, header, rows)
     print("\n" + md)
     res = dict(command=cmd, env=args.env, trials=args.trials, keyframe_noise_cm=args.keyframe_noise_cm,
                methods=methods, rows=rows, per_task=per_task,
