@@ -199,3 +199,41 @@ def test_bench_transport_json_has_every_row_for_both_profiles():
         for name in ("default", "ours"):
             assert x[name]["median_ms"] > 0 and x[name]["p90_ms"] > 0
     assert r["profiles"]["ours"]["pointcloud2"]["bytes"] > 1_000_000
+
+
+_PORT_CHILD = r"""
+import re
+import rclpy
+rclpy.init()
+node = rclpy.create_node("_disco_participant_id_check")
+ports = sorted({int(m.group(1)) for line in open("/proc/self/maps")
+                for m in [re.search(r"/dev/shm/fastrtps_port(\d+)$", line.strip())] if m})
+print("PORTS", *ports, flush=True)
+node.destroy_node()
+rclpy.try_shutdown()
+"""
+
+
+def test_a_participant_id_from_the_environment_picks_the_shared_memory_port(tmp_path):
+    """DISCO_FASTDDS_PARTICIPANT_ID (what the launcher gives a respawned node) reaches Fast DDS:
+    the process listens on the shared-memory port of that id, not of the first free one."""
+    env = _child_env(None)
+    env[fastdds.PARTICIPANT_ID_ENV] = "117"
+    fastdds.apply_profile(env)
+    assert "_id117" in env["FASTRTPS_DEFAULT_PROFILES_FILE"]
+    p = subprocess.run([sys.executable, "-c", _PORT_CHILD], env=env, capture_output=True, text=True,
+                       timeout=90, cwd=REPO)
+    line = next((ln for ln in p.stdout.splitlines() if ln.startswith("PORTS")), "")
+    assert p.returncode == 0 and "XMLPARSER" not in p.stdout + p.stderr, p.stdout + p.stderr
+    want = 7400 + 250 * int(env["ROS_DOMAIN_ID"]) + 11 + 2 * 117      # the user unicast port of id 117
+    assert str(want) in line.split(), (want, line)
+
+
+def test_the_participant_id_copy_keeps_the_profile_and_rejects_bad_ids():
+    path = fastdds.with_participant_id(str(fastdds.PROFILE_PATH), 5)
+    root = ET.parse(path).getroot()
+    part = root.find(f"{NS}profiles/{NS}participant")
+    assert part.find(f"{NS}rtps/{NS}participantID").text == "5"
+    assert root.find(f".//{NS}segment_size") is not None          # the rest of our profile is kept
+    with pytest.raises(ValueError, match="DISCO_FASTDDS_PARTICIPANT_ID"):
+        fastdds.with_participant_id(str(fastdds.PROFILE_PATH), 120)
