@@ -38,11 +38,12 @@ def cell(tmp_path_factory):
     c.action = rclpy.action.ActionClient(c.client.node, c.Act, "/disco/language_grasp")
     c.Trigger = rt.get_interface("std_srvs/srv/Trigger")
     c.stop_cli = c.client.node.create_client(c.Trigger, "/disco/stop")
-    c.js = []                 # (wall time, q (7,), qd (7,)) of every /joint_states
+    c.js = []                 # (wall time, q (7,), qd (7,), stamp s) of every /joint_states
 
     def on_js(m):
         if len(m.name) >= 7:
-            c.js.append((time.monotonic(), np.asarray(m.position[:7], float), np.asarray(m.velocity[:7], float)))
+            c.js.append((time.monotonic(), np.asarray(m.position[:7], float), np.asarray(m.velocity[:7], float),
+                         m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec))
 
     c.client.node.create_subscription(rt.get_interface("sensor_msgs/msg/JointState"), "/joint_states", on_js, 100)
     assert c.action.wait_for_server(timeout_sec=60)
@@ -58,10 +59,33 @@ def speed_now(cell):
     return float(np.max(np.abs(cell.js[-1][2]))) if cell.js else 0.0
 
 
+SPEED_WINDOW_S = 0.1
+
+
+def joint_speeds(js, t_from):
+    """(wall time, max joint speed) of each /joint_states received after t_from, the speed from
+    the positions SPEED_WINDOW_S of sim time (header stamps) apart.
+
+    From positions, not the reported velocity: a wrist servo held at its torque limit (the hand
+    stopped against the bottle) chatters at the integrator's step, and MuJoCo then reports
+    +-0.09 rad/s for a joint whose position stays within 5e-5 rad; the sim freezes a state at
+    rest with whatever velocity it had at that instant. From stamps, not receive times: on a
+    loaded machine the messages arrive in bursts."""
+    wall = np.array([r[0] for r in js])
+    q = np.array([r[1] for r in js])
+    stamp = np.array([r[3] for r in js])
+    out = []
+    for i in np.flatnonzero(wall >= t_from):
+        j = int(np.searchsorted(stamp, stamp[i] - SPEED_WINDOW_S))
+        if j < i and stamp[i] - stamp[j] > 0.5 * SPEED_WINDOW_S:
+            out.append((float(wall[i]), float(np.max(np.abs(q[i] - q[j])) / (stamp[i] - stamp[j]))))
+    return out
+
+
 def stop_time(cell, t_cancel, hold=1.0):
     """Seconds from t_cancel until the arm's max joint speed stays below STILL_RAD_S for `hold` s
     (None if it never does), and the peak speed after t_cancel."""
-    s = [(t, float(np.max(np.abs(qd)))) for t, _, qd in list(cell.js) if t >= t_cancel]
+    s = joint_speeds(list(cell.js), t_cancel)
     peak = max((v for _, v in s), default=0.0)
     for i, (t, v) in enumerate(s):
         rest = [w for u, w in s[i:] if u <= t + hold]
@@ -79,12 +103,14 @@ def wait_still(cell, t_cancel, hold=1.0):
 
 
 def speed_trace(cell, t_cancel):
-    """The max joint speed and the fastest joint every ~0.1 s after t_cancel, for a failure message."""
-    out, last = [], -1.0
-    for t, _, qd in list(cell.js):
+    """The max joint speed, the fastest joint and how far it has moved since the cancel, every
+    ~0.1 s after t_cancel, for a failure message (a speed without travel is MuJoCo's, not the arm's)."""
+    out, last, q0 = [], -1.0, None
+    for t, q, qd, _ in list(cell.js):
         if t >= t_cancel and t - last >= 0.1:
-            last = t
-            out.append(f"{t - t_cancel:.2f}s:{float(np.max(np.abs(qd))):.3f}(j{int(np.argmax(np.abs(qd))) + 1})")
+            last, q0 = t, q if q0 is None else q0
+            j = int(np.argmax(np.abs(qd)))
+            out.append(f"{t - t_cancel:.2f}s:{abs(qd[j]):.3f}(j{j + 1},{q[j] - q0[j]:+.3f})")
     return " ".join(out)
 
 
