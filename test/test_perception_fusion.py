@@ -126,10 +126,12 @@ def test_a_reused_plane_that_no_longer_fits_is_refitted():
     assert cache.misses == 2 and res.table_height == pytest.approx(first.table_height + 0.03, abs=0.002)
 
 
-@pytest.mark.parametrize("seed,num_objects", [(50305, 2), (50263, 4)])
+@pytest.mark.parametrize("seed,num_objects", [(50305, 2), (50266, 4)])
 def test_a_sim_mug_split_at_its_handle_is_fused_and_named_mug(seed, num_objects):
     """Seeded sim scenes (RealSense noise) in which `disco eval segmentation` found the split: the
-    handle's low end is a 3 cm cluster 2 cm from the body, named "fork", the body "can"."""
+    handle's low end is a 3 cm cluster 2 cm from the body, named "fork", the body "can". (Seed
+    50263 had it until the mug's base grew to the wall's corners; 50266 is the next 4-object
+    scene that splits without fusion.)"""
     pytest.importorskip("mujoco")
     from disco_ros.cli.eval_segmentation import render, score_scene, truth_cloud
 
