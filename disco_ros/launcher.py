@@ -30,7 +30,6 @@ from dataclasses import dataclass, field
 from typing import IO, Callable
 
 from disco_ros.cell import Cell, CellError, NodeSpec, resolve_entry, ros_arguments
-from disco_ros.runtime.fastdds import PARTICIPANT_ID_ENV
 from disco_ros.security import enclave_for
 from disco_ros.security.probe import security_preflight
 
@@ -46,22 +45,7 @@ BOOT = (
 # is not restarted again (a missing dependency would otherwise flood the log forever).
 QUICK_EXIT_S = 5.0
 QUICK_EXITS_MAX = 5
-# A respawned node gets its own DDS participant id, counted down from the top of the domain's id
-# range (Fast DDS assigns ids from 0 upwards), so it never takes over the shared-memory port of
-# the process it replaces: after a SIGKILL that port can stay unusable (Fast DDS 2.14,
-# eProsima/Fast-DDS#5053; seen in CI as a respawned capture node that announced its old port and
-# heard nothing). RESPAWN_IDS ids are cycled.
-RESPAWN_IDS = 40
 _COLORS = ["36", "32", "33", "35", "34", "96", "92", "93", "95", "94"]
-
-
-def respawn_participant_id(k: int, domain_id: str | None) -> int:
-    """The DDS participant id of the k-th respawn (k = 0, 1, ...) in ROS domain ``domain_id``:
-    the highest ids whose ports Fast DDS can open (port = 7400 + 250 domain + 11 + 2 id, < 65536,
-    at most 119 ids per domain), counting down and cycling over RESPAWN_IDS."""
-    domain = int(domain_id or 0)
-    top = min(119, (65535 - 7411 - 250 * domain) // 2)
-    return max(0, top - k % RESPAWN_IDS)
 
 
 def node_command(node: NodeSpec, python: str = sys.executable) -> list[str]:
@@ -102,7 +86,6 @@ class Launcher:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._kill_now = False
-        self._respawns = 0
         nodes = list(cell.nodes)
         names = {n.name for n in nodes}
         for sel in (only or []) + (skip or []):
@@ -150,13 +133,9 @@ class Launcher:
         return env
 
     def _spawn(self, proc: _Proc) -> None:
-        env = self._env(proc.spec)
-        if proc.starts >= 1:
-            env[PARTICIPANT_ID_ENV] = str(respawn_participant_id(self._respawns, env.get("ROS_DOMAIN_ID")))
-            self._respawns += 1
         proc.popen = subprocess.Popen(
             proc.cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-            env=env, start_new_session=True, cwd=str(self.cell.base_dir),
+            env=self._env(proc.spec), start_new_session=True, cwd=str(self.cell.base_dir),
             preexec_fn=_die_with_launcher,
         )
         proc.starts += 1

@@ -149,9 +149,6 @@ def test_up_prefixes_logs_respawns_and_stops_all_on_ctrl_c(tmp_path):
         up.expect(r"^\[disco up\]\s+alpha exited \(killed by SIGKILL\); respawning in 0.2 s$")
         a2 = up.ready("alpha", not_pid=a["pid"])
         assert a2["pid"] != a["pid"] and a2["file_params"] == a["file_params"]
-        # a respawn gets its own DDS participant id (never the killed process's shared-memory port)
-        assert a["participant_id"] is None and b["participant_id"] is None
-        assert a2["participant_id"] is not None and int(a2["participant_id"]) > 60
         assert not _alive(a["pid"]) and _alive(b["pid"])
         up.expect(r"^\[beta\]\s+chatter tick \d+$")
 

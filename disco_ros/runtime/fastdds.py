@@ -14,13 +14,6 @@ Choosing the profile (``DISCO_FASTDDS_PROFILE``):
   :func:`apply_profile`, e.g. inherited from the launcher, is removed again);
 - a path: that XML file instead of ours.
 
-``DISCO_FASTDDS_PARTICIPANT_ID=N`` (set by the launcher for a respawned node) gives the process
-that participant id: the profile in use is copied with ``<participantID>`` added to its default
-participant, and the variables point at the copy. Fast DDS derives a participant's ports, and its
-shared-memory port, from that id; a node that was killed (SIGKILL) can leave its shared-memory
-port unusable for a while (Fast DDS 2.14: eProsima/Fast-DDS#5053), and a successor that took the
-same id automatically would announce that port and hear nothing.
-
 Only the standard library is imported here: this module is loaded by every node process and by
 the CLI before anything heavy.
 """
@@ -39,8 +32,6 @@ PROFILE_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE
 # Fast DDS 2.x also loads ./DEFAULT_FASTRTPS_PROFILES.xml from the working directory unless this
 # is set; we set it with our profile so a stray file in a node's cwd cannot change its transport.
 SKIP_CWD_VAR = "SKIP_DEFAULT_XML_FILE"
-PARTICIPANT_ID_ENV = "DISCO_FASTDDS_PARTICIPANT_ID"
-_NS = "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"
 
 
 def _candidates() -> list[Path]:
@@ -98,9 +89,6 @@ def apply_profile(env: "os._Environ | dict" = os.environ) -> None:
                 del env[v]
         return
     path = str(Path(choice).expanduser().resolve()) if choice else str(PROFILE_PATH)
-    pid = (env.get(PARTICIPANT_ID_ENV) or "").strip()
-    if pid:
-        path = str(with_participant_id(path, int(pid)))
     for v in PROFILE_VARS:
         env[v] = path
     env[APPLIED_ENV] = path
@@ -110,34 +98,3 @@ def apply_profile(env: "os._Environ | dict" = os.environ) -> None:
 def active_profile(env: "os._Environ | dict" = os.environ) -> str | None:
     """The XML file Fast DDS will load in a process started with ``env`` (None: defaults)."""
     return env.get(PROFILE_VARS[0]) or env.get(PROFILE_VARS[1]) or None
-
-
-def with_participant_id(profile: str, participant_id: int) -> Path:
-    """A copy of ``profile`` whose default participant has ``<participantID>participant_id``,
-    written next to the other copies in the temp dir (one file per id and source profile)."""
-    import hashlib
-    import tempfile
-    import xml.etree.ElementTree as ET
-
-    if not 0 <= participant_id <= 119:   # Fast DDS's port formula leaves 120 ids per domain
-        raise ValueError(f"{PARTICIPANT_ID_ENV}: {participant_id} is not in [0, 119]")
-    ET.register_namespace("", _NS)
-    tree = ET.parse(profile)
-    ns = {"d": _NS}
-    part = next((p for p in tree.getroot().iterfind("d:profiles/d:participant", ns)
-                 if p.get("is_default_profile") == "true"), None)
-    if part is None:
-        raise ValueError(f"{PARTICIPANT_ID_ENV}: {profile} has no default participant profile")
-    rtps = part.find("d:rtps", ns)
-    if rtps is None:
-        rtps = ET.SubElement(part, f"{{{_NS}}}rtps")
-    for old in rtps.findall("d:participantID", ns):
-        rtps.remove(old)
-    ET.SubElement(rtps, f"{{{_NS}}}participantID").text = str(participant_id)
-    tag = hashlib.sha1(str(Path(profile).resolve()).encode()).hexdigest()[:8]
-    out = Path(tempfile.gettempdir()) / f"disco_fastdds_{os.getuid()}" / f"profile_{tag}_id{participant_id}.xml"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(f".{os.getpid()}.tmp")
-    tree.write(tmp, encoding="UTF-8", xml_declaration=True)
-    os.replace(tmp, out)
-    return out
