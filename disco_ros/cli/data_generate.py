@@ -142,7 +142,7 @@ def main(args) -> int:
     from disco_core.grasps import dataset as ds
 
     families = [f.strip() for f in args.families.split(",") if f.strip()]
-    only = [f.strip() for f in getattr(args, "only_families", "").split(",") if f.strip()] or families
+    only = [f.strip() for f in args.only_families.split(",") if f.strip()] or families
     if set(only) - set(families):
         print(f"error: --only-families: {sorted(set(only) - set(families))} not in --families {families}")
         return 1

@@ -148,6 +148,7 @@ def with_position_noise(keyframes, sigma: float, rng):
 
 
 FAILURES = ("pushed", "dropped", "wrong_part", "other")
+COUNTS = ("n", "ok", "lifted", *FAILURES)    # what run_method counts, summed over trials and instances
 
 
 def failure_kind(trial, satisfied: bool) -> str | None:
@@ -175,9 +176,8 @@ def run_method(method, samplers, task, case, n, seed, gamma, rng, embed, noise: 
         parts = [run_method(method, samplers, task, noisy_case(case, noise, seed, j), 1, seed * 1000 + j,
                             gamma, rng, embed) for j in range(n)]
         dev = [p["dkey_norm"] for p in parts if np.isfinite(p["dkey_norm"])]
-        return dict(n=sum(p["n"] for p in parts), ok=sum(p["ok"] for p in parts),
-                    lifted=sum(p["lifted"] for p in parts), dkey_norm=float(np.mean(dev)) if dev else float("nan"),
-                    **{f: sum(p[f] for p in parts) for f in FAILURES})
+        return dict(**{c: sum(p[c] for p in parts) for c in COUNTS},
+                    dkey_norm=float(np.mean(dev)) if dev else float("nan"))
 
     from disco_core import inpainting as ip
     from disco_core.grasps.tasks import GraspOutcome
@@ -405,22 +405,18 @@ def main(args) -> int:
         per = [args.trials // len(cases) + (1 if k < args.trials % len(cases) else 0) for k in range(len(cases))]
         rates = {}
         for m in methods:
-            acc = dict(n=0, ok=0, lifted=0, dev=[], **dict.fromkeys(FAILURES, 0))
+            acc = dict(dev=[], **dict.fromkeys(COUNTS, 0))
             for k, c in enumerate(cases):
                 if per[k] == 0:
                     continue
                 r = run_method(m, samplers, task, c, per[k], args.seed + 1000 * ti + k, args.gamma, rng, embed,
                                noise=args.keyframe_noise_cm / 100.0)
-                acc["n"] += r["n"]
-                acc["ok"] += r["ok"]
-                acc["lifted"] += r["lifted"]
-                for f in FAILURES:
-                    acc[f] += r[f]
+                for c in COUNTS:
+                    acc[c] += r[c]
                 acc["dev"].append(r["dkey_norm"])
             dev = [d for d in acc["dev"] if np.isfinite(d)]
             rows.append(dict(task=task.name, family=task.family, split=task.split, clarity=task.clarity, method=m,
-                             n=acc["n"], ok=acc["ok"], lifted=acc["lifted"],
-                             dkey_norm=float(np.mean(dev)) if dev else None, **{f: acc[f] for f in FAILURES}))
+                             **{c: acc[c] for c in COUNTS}, dkey_norm=float(np.mean(dev)) if dev else None))
             rates[m] = acc["ok"] / max(acc["n"], 1)
             bar.update(1)
             bar.set_postfix(task=task.name, **{m: f"{rates[m]:.2f}"})
