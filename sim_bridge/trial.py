@@ -54,6 +54,12 @@ LIFT = 0.10
 # running into it (a clean grasp moves it < 2 mm: test_sim_trial)
 MAX_HOLD_PUSH = 0.005
 
+def approach_opening(width: float) -> float:
+    """The finger opening (m) the hand approaches with for a grasp of ``width``: 1 cm wider, at
+    most the hand's 8 cm (also what a screen of the approach must assume)."""
+    return float(min(width + 0.01, 0.08))
+
+
 # per-phase durations (s)
 T_SETTLE, T_APPROACH, T_CLOSE, T_HOLD, T_LIFT, T_LIFT_HOLD, T_SHAKE_Z, T_SHAKE_R = (
     0.04, 0.25, 0.25, 0.12, 0.30, 0.08, 0.25, 0.33)
@@ -311,7 +317,7 @@ class GraspTrialRunner:
         z = R[:, 2]
         p_grasp = T[:3, 3]
         p_pre = p_grasp - self.pregrasp_dist * z
-        open_w = float(min(width + 0.01, 0.08))
+        open_w = approach_opening(width)
         d.qpos[self.hand_q[:3]] = p_pre
         d.qpos[self.hand_q[3:]] = eul
         d.qpos[self.finger_q] = open_w / 2

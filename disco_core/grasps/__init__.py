@@ -6,4 +6,5 @@
 - :mod:`.antipodal`      surface samples with normals from primitive shapes; antipodal pairs.
 - :mod:`.dataset`        npz shards + manifest.json (resumable generation, train/held-out split).
 - :mod:`.sampler`        GraspSampler: checkpoint -> grasps with none/vanilla/disco keyframes.
+- :mod:`.screen`         HandSweepScreen: keep the samples whose open hand clears the observed cloud on its way in.
 """

@@ -79,6 +79,14 @@ class SampleResult:
     approach_index: np.ndarray | None = None  # (n,) the sample's approach keyframe (-1: none)
     approach_deg: np.ndarray | None = None    # (n,) angle (deg) between the TCP z and its approach keyframe (nan: none)
 
+    def take(self, idx) -> "SampleResult":
+        """The samples at ``idx`` (k,) int, in that order; the run's timings and stats are kept."""
+        idx = np.asarray(idx, int)
+        pick = lambda a: None if a is None else a[idx]  # noqa: E731
+        return SampleResult(self.T[idx], self.widths[idx], self.scores[idx], self.dkey[idx], self.keyframe_index[idx],
+                            self.fallback_steps, self.seconds, self.solve_seconds, dict(self.stats),
+                            pick(self.approach_index), pick(self.approach_deg))
+
 
 def estimate_widths(T: np.ndarray, cloud: np.ndarray, margin: float = 0.02) -> np.ndarray:
     """Opening per grasp from the cloud points between the fingers: extent along the closing axis
