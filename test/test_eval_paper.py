@@ -25,6 +25,8 @@ def test_one_task_two_trials_every_method(tmp_path):
         assert 0 <= row["ok"] <= row["lifted"] <= 2, (m, row)     # satisfied implies lifted
         # every trial is a success or has exactly one failure kind
         assert row["ok"] + sum(row[f] for f in ("pushed", "dropped", "wrong_part", "other")) == row["n"], (m, row)
+        assert 0 <= row["unclear"] <= row["n"], (m, row)    # trials that had to take a grasp the screen rejected
+    assert res["screen"] == "hand" and res["oversample"] == 4    # the default: every method screened alike
     # the keyframes came from the reasoner reading "use the hammer" (its handle), not from ground truth
     assert res["per_task"][0]["reasoner_parts"] and set(res["per_task"][0]["reasoner_parts"]) == {"handle"}
     md = (tmp_path / "paper.md").read_text()
@@ -40,6 +42,7 @@ def test_one_task_two_trials_every_method(tmp_path):
     (["--tasks", "/nonexistent/tasks.yaml"], "cannot read"),
     (["--keyframe-noise-cm", "-1"], "--keyframe-noise-cm"),
     (["--keyframe-noise-cm", "nan"], "--keyframe-noise-cm"),
+    (["--oversample", "0"], "--oversample"),
 ])
 def test_bad_arguments_fail_with_a_message(args, needle):
     r = _run(args + ["--trials", "1"], timeout=120)

@@ -14,7 +14,12 @@ and every held-out instance of that family in ``--data``:
    ``disco``     the unconditional model, constrained inpainting (Eqs. 11-12);
    ``disco_gt``  DISCO with ground-truth keyframes (the part's centroid, or the side's approach
                  direction): the upper bound of the reasoner;
-3. every sample is one physics trial (``--env free``: the paper's free-space protocol; ``table``:
+3. ``--screen hand`` (the default): each method draws ``--oversample`` times the samples it
+   needs and keeps, in rank order, those whose open hand clears the instance's observed cloud
+   from the pre-grasp to the grasp (``disco_core.grasps.screen``, the hand-only part of what the
+   cell's executor checks before it moves); where too few are clear, the best unclear ones fill
+   up. ``--screen none``: the raw samples, the paper's protocol;
+4. every kept sample is one physics trial (``--env free``: the paper's free-space protocol; ``table``:
    on the table), judged by the task's predicate (lifted, held through the shake, and the grasp
    satisfies the instruction).
 
@@ -61,6 +66,10 @@ def add_arguments(p):
     p.add_argument("--keyframe-noise-cm", type=float, default=0.0,
                    help="move every trial's position keyframes by this much Gaussian noise (cm per axis; "
                         "the same noisy keyframes for every method): a VLM's imprecision")
+    p.add_argument("--screen", default="hand", choices=("hand", "none"),
+                   help="hand: keep the samples whose open hand clears the observed cloud on its way in (every "
+                        "method alike); none: every raw sample is a trial (the paper's protocol)")
+    p.add_argument("--oversample", type=int, default=4, help="with --screen hand: samples drawn per trial kept")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--out-json", default="models/grasp_diffusion_free/eval_paper.json")
@@ -148,7 +157,9 @@ def with_position_noise(keyframes, sigma: float, rng):
 
 
 FAILURES = ("pushed", "dropped", "wrong_part", "other")
-COUNTS = ("n", "ok", "lifted", *FAILURES)    # what run_method counts, summed over trials and instances
+# what run_method counts, summed over trials and instances; "unclear": trials of a grasp the hand
+# screen rejected (too few of the drawn samples were clear)
+COUNTS = ("n", "ok", "lifted", *FAILURES, "unclear")
 
 
 def failure_kind(trial, satisfied: bool) -> str | None:
@@ -164,27 +175,32 @@ def failure_kind(trial, satisfied: bool) -> str | None:
     return "dropped" if not trial.held else "other"
 
 
-def run_method(method, samplers, task, case, n, seed, gamma, rng, embed, noise: float = 0.0):
+def run_method(method, samplers, task, case, n, seed, gamma, rng, embed, noise: float = 0.0,
+               screen=None, oversample: int = 1):
     """Sample ``n`` grasps for one (method, task, instance) and trial each: dict of counts.
 
     noise > 0: every trial gets its own keyframes moved by that much Gaussian noise (metres per
     axis), drawn from ``seed`` and the trial's index, so every method of a (task, instance)
-    sees the same noisy keyframes."""
+    sees the same noisy keyframes.
+    screen: a HandSweepScreen, or None: draw ``n * oversample`` samples and keep ``n`` by
+    ``pick_clear`` (the clear ones in rank order) against the instance's cloud."""
     import numpy as np
 
     if noise > 0 and method in KEYFRAME_METHODS:
         parts = [run_method(method, samplers, task, noisy_case(case, noise, seed, j), 1, seed * 1000 + j,
-                            gamma, rng, embed) for j in range(n)]
+                            gamma, rng, embed, screen=screen, oversample=oversample) for j in range(n)]
         dev = [p["dkey_norm"] for p in parts if np.isfinite(p["dkey_norm"])]
         return dict(**{c: sum(p[c] for p in parts) for c in COUNTS},
                     dkey_norm=float(np.mean(dev)) if dev else float("nan"))
 
     from disco_core import inpainting as ip
+    from disco_core.grasps.screen import pick_clear
     from disco_core.grasps.tasks import GraspOutcome
+    from sim_bridge.trial import approach_opening
 
     rec, z, runner, kfs = case["rec"], case["z"], case["runner"], case["keyframes"]
     cloud = np.asarray(z["cloud"], float)
-    kw = dict(n=n, seed=seed)
+    kw = dict(n=n * (oversample if screen is not None else 1), seed=seed)
     if gamma > 0:
         kw["gamma"] = gamma
     pos = [k for k in kfs if k.type != ip.TYPE_APPROACH]
@@ -201,6 +217,10 @@ def run_method(method, samplers, task, case, n, seed, gamma, rng, embed, noise: 
         out = samplers["model"].sample(cloud, case["gt_keyframes"], mode="disco", **kw)
     else:
         raise ValueError(f"method: unknown {method!r}")
+    unclear = 0
+    if screen is not None:
+        keep, unclear = pick_clear(screen.clear(out.T, [approach_opening(w) for w in out.widths], cloud), n)
+        out = out.take(keep)
     ok = 0
     lifted = 0
     failed = dict.fromkeys(FAILURES, 0)
@@ -215,7 +235,7 @@ def run_method(method, samplers, task, case, n, seed, gamma, rng, embed, noise: 
             failed[why] += 1
     scale = float(out.stats["frame"]["scale"])
     dev = float(np.mean(out.dkey)) / scale if method in ("vanilla", "disco", "disco_gt") and pos else float("nan")
-    return dict(n=len(out.T), ok=ok, lifted=lifted, dkey_norm=dev, **failed)
+    return dict(n=len(out.T), ok=ok, lifted=lifted, dkey_norm=dev, unclear=unclear, **failed)
 
 
 # ------------------------------------------------------------------------------------ tables
@@ -270,16 +290,20 @@ def markdown(summary, per_task, clarity, methods, header: str, rows=()) -> str:
     for t in per_task:
         lines.append(f"| {t['instruction']} | {t['split']} | {t['clarity']} | "
                      + " | ".join(f"{t['rates'].get(m, float('nan')):.2f}" for m in methods) + " |")
+    kinds = FAILURES + (("unclear",) if any(r.get("unclear") for r in rows) else ())
     lines += ["", "Why trials failed, as shares of each method's trials on the family (both splits): "
               "pushed (the approach shoved the held object) / dropped (not held through lift and shake) / "
-              "wrong part (held, not as asked) / other.", "",
+              "wrong part (held, not as asked) / other"
+              + (" ; then the share of trials that took a grasp the hand screen rejected (unclear)" if len(kinds) > 4
+                 else "") + ".", "",
               "| method | " + " | ".join(FAMILIES) + " |", "|---|" + "---|" * len(FAMILIES)]
     for m in methods:
         cells = []
         for fam in FAMILIES:
             rs = [r for r in rows if r["method"] == m and r["family"] == fam]
             n = sum(r["n"] for r in rs)
-            cells.append("–" if not n else " / ".join(f"{sum(r.get(f, 0) for r in rs) / n:.2f}" for f in FAILURES))
+            shares = [f"{sum(r.get(f, 0) for r in rs) / n:.2f}" for f in kinds] if n else []
+            cells.append("–" if not n else " / ".join(shares[:4]) + (f" ; {shares[4]}" if len(shares) > 4 else ""))
         lines.append(f"| {LABELS[m]} | " + " | ".join(cells) + " |")
     lines += ["", "| clarity | task portion | DISCO − vanilla | keyframe deviation (D_key / scale) |", "|---|---|---|---|"]
     for c, v in clarity.items():
@@ -358,6 +382,9 @@ def main(args) -> int:
     if not (0.0 <= args.keyframe_noise_cm <= 50.0):   # NaN fails too
         print(f"error: --keyframe-noise-cm: {args.keyframe_noise_cm} is not in [0, 50] cm")
         return 1
+    if not 1 <= args.oversample <= 64:
+        print(f"error: --oversample: {args.oversample} is not in 1..64")
+        return 1
     samplers = {}
     for key, path, needed in (("model", args.model, {"none", "vanilla", "disco", "disco_gt"}),
                               ("langdiff", args.langdiff, {"langdiff"}), ("goaldiff", args.goaldiff, {"goaldiff"})):
@@ -379,6 +406,12 @@ def main(args) -> int:
     reasoner = OfflineReasoner()
     embed = lambda text: embedder.embed([text])[0]  # noqa: E731
     free = args.env == "free"
+    screen = None
+    if args.screen == "hand":
+        from disco_core.grasps.screen import HandSweepScreen
+        from sim_bridge.trial import PREGRASP_DIST
+
+        screen = HandSweepScreen(approach=PREGRASP_DIST)
 
     # cases: per family, its held-out instances with a trial runner; per task, the keyframes
     by_family = {}
@@ -410,7 +443,7 @@ def main(args) -> int:
                 if per[k] == 0:
                     continue
                 r = run_method(m, samplers, task, c, per[k], args.seed + 1000 * ti + k, args.gamma, rng, embed,
-                               noise=args.keyframe_noise_cm / 100.0)
+                               noise=args.keyframe_noise_cm / 100.0, screen=screen, oversample=args.oversample)
                 for c in COUNTS:
                     acc[c] += r[c]
                 acc["dev"].append(r["dkey_norm"])
@@ -427,11 +460,15 @@ def main(args) -> int:
     clarity = clarity_table(rows, jobs)
     cmd = _report.command_line("disco eval paper", args)
     noise = f", keyframe noise {args.keyframe_noise_cm:g} cm" if args.keyframe_noise_cm > 0 else ""
+    screened = (f", hand screen ({args.oversample}x samples, the clear ones kept; "
+                f"{sum(r['unclear'] for r in rows)} of {sum(r['n'] for r in rows)} trials had to take an unclear one)"
+                if screen is not None else ", raw samples (no screen)")
     header = (f"## Grasp-pose table ({args.env} space, {args.trials} trials per task and method, "
-              f"{sum(len(v) for v in by_family.values())} held-out instances of {args.data}{noise})\n\n`{cmd}`")
+              f"{sum(len(v) for v in by_family.values())} held-out instances of {args.data}{noise}{screened})\n\n`{cmd}`")
     md = markdown(summary, per_task, clarity, methods, header, rows)
     print("\n" + md)
     res = dict(command=cmd, env=args.env, trials=args.trials, keyframe_noise_cm=args.keyframe_noise_cm,
+               screen=args.screen, oversample=args.oversample if screen is not None else 1,
                methods=methods, rows=rows, per_task=per_task,
                summary=summary, clarity=clarity, paper=PAPER, paper_clarity=PAPER_CLARITY,
                seconds=round(time.time() - t0, 1))
