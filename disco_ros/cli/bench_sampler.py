@@ -8,7 +8,8 @@ JSON and a PNG:
 """
 from __future__ import annotations
 
-HELP = "median latency for 64 grasps per mode; inpainting solve time vs a CVXPY-per-sample reference"
+HELP = ("median latency for 64 grasps per mode; inpainting solve time vs a CVXPY-per-sample reference; "
+        "the hand screen's cost on those grasps")
 
 
 def add_arguments(p):
@@ -177,6 +178,19 @@ def main(args) -> int:
         ours = orig(cfg, a_t.double(), mu.double(), var.double(), known.double(), mask, gam).a.numpy()
         max_err = max(max_err, float(np.abs(ours[ok] - ref[ok]).max()) if ok.any() else 0.0)
     cvx_per_step = t_cvx / max(len(pick), 1)
+
+    # the hand screen (disco eval paper's --screen hand) on the same n grasps: its cost per request
+    from disco_core.grasps.screen import HandSweepScreen
+    from sim_bridge.trial import PREGRASP_DIST, approach_opening
+
+    screen = HandSweepScreen(approach=PREGRASP_DIST)
+    opening = [approach_opening(w) for w in out.widths]
+    t_screen = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        clear = screen.clear(out.T, opening, cloud)
+        t_screen.append(time.perf_counter() - t0)
+    t_screen = statistics.median(t_screen)
     res = dict(
         device="cpu", torch_threads=args.threads, num_samples=n, reverse_steps=n_steps, cloud=what,
         latency_median_s={k: round(v, 4) for k, v in lat.items()},
@@ -187,7 +201,8 @@ def main(args) -> int:
         inpaint_solve_per_step_s=dict(ours=ours_per_step, cvxpy_reference=cvx_per_step,
                                       cvxpy_per_sample=cvx_per_step / n),
         solver_speedup_vs_cvxpy=round(cvx_per_step / max(ours_per_step, 1e-12), 1),
-        cvxpy_reference_solves=solves, max_abs_diff_vs_cvxpy=max_err)
+        cvxpy_reference_solves=solves, max_abs_diff_vs_cvxpy=max_err,
+        hand_screen_s=round(t_screen, 4), hand_screen_clear=int(clear.sum()))
     if args.json:
         print(json.dumps(res, indent=1))
         return 0
@@ -199,4 +214,6 @@ def main(args) -> int:
     print(f"  inpainting solve per reverse step (batch of {n}): ours {1e6 * ours_per_step:.1f} us, "
           f"CVXPY per sample {1e3 * cvx_per_step:.1f} ms ({1e3 * cvx_per_step / n:.2f} ms/sample) "
           f"-> ratio {cvx_per_step / max(ours_per_step, 1e-12):.0f}x; max |diff| {max_err:.1e} over {solves} solves")
+    print(f"  hand screen of the {n} disco grasps (swept approach vs the cloud): {1e3 * t_screen:.1f} ms "
+          f"({1e3 * t_screen / n:.2f} ms/grasp), {int(clear.sum())} clear")
     return 0
