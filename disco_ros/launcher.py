@@ -9,6 +9,9 @@ What it does, in the spirit of ``ros2 launch``:
 - restarts a node that exits when the description says ``respawn`` (after ``respawn_delay``;
   not again after 5 exits in a row each within 5 s of starting), stops the whole cell when a
   ``required`` node exits, and otherwise keeps the others running;
+- restarts a ``respawn`` node whose Fast DDS logs that it could not open a shared-memory port
+  (``SHM_PORT_FAILURE``): after a peer was SIGKILLed, Fast DDS 2.14 can start a participant that
+  never hears that peer again, and only a fresh start recovers (see the constant);
 - on Ctrl-C / SIGTERM sends SIGINT to every node, then SIGTERM and SIGKILL to those still alive
   after ``stop_timeout`` seconds (a second Ctrl-C kills at once);
 - passes every node this process's environment (``ROS_DOMAIN_ID``,
@@ -21,6 +24,7 @@ launcher, which then stops the nodes in order and reports how each one ended.
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -45,6 +49,13 @@ BOOT = (
 # is not restarted again (a missing dependency would otherwise flood the log forever).
 QUICK_EXIT_S = 5.0
 QUICK_EXITS_MAX = 5
+# Fast DDS 2.14 (Jazzy's) can leave a participant started after another process was SIGKILLed
+# unable to open a peer's shared-memory port (eProsima/Fast-DDS#5053, "cannot communicate after
+# restarting the process"); it logs this line and never hears that peer over SHM again. Measured
+# with `disco up sim`: kill -9 of the capture node, 25 times: 1 respawn logged it and its capture
+# service never answered; the respawn after it answered, as every other did. So a respawn node
+# that logs it is stopped (SIGINT, SIGKILL after stop_timeout) and started afresh.
+SHM_PORT_FAILURE = re.compile(r"RTPS_TRANSPORT_SHM Error\].*Failed init_port ([^\s:]+)")
 _COLORS = ["36", "32", "33", "35", "34", "96", "92", "93", "95", "94"]
 
 
@@ -69,6 +80,8 @@ class _Proc:
     history: list[int] = field(default_factory=list)
     started_at: float = 0.0
     quick_exits: int = 0  # consecutive exits within QUICK_EXIT_S of starting
+    transport_restart: bool = False  # this start is being stopped for SHM_PORT_FAILURE
+    kill_at: float | None = None     # SIGKILL it then if the SIGINT has not stopped it
 
 
 class Launcher:
@@ -114,10 +127,30 @@ class Launcher:
     def say(self, line: str) -> None:
         self.log("disco up", line)
 
-    def _pump(self, proc: _Proc, stream: IO[bytes]) -> None:
+    def _pump(self, proc: _Proc, stream: IO[bytes], popen: subprocess.Popen | None = None) -> None:
         for raw in iter(stream.readline, b""):
-            self.log(proc.name, raw.decode("utf-8", "replace").rstrip("\r\n"), proc.color)
+            line = raw.decode("utf-8", "replace").rstrip("\r\n")
+            self.log(proc.name, line, proc.color)
+            # (the last lines of a start already replaced must not restart its successor)
+            if not proc.transport_restart and (popen is None or popen is proc.popen):
+                m = SHM_PORT_FAILURE.search(line)
+                if m:
+                    self._on_shm_port_failure(proc, m.group(1))
         stream.close()
+
+    def _on_shm_port_failure(self, proc: _Proc, port: str) -> None:
+        """A node's Fast DDS could not open a peer's shared-memory port (SHM_PORT_FAILURE): a
+        ``respawn`` node is restarted (once per start), any other is only reported."""
+        proc.transport_restart = True
+        why = (f"{proc.name}: Fast DDS could not open the shared-memory port {port} "
+               "(eProsima/Fast-DDS#5053: such a participant does not hear that peer again)")
+        if proc.spec is None or not proc.spec.respawn or proc.spec.required:
+            self.say(f"{why}; not restarting it (respawn: false or required): restart it by hand "
+                     "if it stops hearing its peers")
+            return
+        self.say(f"{why}: restarting it")
+        proc.kill_at = time.monotonic() + self.stop_timeout
+        self._signal(proc, signal.SIGINT)
 
     # -- processes -------------------------------------------------------------------------------
     def _env(self, spec: NodeSpec | None) -> dict[str, str]:
@@ -141,7 +174,8 @@ class Launcher:
         proc.starts += 1
         proc.started_at = time.monotonic()
         proc.restart_at = None
-        proc.reader = threading.Thread(target=self._pump, args=(proc, proc.popen.stdout),
+        proc.transport_restart, proc.kill_at = False, None
+        proc.reader = threading.Thread(target=self._pump, args=(proc, proc.popen.stdout, proc.popen),
                                        name=f"log-{proc.name}", daemon=True)
         proc.reader.start()
         what = "started" if proc.starts == 1 else f"respawned (start #{proc.starts})"
@@ -243,6 +277,9 @@ class Launcher:
                         break
                     if p.restart_at is not None and now >= p.restart_at and not self._stop.is_set():
                         self._spawn(p)
+                    if p.kill_at is not None and now >= p.kill_at and p.restart_at is None:
+                        p.kill_at = None
+                        self._signal(p, signal.SIGKILL)   # the SIGINT of a restart did not stop it
                 if all(p.done for p in self.procs):
                     codes = [p.returncode for p in self.procs]
                     self.say("all nodes have exited")

@@ -247,6 +247,41 @@ def test_a_respawn_node_that_keeps_crashing_at_start_is_given_up(tmp_path):
         up.kill()
 
 
+def test_a_respawn_node_whose_fast_dds_cannot_open_a_shm_port_is_restarted_once(tmp_path):
+    # Fast DDS 2.14 after a peer's kill -9 (eProsima/Fast-DDS#5053): the node logs the failure and
+    # never hears that peer again, so disco up restarts it; a node without respawn is only reported
+    marker_a, marker_b = tmp_path / "alpha.once", tmp_path / "beta.once"
+    cell = _write_cell(tmp_path, f"""\
+        - name: alpha
+          executable: shm_broken
+          entry: cell_nodes:shm_broken
+          args: ["{marker_a}"]
+          respawn: true
+          respawn_delay: 0.2
+        - name: beta
+          executable: shm_broken
+          entry: cell_nodes:shm_broken
+          args: ["{marker_b}"]
+        """)
+    up = Up(cell)
+    try:
+        first = int(up.expect(r"^\[disco up\]\s+alpha started, pid (\d+)$", anywhere=True).group(1))
+        up.expect(r"^\[disco up\]\s+alpha: Fast DDS could not open the shared-memory port fastrtps_port27163 "
+                  r"\(.*\): restarting it$", anywhere=True)
+        up.expect(r"^\[disco up\]\s+alpha exited \(exit code 0\); respawning in 0.2 s$", anywhere=True)
+        second = up.ready("alpha", not_pid=first)
+        up.expect(r"^\[disco up\]\s+beta: Fast DDS could not open .*; not restarting it", anywhere=True)
+        up.expect(r"^\[alpha\]\s+shm_broken tick 3$")    # the second start runs on
+        # once: the second start logged nothing; beta was reported, never stopped
+        assert sum(ln.endswith(": restarting it") for ln in up.lines) == 1, "\n".join(up.lines)
+        assert not any(re.match(r"^\[disco up\]\s+beta (exited|respawned)", ln) for ln in up.lines)
+        assert _alive(second["pid"]) and not _alive(first)
+        up.proc.send_signal(signal.SIGINT)
+        assert up.wait() == 0
+    finally:
+        up.kill()
+
+
 def test_missing_params_file_is_a_clear_error_before_anything_starts(tmp_path):
     cell = _write_cell(tmp_path, """\
         - name: alpha
