@@ -56,6 +56,8 @@ QUICK_EXITS_MAX = 5
 # service never answered; the respawn after it answered, as every other did. So a respawn node
 # that logs it is stopped (SIGINT, SIGKILL after stop_timeout) and started afresh.
 SHM_PORT_FAILURE = re.compile(r"RTPS_TRANSPORT_SHM Error\].*Failed init_port ([^\s:]+)")
+# Fast DDS colours its log lines even into a pipe: matched without the escape sequences
+_ANSI_SGR = re.compile(r"\x1b\[[0-9;]*m")
 _COLORS = ["36", "32", "33", "35", "34", "96", "92", "93", "95", "94"]
 
 
@@ -133,7 +135,7 @@ class Launcher:
             self.log(proc.name, line, proc.color)
             # (the last lines of a start already replaced must not restart its successor)
             if not proc.transport_restart and (popen is None or popen is proc.popen):
-                m = SHM_PORT_FAILURE.search(line)
+                m = SHM_PORT_FAILURE.search(_ANSI_SGR.sub("", line))
                 if m:
                     self._on_shm_port_failure(proc, m.group(1))
         stream.close()
