@@ -285,6 +285,22 @@ def test_domains_do_not_see_each_other(node, start_node):
 # parameters
 
 
+def test_a_sigint_while_the_node_is_being_built_is_a_clean_stop(ros_domain):
+    # disco up restarts a node whose transport failed at start-up with a SIGINT, which may land in
+    # the constructor: the process must end like any other stop (exit 0, no traceback)
+    code = ("import os, signal, time\n"
+            "from disco_ros import runtime as rt\n"
+            "def build():\n"
+            "    os.kill(os.getpid(), signal.SIGINT)\n"
+            "    time.sleep(10)\n"
+            "    raise SystemExit('the SIGINT did not interrupt the constructor')\n"
+            "rt.spin_node(build, [])\n"
+            "import rclpy; print('stopped, context ok:', rclpy.ok())\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and "stopped, context ok: False" in r.stdout, r.stdout + r.stderr
+    assert "Traceback" not in r.stderr, r.stderr
+
+
 def test_read_only_parameters_refuse_a_set_with_a_reason(node):
     import rclpy.node
     from rcl_interfaces.msg import Parameter as ParameterMsg

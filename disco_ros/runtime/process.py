@@ -51,8 +51,13 @@ def init(args: list[str] | None = None, **kwargs: Any) -> None:
 
 
 def shutdown() -> None:
-    """``rclpy.try_shutdown``: after Ctrl-C rclpy's signal handler may have shut down already."""
-    rclpy.try_shutdown()
+    """``rclpy.try_shutdown``: after Ctrl-C rclpy's signal handler may have shut down already,
+    or be doing so on its own thread (then rcl reports "rcl_shutdown already called": done)."""
+    try:
+        rclpy.try_shutdown()
+    except RuntimeError as e:   # rclpy's RCLError
+        if "already called" not in str(e):
+            raise
 
 
 def spin(node: Any, executor: Any = None) -> None:
@@ -82,11 +87,16 @@ def spin_node(node_type: Callable[[], Any], args: list[str] | None = None) -> No
         try: spin(node)              # until Ctrl-C / SIGTERM
         finally: node.destroy_node(); shutdown()
 
-    ``shutdown()`` also runs when the node's constructor raises (the error propagates).
+    ``shutdown()`` also runs when the node's constructor raises (the error propagates). A Ctrl-C
+    / SIGINT while the node is still being built is a normal stop too (``disco up`` sends one to
+    restart a node whose transport failed at start-up).
     """
     init(args=args)
     try:
-        node = node_type()
+        try:
+            node = node_type()
+        except KeyboardInterrupt:
+            return
         try:
             spin(node)
         finally:
