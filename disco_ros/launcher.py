@@ -52,9 +52,9 @@ QUICK_EXITS_MAX = 5
 # Fast DDS 2.14 (Jazzy's) can leave a participant started after another process was SIGKILLed
 # unable to open a peer's shared-memory port (eProsima/Fast-DDS#5053, "cannot communicate after
 # restarting the process"); it logs this line and never hears that peer over SHM again. Measured
-# with `disco up sim`: kill -9 of the capture node, 25 times: 1 respawn logged it and its capture
-# service never answered; the respawn after it answered, as every other did. So a respawn node
-# that logs it is stopped (SIGINT, SIGKILL after stop_timeout) and started afresh.
+# with `disco up sim` and kill -9 of the capture node: 5 of about 140 respawns logged it; without
+# this rule their capture service never answered, and the next start always did (docs/cell.md).
+# So a respawn node that logs it is stopped (SIGINT, SIGKILL after stop_timeout) and started afresh.
 SHM_PORT_FAILURE = re.compile(r"RTPS_TRANSPORT_SHM Error\].*Failed init_port ([^\s:]+)")
 # Fast DDS colours its log lines even into a pipe: matched without the escape sequences
 _ANSI_SGR = re.compile(r"\x1b\[[0-9;]*m")
