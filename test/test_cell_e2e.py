@@ -121,36 +121,6 @@ def _sampler_pid(cell):
     return node_pid(cell.log("up"), "grasp_sampler")
 
 
-def test_sampler_killed_mid_goal_times_out_busy_meanwhile_and_recovers(cell):
-    import threading
-
-    scene(cell, "bottle", 7)
-    pid = _sampler_pid(cell)
-    assert pid
-    os.kill(pid, signal.SIGSTOP)          # frozen: the goal will wait in the sample stage
-    out = {}
-    th = threading.Thread(target=lambda: out.update(r=cell.client.language_grasp("lift the bottle", execute=False, seed=0)))
-    t0 = time.time()
-    th.start()
-    assert wait_for(lambda: any(s[1] == "sample" and s[0] > t0 for s in cell.client.status), 120)
-    busy = cell.client.language_grasp("lift the bottle", execute=False, seed=1, timeout=30)
-    assert busy.error_code == E(cell).BUSY and not busy.success
-    os.kill(pid, signal.SIGKILL)          # killed mid-goal
-    th.join(120)
-    r = out["r"]
-    assert r.error_code == E(cell).TIMEOUT and "sample" in r.message, r.message
-    # disco up respawns the sampler; the cell answers again
-    assert wait_for(lambda: (_sampler_pid(cell) or pid) != pid, 60)
-    ok = wait_for(lambda: (lambda x: x if x.error_code != E(cell).SERVICE_UNAVAILABLE and
-                           x.error_code != E(cell).TIMEOUT else None)(
-        cell.client.language_grasp("lift the bottle", execute=False, seed=0, timeout=200)), 240, 2.0)
-    assert ok, "no answer after respawn"
-    if HAS_MODEL:
-        assert ok.success, ok.message
-    else:
-        assert ok.error_code == E(cell).MODEL_FAILURE     # the sampler answered again
-
-
 def test_action_feedback_per_stage_and_markers(cell):
     rt = cell.client.rt
     Act = rt.get_interface("disco_msgs/action/LanguageGrasp")
@@ -235,3 +205,37 @@ def test_soak_reports_success_latency_and_rss_of_every_node(cell, tmp_path):
                                                   "executor", "orchestrator"}
     assert all(v > 10 for v in rep["rss_samples"][-1]["rss"].values())   # MB: real processes, not zeros
     assert rep["latency_first_decile_s"] > 0 and (tmp_path / "soak.png").stat().st_size > 1000
+
+
+# Last in the module: after a kill -9, Fast DDS 2.14 can leave a *new* participant unable to open a peer's
+# shared-memory port (eProsima/Fast-DDS#5053, docs/cell.md). disco up restarts its own nodes when that
+# happens, but the CLI processes the tests above start (disco soak, the foreign peer) would be cut off:
+# one CI run's soak never reached /sim_bridge/reset_scene after this kill.
+def test_sampler_killed_mid_goal_times_out_busy_meanwhile_and_recovers(cell):
+    import threading
+
+    scene(cell, "bottle", 7)
+    pid = _sampler_pid(cell)
+    assert pid
+    os.kill(pid, signal.SIGSTOP)          # frozen: the goal will wait in the sample stage
+    out = {}
+    th = threading.Thread(target=lambda: out.update(r=cell.client.language_grasp("lift the bottle", execute=False, seed=0)))
+    t0 = time.time()
+    th.start()
+    assert wait_for(lambda: any(s[1] == "sample" and s[0] > t0 for s in cell.client.status), 120)
+    busy = cell.client.language_grasp("lift the bottle", execute=False, seed=1, timeout=30)
+    assert busy.error_code == E(cell).BUSY and not busy.success
+    os.kill(pid, signal.SIGKILL)          # killed mid-goal
+    th.join(120)
+    r = out["r"]
+    assert r.error_code == E(cell).TIMEOUT and "sample" in r.message, r.message
+    # disco up respawns the sampler; the cell answers again
+    assert wait_for(lambda: (_sampler_pid(cell) or pid) != pid, 60)
+    ok = wait_for(lambda: (lambda x: x if x.error_code != E(cell).SERVICE_UNAVAILABLE and
+                           x.error_code != E(cell).TIMEOUT else None)(
+        cell.client.language_grasp("lift the bottle", execute=False, seed=0, timeout=200)), 240, 2.0)
+    assert ok, "no answer after respawn"
+    if HAS_MODEL:
+        assert ok.success, ok.message
+    else:
+        assert ok.error_code == E(cell).MODEL_FAILURE     # the sampler answered again
