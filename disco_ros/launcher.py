@@ -129,12 +129,12 @@ class Launcher:
     def say(self, line: str) -> None:
         self.log("disco up", line)
 
-    def _pump(self, proc: _Proc, stream: IO[bytes], popen: subprocess.Popen | None = None) -> None:
+    def _pump(self, proc: _Proc, stream: IO[bytes], popen: subprocess.Popen) -> None:
         for raw in iter(stream.readline, b""):
             line = raw.decode("utf-8", "replace").rstrip("\r\n")
             self.log(proc.name, line, proc.color)
             # (the last lines of a start already replaced must not restart its successor)
-            if not proc.transport_restart and (popen is None or popen is proc.popen):
+            if not proc.transport_restart and popen is proc.popen:
                 m = SHM_PORT_FAILURE.search(_ANSI_SGR.sub("", line))
                 if m:
                     self._on_shm_port_failure(proc, m.group(1))

@@ -54,6 +54,7 @@ LIFT = 0.10
 # running into it (a clean grasp moves it < 2 mm: test_sim_trial)
 MAX_HOLD_PUSH = 0.005
 
+
 def approach_opening(width: float) -> float:
     """The finger opening (m) the hand approaches with for a grasp of ``width``: 1 cm wider, at
     most the hand's 8 cm (also what a screen of the approach must assume)."""

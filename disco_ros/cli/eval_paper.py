@@ -294,8 +294,8 @@ def markdown(summary, per_task, clarity, methods, header: str, rows=()) -> str:
     lines += ["", "Why trials failed, as shares of each method's trials on the family (both splits): "
               "pushed (the approach shoved the held object) / dropped (not held through lift and shake) / "
               "wrong part (held, not as asked) / other"
-              + (" ; then the share of trials that took a grasp the hand screen rejected (unclear)" if len(kinds) > 4
-                 else "") + ".", "",
+              + (" ; then the share of trials that took a grasp the hand screen rejected (unclear)"
+                 if len(kinds) > len(FAILURES) else "") + ".", "",
               "| method | " + " | ".join(FAMILIES) + " |", "|---|" + "---|" * len(FAMILIES)]
     for m in methods:
         cells = []
@@ -303,7 +303,8 @@ def markdown(summary, per_task, clarity, methods, header: str, rows=()) -> str:
             rs = [r for r in rows if r["method"] == m and r["family"] == fam]
             n = sum(r["n"] for r in rs)
             shares = [f"{sum(r.get(f, 0) for r in rs) / n:.2f}" for f in kinds] if n else []
-            cells.append("–" if not n else " / ".join(shares[:4]) + (f" ; {shares[4]}" if len(shares) > 4 else ""))
+            cells.append("–" if not n else " / ".join(shares[:len(FAILURES)])
+                         + "".join(f" ; {s}" for s in shares[len(FAILURES):]))
         lines.append(f"| {LABELS[m]} | " + " | ".join(cells) + " |")
     lines += ["", "| clarity | task portion | DISCO − vanilla | keyframe deviation (D_key / scale) |", "|---|---|---|---|"]
     for c, v in clarity.items():
