@@ -131,12 +131,16 @@ def test_action_feedback_per_stage_and_markers(cell):
     n0 = len(cell.client.markers)
     status, result = rt.run_action(client, goal, feedback_callback=lambda m: stages.append(m.feedback.stage),
                                    timeout_sec=300)
-    seen = [s for i, s in enumerate(stages) if i == 0 or stages[i - 1] != s]
-    assert seen[:3] == ["capture", "reason", "sample"], stages
+
+    def seen():
+        return [s for i, s in enumerate(stages) if i == 0 or stages[i - 1] != s]
+
+    assert seen()[:3] == ["capture", "reason", "sample"], stages
     assert wait_for(lambda: len(cell.client.markers) > n0, 10)
     if HAS_MODEL:
         assert status == 4 and result.success, result.message
-        assert "select" in seen
+        # feedback is a topic and the result a service: the last feedback may arrive after the result
+        assert wait_for(lambda: "select" in seen(), 10), stages
         # the result and the last MarkerArray travel on different entities: wait for the final one
         final = lambda: {m.ns for m in cell.client.markers[-1].markers} >= {"keyframes", "candidates", "chosen"}  # noqa: E731
         assert wait_for(final, 10), {m.ns for m in cell.client.markers[-1].markers}
