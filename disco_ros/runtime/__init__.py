@@ -5,8 +5,9 @@ parameters and ``rclpy.action``) on ROS 2 Jazzy's Fast DDS. This package adds:
 
 - ``call_service`` / ``run_action``: a blocking call with one timeout from a node that another
   thread spins, raising a specific error for "no server", "no answer in time" and "rejected";
-- ``init`` / ``spin`` / ``spin_node``: ``rclpy.init`` with the cell's Fast DDS profile applied,
-  a MultiThreadedExecutor that returns normally on Ctrl-C / SIGTERM, and a node's whole ``main()``;
+- ``init`` / ``init_node_process`` / ``spin`` / ``spin_node``: ``rclpy.init`` with the cell's Fast
+  DDS profile applied (in a node's process, signals stop it from the main thread alone), a
+  MultiThreadedExecutor that returns normally on Ctrl-C / SIGTERM, and a node's whole ``main()``;
 - ``declare_read_only``: a parameter read only at start-up, refused by ``ros2 param set``;
 - ``get_interface``: ``"pkg/msg/Name"`` -> the generated class (rosidl_runtime_py is not on PyPI).
 
@@ -28,6 +29,7 @@ from .process import (  # noqa: F401
     background_spin,
     declare_read_only,
     init,
+    init_node_process,
     release_freed_memory,
     shutdown,
     spin,
@@ -37,6 +39,6 @@ from .process import (  # noqa: F401
 __all__ = [
     "GoalRejectedError", "RuntimeCallError", "ServiceCallFailedError", "ServiceTimeoutError",
     "ServiceUnavailableError", "background_spin", "call_service", "declare_read_only", "get_interface",
-    "init", "interface_name", "reached_server_alive", "release_freed_memory", "run_action", "service_servers",
+    "init", "init_node_process", "interface_name", "reached_server_alive", "release_freed_memory", "run_action", "service_servers",
     "shutdown", "spin", "spin_node",
 ]

@@ -2,12 +2,14 @@
 from __future__ import annotations
 
 import functools
+import signal
 import threading
 from typing import Any, Callable
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from . import fastdds
 
@@ -15,6 +17,10 @@ from . import fastdds
 # sampler) still leaves threads for the nested call's response and for a concurrent request
 # (answered BUSY) on a 2-core machine, where rclpy's default (the core count) would not.
 EXECUTOR_THREADS = 8
+
+# How long the main thread's spin may stay inside rcl_wait: Python runs a signal handler (the
+# KeyboardInterrupt of a Ctrl-C) only between bytecodes, never while rcl_wait blocks in C.
+SIGNAL_POLL_S = 0.1
 
 
 def release_freed_memory() -> None:
@@ -50,6 +56,25 @@ def init(args: list[str] | None = None, **kwargs: Any) -> None:
         rclpy.init(args=args, **kwargs)
 
 
+def init_node_process(args: list[str] | None = None) -> None:
+    """``init`` for a node's own process: Ctrl-C / SIGINT and SIGTERM raise KeyboardInterrupt in
+    the main thread, and nothing else happens on a signal.
+
+    rclpy's own handlers (``SignalHandlerOptions.ALL``) also shut the context down, from rclpy's
+    signal thread, while the main thread goes on stopping the node: ``destroy_node()`` can then
+    run concurrently with ``rcl_shutdown`` (a node killed by SIGSEGV on SIGINT, once in a CI run).
+    Without them the main thread alone stops the process, in order: ``spin`` returns, the node
+    is destroyed, rclpy shuts down. CLI tools keep rclpy's handlers (``init``): their loops
+    notice a Ctrl-C by the context going down (``cli/_introspect.interrupted``).
+    """
+    if threading.current_thread() is threading.main_thread():
+        # SIGINT too: a process started in the background by a shell inherits it ignored, and
+        # Python then installs no KeyboardInterrupt for it (rclpy's handler used to override that)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.default_int_handler)
+    init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+
+
 def shutdown() -> None:
     """``rclpy.try_shutdown``: after Ctrl-C rclpy's signal handler may have shut down already,
     or be doing so on its own thread (then rcl reports "rcl_shutdown already called": done)."""
@@ -61,11 +86,17 @@ def shutdown() -> None:
 
 
 def spin(node: Any, executor: Any = None) -> None:
-    """Spin `node` on a MultiThreadedExecutor until shutdown; Ctrl-C / SIGTERM return normally."""
+    """Spin `node` on a MultiThreadedExecutor until its context shuts down; Ctrl-C / SIGTERM
+    return normally. In the main thread it leaves rcl_wait every SIGNAL_POLL_S, so that the
+    KeyboardInterrupt of a signal (``init_node_process``) is raised within that time."""
     executor = executor or MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
     executor.add_node(node)
     try:
-        executor.spin()
+        if threading.current_thread() is threading.main_thread():
+            while rclpy.ok(context=executor.context):
+                executor.spin_once(timeout_sec=SIGNAL_POLL_S)
+        else:
+            executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -83,7 +114,7 @@ def background_spin(node: Any) -> threading.Thread:
 def spin_node(node_type: Callable[[], Any], args: list[str] | None = None) -> None:
     """The whole ``main()`` of a node process::
 
-        init(args); node = node_type()
+        init_node_process(args); node = node_type()
         try: spin(node)              # until Ctrl-C / SIGTERM
         finally: node.destroy_node(); shutdown()
 
@@ -91,7 +122,7 @@ def spin_node(node_type: Callable[[], Any], args: list[str] | None = None) -> No
     / SIGINT while the node is still being built is a normal stop too (``disco up`` sends one to
     restart a node whose transport failed at start-up).
     """
-    init(args=args)
+    init_node_process(args=args)
     try:
         try:
             node = node_type()
