@@ -105,6 +105,54 @@ def test_spin_node_is_a_whole_main_and_shuts_down_when_the_constructor_raises():
     assert "RAISED bad parameter x ok" in r.stdout, r.stdout + r.stderr
 
 
+def _racing_executor(ctx):
+    """An executor whose context another thread shuts down between its `ok()` check and its next
+    wait set: rclpy then raises RCLError "the given context is not valid" from the spin (seen in
+    a spin thread of test_faults_kill's client when its test shut rclpy down)."""
+    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+    class Racing(MultiThreadedExecutor):
+        def spin_once(self, timeout_sec=None):
+            self.context.try_shutdown()
+            with self.context.handle:
+                _rclpy.WaitSet(0, 0, 0, 0, 0, 0, self.context.handle)   # what rclpy's next wait does
+
+        def spin(self):
+            self.spin_once()
+
+    return Racing(num_threads=2, context=ctx)
+
+
+@pytest.mark.parametrize("where", ["main thread", "spin thread"])
+def test_spin_ends_quietly_when_the_context_goes_down_under_its_wait(where):
+    import rclpy
+    from rclpy.context import Context
+
+    from disco_ros import runtime as rt
+
+    ctx = Context()
+    rclpy.init(context=ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    node = rclpy.create_node("rt_racing", context=ctx)
+    errors = []
+
+    def run():
+        try:
+            rt.spin(node, _racing_executor(ctx))
+        except Exception as e:  # noqa: BLE001
+            errors.append(e)
+
+    if where == "main thread":
+        run()
+    else:
+        t = threading.Thread(target=run)
+        t.start()
+        t.join(10)
+    node.destroy_node()
+    assert not errors, errors
+    assert not ctx.ok()
+
+
 def test_sigint_ends_a_spinning_node_with_exit_code_0(start_node):
     p = _child(start_node, "server")
     p.stop()

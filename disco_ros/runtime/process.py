@@ -99,6 +99,11 @@ def spin(node: Any, executor: Any = None) -> None:
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # rclpy's RCLError "the given context is not valid": another thread shut the context
+        # down between the executor's check and its next wait set. That is the end of the spin.
+        if rclpy.ok(context=executor.context):
+            raise
     finally:
         executor.remove_node(node)
         executor.shutdown(timeout_sec=1.0)
