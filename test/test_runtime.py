@@ -160,6 +160,63 @@ def test_sigint_ends_a_spinning_node_with_exit_code_0(start_node):
     assert "Traceback" not in p.output()
 
 
+def test_a_sigint_while_the_node_is_being_built_is_a_clean_stop(ros_domain):
+    # disco up restarts a node whose transport failed at start-up with a SIGINT, which may land in
+    # the constructor: the process must end like any other stop (exit 0, no traceback)
+    code = ("import os, signal, time\n"
+            "from disco_ros import runtime as rt\n"
+            "def build():\n"
+            "    os.kill(os.getpid(), signal.SIGINT)\n"
+            "    time.sleep(10)\n"
+            "    raise SystemExit('the SIGINT did not interrupt the constructor')\n"
+            "rt.spin_node(build, [])\n"
+            "import rclpy; print('stopped, context ok:', rclpy.ok())\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and "stopped, context ok: False" in r.stdout, r.stdout + r.stderr
+    assert "Traceback" not in r.stderr, r.stderr
+
+
+def _ignore_sigint():   # what a shell does to a job it starts in the background
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_a_signal_stops_a_node_process_from_its_main_thread_alone(ros_domain, signame):
+    """rclpy's own signal handlers shut the context down from rclpy's signal thread while the
+    main thread destroys the node (a node killed by SIGSEGV at stop, once in CI). In a node
+    process (rt.spin_node) the node is destroyed before the context goes down, from the main
+    thread; SIGINT is honoured even when the process inherited it ignored, SIGTERM is the same
+    clean stop."""
+    import signal
+
+    code = ("import rclpy\n"
+            "from rclpy.node import Node\n"
+            "from disco_ros import runtime as rt\n"
+            "class Probe(Node):\n"
+            "    def __init__(self):\n"
+            "        super().__init__('rt_signal_probe')\n"
+            "        print('READY', flush=True)\n"
+            "    def destroy_node(self):\n"
+            "        print('context ok at destroy:', rclpy.ok(), flush=True)\n"
+            "        super().destroy_node()\n"
+            "rt.spin_node(Probe, [])\n"
+            "print('BYE, context ok:', rclpy.ok(), flush=True)\n")
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, preexec_fn=_ignore_sigint)
+    try:
+        assert p.stdout.readline().strip() == "READY", p.stderr.read()
+        time.sleep(0.3)                 # in spin, not in the constructor
+        p.send_signal(getattr(signal, signame))
+        out, err = p.communicate(timeout=30)
+    finally:
+        p.kill()
+    assert p.returncode == 0, out + err
+    assert "context ok at destroy: True" in out and "BYE, context ok: False" in out, out + err
+    assert "Traceback" not in err, err
+
+
 # ------------------------------------------------------------------------------------------------
 # services
 
@@ -331,63 +388,6 @@ def test_domains_do_not_see_each_other(node, start_node):
 
 # ------------------------------------------------------------------------------------------------
 # parameters
-
-
-def test_a_sigint_while_the_node_is_being_built_is_a_clean_stop(ros_domain):
-    # disco up restarts a node whose transport failed at start-up with a SIGINT, which may land in
-    # the constructor: the process must end like any other stop (exit 0, no traceback)
-    code = ("import os, signal, time\n"
-            "from disco_ros import runtime as rt\n"
-            "def build():\n"
-            "    os.kill(os.getpid(), signal.SIGINT)\n"
-            "    time.sleep(10)\n"
-            "    raise SystemExit('the SIGINT did not interrupt the constructor')\n"
-            "rt.spin_node(build, [])\n"
-            "import rclpy; print('stopped, context ok:', rclpy.ok())\n")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert r.returncode == 0 and "stopped, context ok: False" in r.stdout, r.stdout + r.stderr
-    assert "Traceback" not in r.stderr, r.stderr
-
-
-def _ignore_sigint():   # what a shell does to a job it starts in the background
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
-def test_a_signal_stops_a_node_process_from_its_main_thread_alone(ros_domain, signame):
-    """rclpy's own signal handlers shut the context down from rclpy's signal thread while the
-    main thread destroys the node (a node killed by SIGSEGV at stop, once in CI). In a node
-    process (rt.spin_node) the node is destroyed before the context goes down, from the main
-    thread; SIGINT is honoured even when the process inherited it ignored, SIGTERM is the same
-    clean stop."""
-    import signal
-
-    code = ("import rclpy\n"
-            "from rclpy.node import Node\n"
-            "from disco_ros import runtime as rt\n"
-            "class Probe(Node):\n"
-            "    def __init__(self):\n"
-            "        super().__init__('rt_signal_probe')\n"
-            "        print('READY', flush=True)\n"
-            "    def destroy_node(self):\n"
-            "        print('context ok at destroy:', rclpy.ok(), flush=True)\n"
-            "        super().destroy_node()\n"
-            "rt.spin_node(Probe, [])\n"
-            "print('BYE, context ok:', rclpy.ok(), flush=True)\n")
-    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True, preexec_fn=_ignore_sigint)
-    try:
-        assert p.stdout.readline().strip() == "READY", p.stderr.read()
-        time.sleep(0.3)                 # in spin, not in the constructor
-        p.send_signal(getattr(signal, signame))
-        out, err = p.communicate(timeout=30)
-    finally:
-        p.kill()
-    assert p.returncode == 0, out + err
-    assert "context ok at destroy: True" in out and "BYE, context ok: False" in out, out + err
-    assert "Traceback" not in err, err
 
 
 def test_read_only_parameters_refuse_a_set_with_a_reason(node):
