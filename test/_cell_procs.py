@@ -100,7 +100,7 @@ def start_sim_cell(tmp: Path, client_name: str, orchestrator: dict | None = None
     """The sim cell under `disco up` (use_sim_time, respawn on) on a private domain, with a ready
     CellClient as ``cell.client``; this process's os.environ is pointed at the domain. The caller
     ends it with ``stop_sim_cell(cell)``. `orchestrator`: parameter overrides for that node."""
-    from disco_ros.cli._cell import CellClient, derived_cell
+    from disco_ros.client import CellClient, derived_cell
 
     c = Cell(tmp)
     os.environ["ROS_DOMAIN_ID"] = c.env["ROS_DOMAIN_ID"]

@@ -59,7 +59,7 @@ def test_pick_up_the_bottle_lifts_it(cell):
     obj = scene(cell, "bottle", 11)
     z0 = obj.pose.position.z
     res = cell.client.language_grasp("pick up the bottle", execute=True, seed=0)
-    from disco_ros.cli._cell import describe
+    from disco_ros.client import describe
 
     print(describe(res))
     assert res.success, res.message
@@ -74,7 +74,7 @@ def test_grasp_the_mug_by_the_handle(cell):
     obj = scene(cell, "mug", 5)
     parts = {n: np.array([p.x, p.y, p.z]) for n, p in zip(obj.part_names, obj.part_centroids)}
     res = cell.client.language_grasp("grasp the mug by the handle", execute=True, seed=0)
-    from disco_ros.cli._cell import describe
+    from disco_ros.client import describe
 
     print(describe(res))
     assert res.success, res.message
@@ -116,7 +116,7 @@ def test_unreachable_object_is_an_error_and_no_motion(cell):
 
 
 def _sampler_pid(cell):
-    from disco_ros.cli._cell import node_pid
+    from disco_ros.client import node_pid
 
     return node_pid(cell.log("up"), "grasp_sampler")
 

@@ -39,7 +39,7 @@ def cell(tmp_path_factory):
 
 
 def _pid(cell, node):
-    from disco_ros.cli._cell import node_pid
+    from disco_ros.client import node_pid
 
     return node_pid(cell.log("up"), node)
 

@@ -210,7 +210,7 @@ class _SplitCell:
         self.env_a = self.procs = None
 
     def start(self) -> None:
-        from disco_ros.cli._cell import derived_cell
+        from disco_ros.client import derived_cell
 
         if self.mode == "multicast":
             for ns, dev in ((self.ns_a, self.veth_a), (self.ns_b, self.veth_b)):
@@ -330,7 +330,7 @@ def test_link_cut_mid_goal_times_out_without_motion_then_recovers(split_cell):
 # ------------------------------------------------------------------------- client (in namespace A)
 def _client_main(veth: str, seed: int) -> int:
     """Wait for the cell (the sampler's service in particular), one bottle, plan the goal."""
-    from disco_ros.cli._cell import CellClient, describe
+    from disco_ros.client import CellClient, describe
 
     stat = Path("/sys/class/net") / veth / "statistics"
 
@@ -370,7 +370,7 @@ def _fault_main(veth: str, seed: int, mode: str, sample_timeout: float) -> int:
     link back up and goals (execute=False) until one succeeds. Prints one JSON line (FAULT_TAG)."""
     import numpy as np
 
-    from disco_ros.cli._cell import CellClient, describe
+    from disco_ros.client import CellClient, describe
 
     def link(state: str) -> None:
         r = subprocess.run(["ip", "link", "set", "dev", veth, state], capture_output=True, text=True, timeout=10)

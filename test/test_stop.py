@@ -124,7 +124,7 @@ def scene(cell, family, seed):
 
 
 def _sampler_pid(cell):
-    from disco_ros.cli._cell import node_pid
+    from disco_ros.client import node_pid
 
     return node_pid(cell.log("up"), "grasp_sampler")
 

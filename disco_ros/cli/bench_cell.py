@@ -142,7 +142,7 @@ def main(args) -> int:
 
     from tqdm import tqdm
 
-    from disco_ros.cli._cell import CellClient, RunningCell, error_name
+    from disco_ros.client import CellClient, RunningCell, error_name
 
     unknown = [f for f in args.families if f not in FAMILIES]
     if unknown or not args.families:

@@ -37,7 +37,7 @@ def record(goals: int, seed: int, use_running: bool, out: str) -> list:
 
     from disco_ros import convert
     from disco_ros import runtime as rt
-    from disco_ros.cli._cell import CellClient, RunningCell
+    from disco_ros.client import CellClient, RunningCell
 
     cases = []
     with contextlib.nullcontext() if use_running else RunningCell(out):

@@ -49,7 +49,7 @@ def main(args) -> int:
 
     import numpy as np
 
-    from disco_ros.cli._cell import CellClient, RunningCell, describe, draw_views
+    from disco_ros.client import CellClient, RunningCell, describe, draw_views
 
     out = Path(args.out)
     goals = args.instruction or list(GOALS)

@@ -137,7 +137,7 @@ def main(args) -> int:
 
     from disco_core.grasps.tasks import GraspOutcome, TaskFileError, load_tasks
     from disco_ros import convert
-    from disco_ros.cli._cell import CellClient, RunningCell, error_name
+    from disco_ros.client import CellClient, RunningCell, error_name
 
     try:
         tasks = load_tasks(args.tasks)

@@ -117,7 +117,7 @@ def main(args) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from disco_ros.cli._cell import CellClient, RunningCell, error_name
+    from disco_ros.client import CellClient, RunningCell, error_name
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,4 @@
-"""Client side of a running cell, shared by `disco demo`, `disco bench cell` and the e2e tests:
+"""Client side of a running cell, shared by `disco demo`, the lab (`disco bench cell`, `disco eval cell`, `disco soak`) and the e2e tests:
 reset the sim scene, ask for ground truth, send a language goal, and describe the result.
 
     c = CellClient()                       # rt.init() + an rclpy node spun in a thread
