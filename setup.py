@@ -1,4 +1,4 @@
-"""ament_python package `disco_ros`: the DISCO grasping cell (nodes, runtime, sim bridge)."""
+"""ament_python package `disco_ros`: the DISCO grasping cell (nodes, runtime, sim bridge), its laboratory (disco_lab) and the `disco` command line (disco_cli)."""
 import os
 from glob import glob
 
@@ -34,7 +34,7 @@ setup(
     version="0.1.0",
     # namespace discovery: data-only folders (launch files, assets) are package folders
     # too, so setuptools ships their package_data without "absent from packages" warnings
-    packages=find_namespace_packages(include=["disco_core*", "disco_ros*", "sim_bridge*"],
+    packages=find_namespace_packages(include=["disco_core*", "disco_ros*", "sim_bridge*", "disco_lab*", "disco_cli*"],
                                      exclude=["*.__pycache__"]),
     include_package_data=True,
     package_data={"sim_bridge": ["assets/**/*"]},

@@ -1,0 +1,1 @@
+"""The laboratory: evaluations, benchmarks, data generation, training and soak runs of the DISCO cell."""
