@@ -21,7 +21,11 @@ larger gamma forces the keyframe), a weaker one when none is feasible (the pull 
 drives the grasps into collision or out of reach, so let the model's own distribution back in).
 A stronger pull only puts more grasps near the keyframe, so it is skipped when the rounds so far
 already put enough there (`min_near_infeasible` within `near_radius`) and every one was planned and
-infeasible.
+infeasible. `resample_rounds` runs the rounds over two callables, the caller's sampling round and
+its executor's plan, and returns the best feasible plan (`RoundsOutcome`):
+
+    out = resample_rounds(policy, sample, plan, request_gamma=0.0, tolerance=0.05)
+    out.plan, out.candidates, out.indices    # or out.failure when no round gave a feasible grasp
 """
 from __future__ import annotations
 
@@ -273,3 +277,130 @@ class ResamplePolicy:
             self.reason = (f"{self.REASON_STRONGER} (gamma {g:g}): the best feasible grasp is beyond the "
                            f"tolerance; {why}")
         return g
+
+
+# ------------------------------------------------------------------------------------------------
+# the resampling rounds
+
+
+@dataclass
+class RoundCandidates:
+    """One round's candidates as selection ranked them, best first.
+
+    deviations: (K,) D_key of each candidate (m; inf where the goal has no keyframe). K = 0: the
+    round left none the arm could execute. payload: the caller's (its messages), handed back."""
+
+    deviations: list
+    payload: object = None
+
+
+@dataclass
+class RoundPlan:
+    """The executor's answer for some of a round's candidates (plan only, in the order given).
+
+    feasible: a candidate was planned feasible; chosen: its position in the indices handed to
+    `plan` (the executor tried those before it and found them infeasible); deviation: its D_key
+    (m); message: the executor's, for the log; payload: the caller's (the answer message)."""
+
+    feasible: bool
+    chosen: int = -1
+    deviation: float = float("inf")
+    message: str = ""
+    payload: object = None
+
+
+@dataclass
+class RoundsOutcome:
+    """What `resample_rounds` found.
+
+    candidates, indices, plan: the best feasible plan (least D_key over the rounds), the round's
+    candidates it came from and the indices into them that were handed to `plan` (plan.chosen
+    is a position in those); all None when no round gave a feasible grasp. failure: then the
+    last round's failure, its RoundPlan, or its RoundCandidates when selection kept none.
+    rounds: sampling rounds run."""
+
+    candidates: RoundCandidates | None = None
+    indices: list | None = None
+    plan: RoundPlan | None = None
+    failure: RoundCandidates | RoundPlan | None = None
+    rounds: int = 0
+
+    @property
+    def found(self) -> bool:
+        return self.plan is not None
+
+
+def round_seed(seed: int, round_index: int) -> int:
+    """The sampler seed of round `round_index` (0 first): a new one per round, within int64;
+    a negative seed (random) stays negative."""
+    return (int(seed) + int(round_index)) % 2**63 if seed >= 0 else int(seed)
+
+
+def resample_rounds(policy: ResamplePolicy, sample, plan, request_gamma: float = 0.0,
+                    tolerance: float = float("inf"), log=None) -> RoundsOutcome:
+    """Sample -> select -> plan in rounds whose gamma `policy` picks, until a feasible grasp lies
+    within `tolerance` (m) of the keyframe or the policy stops (see ResamplePolicy).
+
+    sample(round_index, gamma) -> RoundCandidates: one sampling round and selection's ranking.
+    plan(candidates, indices, within_tolerance) -> RoundPlan: the executor plans
+        candidates[indices] in that order up to the first feasible one (all when none is).
+        within_tolerance False: the round's whole ranking; True: a second plan of the round, the
+        untried candidates within the tolerance alone, asked when the first feasible grasp lies
+        beyond it (a grasp there ends the search without another round).
+    tolerance: inf when the goal has no keyframe: the first feasible grasp ends the search.
+    log(text): one line per round that asks for another (None: no log).
+    Either callable may raise (a stage error, a cancelled goal): the rounds end there and the
+    exception propagates; nothing is caught here.
+
+    The policy's evidence radius is min(policy.near_radius, tolerance): the first plan of a round
+    tries every candidate before the chosen one, and a second one every untried candidate within
+    the tolerance, so all candidates within that radius are planned when a "far" round is asked.
+    """
+    log = log or (lambda text: None)
+    r_near = min(policy.near_radius, tolerance)
+    best = RoundsOutcome()
+    gamma = policy.first(request_gamma)
+    while gamma is not None:
+        cands = sample(best.rounds, gamma)
+        best.rounds += 1
+        dk = [float(d) for d in cands.deviations]
+        if not dk:
+            best.failure = cands
+            gamma = policy.next("infeasible", have_feasible=best.found)
+            continue
+        first = plan(cands, list(range(len(dk))), False)
+        if not first.feasible:
+            best.failure = first
+            gamma = policy.next("infeasible", have_feasible=best.found,
+                                near_infeasible=sum(d <= r_near for d in dk))
+            if gamma is not None:
+                log(f"round {best.rounds - 1}: no feasible grasp ({first.message[:80]}); "
+                    f"sampling again with a weaker pull (gamma {gamma:g})")
+            continue
+        chosen, indices, tried = _within_tolerance(cands, first, dk, tolerance, plan)
+        if not best.found or chosen.deviation < best.plan.deviation:
+            best.candidates, best.indices, best.plan = cands, indices, chosen
+        if chosen.deviation <= tolerance:
+            break
+        # (only with the round's first plan: its chosen grasp lies beyond tolerance >= r_near)
+        gamma = policy.next("far", near_infeasible=sum(dk[k] <= r_near for k in tried),
+                            near_untried=sum(d <= r_near for k, d in enumerate(dk) if k not in tried))
+        log(f"round {best.rounds - 1}: best feasible grasp is {chosen.deviation * 100:.1f} cm from the keyframe "
+            f"(> {tolerance * 100:.1f} cm): {policy.reason}")
+    return best
+
+
+def _within_tolerance(cands: RoundCandidates, first: RoundPlan, dk: list, tolerance: float, plan):
+    """A round's feasible first plan -> (the round's plan, the indices it was asked for, the
+    indices known infeasible). When its grasp lies beyond the tolerance, the untried candidates
+    within it are planned alone first; a feasible one there replaces it."""
+    indices = list(range(len(dk)))
+    tried = set(range(first.chosen))               # the executor passed them: infeasible
+    near = [k for k in range(first.chosen + 1, len(dk)) if dk[k] <= tolerance]
+    if first.deviation <= tolerance or not near:
+        return first, indices, tried
+    second = plan(cands, near, True)
+    if second.feasible:
+        return second, near, tried
+    tried.update(near)                             # every candidate within the tolerance failed
+    return first, indices, tried
