@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Sequence
 
+import numpy as np
 import torch
 
 from .schedule import Schedule
@@ -23,38 +24,51 @@ from .schedule import Schedule
 
 @dataclass
 class StepInfo:
+    """One reverse step. ``S`` is the shape of one sample: (d,) for a grasp vector, (T, D) for an
+    action sequence of a diffusion policy."""
+
     i: int                  # current level
     i_prev: int             # level produced by this step
     k: int                  # 0-based index of the step in the chain
     n_steps: int            # number of reverse steps in the chain
-    mu: torch.Tensor        # (B, d) mu_theta
-    var: torch.Tensor       # (B, 1) diagonal of Sigma_theta (isotropic)
-    a_tilde: torch.Tensor   # (B, d) mu + sqrt(var) z (= mu on the last step)
+    mu: torch.Tensor        # (B, *S) mu_theta
+    var: torch.Tensor       # (B, 1) for S = (d,), (B, 1, 1) for S = (T, D): Sigma_theta is isotropic
+    a_tilde: torch.Tensor   # (B, *S) mu + sqrt(var) z (= mu on the last step)
     abar_prev: float        # alpha_bar_{i_prev}
-    x0_hat: torch.Tensor    # (B, d)
+    x0_hat: torch.Tensor    # (B, *S)
 
 
 @dataclass
 class SampleOutput:
-    x0: torch.Tensor                                  # (B, d)
-    mus: list = field(default_factory=list)           # per step (B, d), when record=True
-    vars: list = field(default_factory=list)          # per step (B, 1)
+    x0: torch.Tensor                                  # (B, *S)
+    mus: list = field(default_factory=list)           # per step (B, *S), when record=True
+    vars: list = field(default_factory=list)          # per step (B, 1, ...) as StepInfo.var
     steps: list = field(default_factory=list)         # (i, i_prev) pairs
 
 
+def sample_shape(dim: int | Sequence[int]) -> tuple[int, ...]:
+    """The shape S of one sample: an int d is (d,); a sequence (T, D) is kept. Bad input -> ValueError."""
+    shape = (int(dim),) if isinstance(dim, (int, np.integer)) else tuple(int(k) for k in dim)
+    if not shape or any(k <= 0 for k in shape):
+        raise ValueError(f"dim: a sample shape needs positive sizes, got {dim!r}")
+    return shape
+
+
 @torch.no_grad()
-def sample(eps_fn: Callable[[torch.Tensor, torch.Tensor], torch.Tensor], schedule: Schedule, n: int, dim: int,
+def sample(eps_fn: Callable[[torch.Tensor, torch.Tensor], torch.Tensor], schedule: Schedule, n: int,
+           dim: int | Sequence[int],
            steps: int | None = None, eta: float = 1.0, generator: torch.Generator | None = None,
            hook: Callable[[StepInfo], torch.Tensor] | None = None, x_T: torch.Tensor | None = None,
            clip_x0: float | None = None, record: bool = False, dtype=torch.float32, device="cpu") -> SampleOutput:
-    """Run the reverse chain for n samples of dimension dim.
+    """Run the reverse chain for n samples of shape S (``dim``: an int d or a shape such as (T, D)).
 
-    eps_fn(x (B, d), t (B,) in (0, 1]) -> eps (B, d). hook(StepInfo) -> a_{i_prev} (B, d): the
-    inpainting; None follows the model (a~). Returns the final x_0 and, with record, mu/Sigma per
-    step."""
+    Any denoiser serves: eps_fn(x (B, *S), t (B,) in (0, 1]) -> eps (B, *S) (the grasp FiLM-MLP, the
+    policy's temporal U-Net). hook(StepInfo) -> a_{i_prev} (B, *S): the inpainting; None follows
+    the model (a~). Returns the final x_0 and, with record, mu/Sigma per step."""
     pairs = schedule.steps(steps)
     N = schedule.n
-    x = x_T if x_T is not None else torch.randn(n, dim, generator=generator, dtype=dtype, device=device)
+    shape = sample_shape(dim)
+    x = x_T if x_T is not None else torch.randn((n,) + shape, generator=generator, dtype=dtype, device=device)
     out = SampleOutput(x0=x, steps=pairs)
     beta1 = float(schedule.betas[0])
     for k, (i, ip) in enumerate(pairs):
@@ -74,7 +88,7 @@ def sample(eps_fn: Callable[[torch.Tensor, torch.Tensor], torch.Tensor], schedul
         else:
             a_t = mu
             var_rep = beta1
-        var = torch.full((n, 1), var_rep, dtype=dtype, device=device)
+        var = torch.full((n,) + (1,) * len(shape), var_rep, dtype=dtype, device=device)
         if record:
             out.mus.append(mu)
             out.vars.append(var)

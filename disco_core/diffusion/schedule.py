@@ -42,8 +42,8 @@ class Schedule:
         return 1.0 if i <= 0 else float(self.abar[i - 1])
 
     def q_sample(self, x0: torch.Tensor, i: torch.Tensor, eps: torch.Tensor) -> torch.Tensor:
-        """Forward process x_i = sqrt(abar_i) x0 + sqrt(1 - abar_i) eps; i: (B,) in 1..N."""
-        ab = self.abar.to(x0.dtype)[i - 1].unsqueeze(-1)
+        """Forward process x_i = sqrt(abar_i) x0 + sqrt(1 - abar_i) eps; x0, eps: (B, *S); i: (B,) in 1..N."""
+        ab = self.abar.to(x0.dtype)[i - 1].reshape((-1,) + (1,) * (x0.dim() - 1))
         return ab.sqrt() * x0 + (1 - ab).sqrt() * eps
 
     def steps(self, n_sample: int | None = None) -> list[tuple[int, int]]:

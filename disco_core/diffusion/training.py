@@ -7,7 +7,8 @@ from .schedule import Schedule
 
 
 def ddpm_loss(eps_fn, schedule: Schedule, x0: torch.Tensor, generator=None) -> torch.Tensor:
-    """E_{i, eps} || eps - eps_theta(sqrt(abar_i) x0 + sqrt(1 - abar_i) eps, i / N) ||^2; x0: (B, d)."""
+    """E_{i, eps} || eps - eps_theta(sqrt(abar_i) x0 + sqrt(1 - abar_i) eps, i / N) ||^2; x0: (B, *S)
+    (a grasp vector (B, d) or an action sequence (B, T, D))."""
     B = x0.shape[0]
     i = torch.randint(1, schedule.n + 1, (B,), generator=generator)
     eps = torch.randn(x0.shape, generator=generator, dtype=x0.dtype)
