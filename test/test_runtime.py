@@ -81,7 +81,7 @@ def test_get_interface_finds_generated_classes_and_names_what_is_missing():
 def test_release_freed_memory_gives_freed_heap_pages_back():
     """Blocks freed below a block still in use stay in the heap (RSS) until malloc_trim."""
     from disco_ros import runtime as rt
-    from disco_ros.cli.soak import rss_mb
+    from disco_lab.soak import rss_mb
 
     def anon_mb():
         return rss_mb(os.getpid(), "RssAnon")
@@ -414,6 +414,48 @@ def test_read_only_parameters_refuse_a_set_with_a_reason(node):
         assert target.get_parameter("gamma").value == 0.5
     finally:
         target.destroy_node()
+
+
+def test_declare_parameters_from_one_dict_keeps_types_overrides_and_read_only(node):
+    import rclpy.node
+    from rcl_interfaces.msg import ParameterType
+    from rclpy.parameter import Parameter
+
+    from disco_ros import runtime as rt
+
+    target = rclpy.node.Node("rt_declare", parameter_overrides=[Parameter("timeout", value=2.5)])
+    try:
+        start = rt.declare_parameters(target, {"service": "/a/b", "stride": 2, "box": [0.1, 0.2]}, read_only=True)
+        goal = rt.declare_parameters(target, {"timeout": 15.0, "names": ["x", "y"], "images": True})
+        assert start == {"service": "/a/b", "stride": 2, "box": [0.1, 0.2]}
+        assert goal == {"timeout": 2.5, "names": ["x", "y"], "images": True}      # the override applied
+        names = ["service", "stride", "box", "timeout", "names", "images"]
+        described = target.describe_parameters(names)
+        assert [d.name for d in described] == names                  # one descriptor each, not shared
+        assert [d.read_only for d in described] == [True] * 3 + [False] * 3
+        assert [d.type for d in described] == [ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_INTEGER,
+                                                ParameterType.PARAMETER_DOUBLE_ARRAY, ParameterType.PARAMETER_DOUBLE,
+                                                ParameterType.PARAMETER_STRING_ARRAY, ParameterType.PARAMETER_BOOL]
+        assert not target.set_parameters([Parameter("stride", value=3)])[0].successful
+        assert target.set_parameters([Parameter("timeout", value=4.0)])[0].successful
+        assert rt.parameter_values(target, ["timeout", "stride"]) == {"timeout": 4.0, "stride": 2}
+    finally:
+        target.destroy_node()
+
+
+@pytest.mark.parametrize("preset", [None, "osmesa"], ids=["unset", "user-set"])
+def test_a_node_process_is_set_up_by_configure_process(ros_domain, preset):
+    """init_node_process sets the rendering back-end and the offline flags before the node is
+    built; a value the user set wins."""
+    code = ("import os\nfrom disco_ros import runtime as rt\nrt.init_node_process([])\n"
+            "print('ENV', os.environ.get('MUJOCO_GL'), os.environ.get('PYOPENGL_PLATFORM'), "
+            "os.environ.get('HF_HUB_OFFLINE'))\nrt.shutdown()\n")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "HF_HUB_OFFLINE")}
+    if preset:
+        env["MUJOCO_GL"] = preset
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=env)
+    assert f"ENV {preset or 'egl'} egl 1" in r.stdout, r.stdout + r.stderr
 
 
 # ------------------------------------------------------------------------------------------------

@@ -8,7 +8,9 @@ parameters and ``rclpy.action``) on ROS 2 Jazzy's Fast DDS. This package adds:
 - ``init`` / ``init_node_process`` / ``spin`` / ``spin_node``: ``rclpy.init`` with the cell's Fast
   DDS profile applied (in a node's process, signals stop it from the main thread alone), a
   MultiThreadedExecutor that returns normally on Ctrl-C / SIGTERM, and a node's whole ``main()``;
-- ``declare_read_only``: a parameter read only at start-up, refused by ``ros2 param set``;
+- ``declare_parameters`` / ``parameter_values``: a node's parameters declared from one dict of
+  defaults (read-only ones, read at start-up, refused by ``ros2 param set``) and read back;
+  ``declare_read_only`` for a single one;
 - ``get_interface``: ``"pkg/msg/Name"`` -> the generated class (rosidl_runtime_py is not on PyPI).
 
 See docs/runtime.md.
@@ -25,9 +27,9 @@ from .calls import (  # noqa: F401
     service_servers,
 )
 from .interfaces import get_interface, interface_name  # noqa: F401
+from .parameters import declare_parameters, declare_read_only, parameter_values  # noqa: F401
 from .process import (  # noqa: F401
     background_spin,
-    declare_read_only,
     init,
     init_node_process,
     release_freed_memory,
@@ -38,7 +40,7 @@ from .process import (  # noqa: F401
 
 __all__ = [
     "GoalRejectedError", "RuntimeCallError", "ServiceCallFailedError", "ServiceTimeoutError",
-    "ServiceUnavailableError", "background_spin", "call_service", "declare_read_only", "get_interface",
-    "init", "init_node_process", "interface_name", "reached_server_alive", "release_freed_memory", "run_action", "service_servers",
-    "shutdown", "spin", "spin_node",
+    "ServiceUnavailableError", "background_spin", "call_service", "declare_parameters", "declare_read_only",
+    "get_interface", "init", "init_node_process", "interface_name", "parameter_values", "reached_server_alive",
+    "release_freed_memory", "run_action", "service_servers", "shutdown", "spin", "spin_node",
 ]

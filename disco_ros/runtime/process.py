@@ -7,9 +7,10 @@ import threading
 from typing import Any, Callable
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
+
+from disco_core.process_setup import configure_process
 
 from . import fastdds
 
@@ -57,7 +58,10 @@ def init(args: list[str] | None = None, **kwargs: Any) -> None:
 
 
 def init_node_process(args: list[str] | None = None) -> None:
-    """``init`` for a node's own process: Ctrl-C / SIGINT and SIGTERM raise KeyboardInterrupt in
+    """``init`` for a node's own process, after ``disco_core.process_setup.configure_process()``
+    (the rendering back-end and the offline flags, where the environment does not set them; thread
+    counts stay the node's own parameters): every node process is set up here, before its node
+    imports mujoco, torch or a text model. Ctrl-C / SIGINT and SIGTERM raise KeyboardInterrupt in
     the main thread, and nothing else happens on a signal.
 
     rclpy's own handlers (``SignalHandlerOptions.ALL``) also shut the context down, from rclpy's
@@ -67,6 +71,7 @@ def init_node_process(args: list[str] | None = None) -> None:
     is destroyed, rclpy shuts down. CLI tools keep rclpy's handlers (``init``): their loops
     notice a Ctrl-C by the context going down (``cli/_introspect.interrupted``).
     """
+    configure_process()
     if threading.current_thread() is threading.main_thread():
         # SIGINT too: a process started in the background by a shell inherits it ignored, and
         # Python then installs no KeyboardInterrupt for it (rclpy's handler used to override that)
@@ -140,9 +145,3 @@ def spin_node(node_type: Callable[[], Any], args: list[str] | None = None) -> No
     finally:
         shutdown()
 
-
-def declare_read_only(node: Any, name: str, value: Any) -> Any:
-    """``declare_parameter`` for a parameter the node reads once, at start-up: declared
-    read-only, so ``ros2 param set`` is refused with a reason instead of storing a value the node
-    would silently ignore. Params files and ``-p`` overrides still apply."""
-    return node.declare_parameter(name, value, ParameterDescriptor(read_only=True))
