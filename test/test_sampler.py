@@ -83,6 +83,21 @@ def test_bad_clouds(sampler, cloud, code):
     assert e.value.code == code and "object_cloud" in str(e.value)
 
 
+def test_min_points_is_each_samplers_own(sampler, tmp_path):
+    """min_points is a sampler's argument (the node's parameter), not a module global: two
+    samplers with different bounds refuse differently, and the default stays 32."""
+    from disco_core.grasps import sampler as gs
+
+    cloud = _cloud(n=60)
+    assert sampler.min_points == gs.MIN_POINTS == 32 and len(sampler.sample(cloud, [], n=2, seed=0).T) == 2
+    sampler.save(str(tmp_path))
+    strict = GraspSampler.load(str(tmp_path), min_points=100)
+    with pytest.raises(SamplerInputError) as e:
+        strict.sample(cloud, [], n=2, seed=0)
+    assert e.value.code == "BAD_OBJECT_CLOUD" and "60 points, need at least 100" in str(e.value)
+    assert gs.MIN_POINTS == 32 and len(sampler.sample(cloud, [], n=2, seed=0).T) == 2
+
+
 def test_bad_keyframes(sampler):
     cloud = _cloud()
     for kf, field in ((KeyframeSpec(np.array([3.0, 0, 0])), "position"),

@@ -40,7 +40,7 @@ from ..diffusion.training import denoising_score
 from .representation import (APPROACH, DIM, LEGACY_ROTATION, NormFrame, approach_to_norm, check_rotation, norm_frame,
                              vec_to_grasps)
 
-MIN_POINTS = 32
+MIN_POINTS = 32          # the default of GraspSampler(min_points=...): fewer points is BAD_OBJECT_CLOUD
 MAX_WIDTH = 0.08
 #: the cell's sampling modes: DISCO's three (none | vanilla | disco, the unconditional model) and
 #: the paper's GoalDiff baseline (a goal-conditioned model fed the first position keyframe)
@@ -100,14 +100,16 @@ def estimate_widths(T: np.ndarray, cloud: np.ndarray, margin: float = 0.02) -> n
     return out
 
 
-def validate_cloud(cloud) -> np.ndarray:
+def validate_cloud(cloud, min_points: int = MIN_POINTS) -> np.ndarray:
+    """(K, 3) object cloud, finite, at least `min_points` points, one tabletop object's extent;
+    SamplerInputError naming object_cloud otherwise."""
     c = np.asarray(cloud, dtype=np.float64)
     if c.ndim != 2 or c.shape[-1] != 3 or len(c) == 0:
         raise SamplerInputError("EMPTY_CLOUD", "object_cloud: no points")
     if not np.all(np.isfinite(c)):
         raise SamplerInputError("NAN_IN_INPUT", f"object_cloud: {int((~np.isfinite(c)).any(1).sum())} points are NaN/inf")
-    if len(c) < MIN_POINTS:
-        raise SamplerInputError("BAD_OBJECT_CLOUD", f"object_cloud: {len(c)} points, need at least {MIN_POINTS}")
+    if len(c) < min_points:
+        raise SamplerInputError("BAD_OBJECT_CLOUD", f"object_cloud: {len(c)} points, need at least {min_points}")
     ext = c.max(0) - c.min(0)
     if ext.max() > 1.0:
         raise SamplerInputError("BAD_OBJECT_CLOUD", f"object_cloud: spans {ext.max():.2f} m, not one tabletop object")
@@ -166,8 +168,11 @@ def goal_from_keyframes(keyframes) -> np.ndarray:
 
 
 class GraspSampler:
+    """min_points: object clouds with fewer points are refused (BAD_OBJECT_CLOUD) by sample()."""
+
     def __init__(self, model: GraspDiffusionModel, schedule: Schedule, config: dict | None = None,
-                 device: str = "cpu"):
+                 device: str = "cpu", min_points: int = MIN_POINTS):
+        self.min_points = int(min_points)
         self.model = model.to(device).eval()
         self.schedule = schedule
         self.config = dict(config or {})
@@ -180,13 +185,13 @@ class GraspSampler:
 
     # ------------------------------------------------------------------ checkpoint
     @classmethod
-    def load(cls, path: str, device: str = "cpu") -> "GraspSampler":
+    def load(cls, path: str, device: str = "cpu", min_points: int = MIN_POINTS) -> "GraspSampler":
         ckpt = os.path.join(path, "model.pt") if os.path.isdir(path) else path
         blob = torch.load(ckpt, map_location=device, weights_only=False)
         model = GraspDiffusionModel(**blob["model_config"])   # "condition" in it: LangDiff / GoalDiff
         model.load_state_dict(blob["state_dict"])
         sch = Schedule.make(**blob["schedule"])
-        return cls(model, sch, blob.get("config", {}), device)
+        return cls(model, sch, blob.get("config", {}), device, min_points)
 
     def save(self, path: str, extra: dict | None = None) -> str:
         os.makedirs(path, exist_ok=True)
@@ -238,7 +243,7 @@ class GraspSampler:
         """``condition``: the extra input of a LangDiff / GoalDiff model (see condition_vector);
         None for DISCO's unconditional model."""
         t0 = time.perf_counter()
-        cloud = validate_cloud(cloud) if validate else np.asarray(cloud, float)
+        cloud = validate_cloud(cloud, self.min_points) if validate else np.asarray(cloud, float)
         keyframes = list(keyframes)
         if validate:
             validate_keyframes(keyframes, cloud)

@@ -33,6 +33,38 @@ from disco_ros import convert
 from disco_ros import runtime as rt
 
 
+# read once at start-up (read-only for `ros2 param set`)
+START_PARAMETERS = {
+    "model_path": "",
+    "goal_model_path": "",           # GoalDiff checkpoint for mode goaldiff ("" = mode goaldiff off)
+    "device": "cpu",
+    "torch_threads": 1,
+    "min_points": 32,                # object clouds with fewer points are BAD_OBJECT_CLOUD
+}
+# read per request: `ros2 param set` applies to the next one
+REQUEST_PARAMETERS = {
+    "base_frame": "panda_link0",
+    "default_mode": "disco",
+    "default_num_samples": 32,
+    "max_num_samples": 512,
+    "max_gamma": 1e6,                # request gamma above this is INVALID_ARGUMENT
+    "max_cloud_points": 1_000_000,   # object_cloud width*height above this is BAD_OBJECT_CLOUD
+    "bound": "excess",               # excess | nll
+    "center": "sample",              # sample | mean (excess only)
+    "gamma_position": ip.GAMMA_DEFAULTS["position"],
+    "gamma_velocity": ip.GAMMA_DEFAULTS["velocity"],
+    "gamma_joint": ip.GAMMA_DEFAULTS["joint"],
+    "gamma_approach": ip.GAMMA_DEFAULTS["approach"],   # TYPE_APPROACH keyframes (approach axis dims)
+    "sample_steps": 0,               # 0: all diffusion steps; < N: strided (DDIM-style)
+    "noise_known": True,
+    "table_height": 0.0,
+    "table_clearance": 0.005,
+    "use_table_constraint": True,
+    "workspace": [0.25, 0.80, -0.40, 0.40, 0.0, 0.50],   # xmin xmax ymin ymax zmin zmax
+    "use_workspace_constraint": False,
+}
+
+
 def default_model_path() -> str:
     here = os.path.dirname(os.path.abspath(__file__))
     for cand in (os.path.join(here, "..", "..", "models", "grasp_diffusion"),
@@ -42,72 +74,64 @@ def default_model_path() -> str:
     return "models/grasp_diffusion"
 
 
+def sample_options(p: dict) -> dict:
+    """The request parameters -> GraspSampler.sample's keyword arguments besides the request's."""
+    return dict(gamma_by_type={"position": float(p["gamma_position"]), "velocity": float(p["gamma_velocity"]),
+                               "joint": float(p["gamma_joint"]), "approach": float(p["gamma_approach"])},
+                bound=str(p["bound"]), center=str(p["center"]), steps=int(p["sample_steps"]) or None,
+                noise_known=bool(p["noise_known"]),
+                table_z=float(p["table_height"]) if bool(p["use_table_constraint"]) else None,
+                clearance=float(p["table_clearance"]),
+                workspace=np.asarray(p["workspace"], float).reshape(3, 2) if bool(p["use_workspace_constraint"])
+                else None)
+
+
 class GraspSamplerNode(Node):
     def __init__(self):
         super().__init__("grasp_sampler")
         # one reentrant group: callbacks may block on nested calls, and the
         # MultiThreadedExecutor of rt.spin runs the responses meanwhile
         self.group = ReentrantCallbackGroup()
-        p = self.declare_parameter       # read per request: `ros2 param set` applies to the next one
-        ro = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731  (read at start)
-        ro("model_path", "")
-        ro("goal_model_path", "")        # GoalDiff checkpoint for mode goaldiff ("" = mode goaldiff off)
-        ro("device", "cpu")
-        ro("torch_threads", 1)
-        p("base_frame", "panda_link0")
-        p("default_mode", "disco")
-        p("default_num_samples", 32)
-        p("max_num_samples", 512)
-        p("max_gamma", 1e6)                  # request gamma above this is INVALID_ARGUMENT
-        p("max_cloud_points", 1_000_000)     # object_cloud width*height above this is BAD_OBJECT_CLOUD
-        p("bound", "excess")                 # excess | nll
-        p("center", "sample")                # sample | mean (excess only)
-        p("gamma_position", ip.GAMMA_DEFAULTS["position"])
-        p("gamma_velocity", ip.GAMMA_DEFAULTS["velocity"])
-        p("gamma_joint", ip.GAMMA_DEFAULTS["joint"])
-        p("gamma_approach", ip.GAMMA_DEFAULTS["approach"])   # TYPE_APPROACH keyframes (approach axis dims)
-        p("sample_steps", 0)                 # 0: all diffusion steps; < N: strided (DDIM-style)
-        p("noise_known", True)
-        p("table_height", 0.0)
-        p("table_clearance", 0.005)
-        p("use_table_constraint", True)
-        p("workspace", [0.25, 0.80, -0.40, 0.40, 0.0, 0.50])   # xmin xmax ymin ymax zmin zmax
-        p("use_workspace_constraint", False)
-        ro("min_points", 32)
-        g = lambda n: self.get_parameter(n).value  # noqa: E731
-        self.g = g
+        start = rt.declare_parameters(self, START_PARAMETERS, read_only=True)
+        rt.declare_parameters(self, REQUEST_PARAMETERS)
+        from disco_core.grasps import sampler as gs   # torch: imported by the node, not its module
+
+        self.gs = gs
+        self.load_error = ""
+        self.sampler, self.goal_sampler = self._load_models(start)
+        self.lock = threading.Lock()
+        self.create_service(SampleGrasps, "~/sample_grasps", self.on_sample, callback_group=self.group)
+        self.get_logger().info("ready")
+
+    def _load_models(self, start: dict):
+        """(sampler or None, GoalDiff sampler or None) from the start-up parameters; a model that
+        does not load is logged (and, for model_path, reported on every request), never raised."""
         import torch
 
-        torch.set_num_threads(max(1, int(g("torch_threads"))))
-        device = str(g("device"))
+        torch.set_num_threads(max(1, int(start["torch_threads"])))
+        device = str(start["device"])
         if device.startswith("cuda") and not torch.cuda.is_available():
             self.get_logger().warning("device cuda requested but not available; using cpu")
             device = "cpu"
-        from disco_core.grasps import sampler as gs
-
-        self.gs = gs
-        gs.MIN_POINTS = int(g("min_points"))
-        path = str(g("model_path")) or default_model_path()
-        self.sampler = None
-        self.load_error = ""
+        options = dict(device=device, min_points=int(start["min_points"]))
+        path = str(start["model_path"]) or default_model_path()
+        sampler = goal_sampler = None
         try:
-            self.sampler = gs.GraspSampler.load(path, device=device)
+            sampler = self.gs.GraspSampler.load(path, **options)
             self.get_logger().info(f"loaded grasp model {path} on {device}")
         except Exception as e:  # reported on every request, never raised
             self.load_error = f"model_path: cannot load '{path}': {e}"
             self.get_logger().error(self.load_error)
-        self.goal_sampler = None
-        if str(g("goal_model_path")):
+        goal_path = str(start["goal_model_path"])
+        if goal_path:
             try:
-                self.goal_sampler = gs.GraspSampler.load(str(g("goal_model_path")), device=device)
-                if self.goal_sampler.condition != "goal":
-                    raise ValueError(f"its condition is {self.goal_sampler.condition!r}, not 'goal'")
+                goal_sampler = self.gs.GraspSampler.load(goal_path, **options)
+                if goal_sampler.condition != "goal":
+                    raise ValueError(f"its condition is {goal_sampler.condition!r}, not 'goal'")
             except Exception as e:
-                self.goal_sampler = None
-                self.get_logger().error(f"goal_model_path: cannot use '{g('goal_model_path')}': {e}")
-        self.lock = threading.Lock()
-        self.create_service(SampleGrasps, "~/sample_grasps", self.on_sample, callback_group=self.group)
-        self.get_logger().info("ready")
+                goal_sampler = None
+                self.get_logger().error(f"goal_model_path: cannot use '{goal_path}': {e}")
+        return sampler, goal_sampler
 
     # ------------------------------------------------------------------------------------
     def _keyframes(self, req, base: str):
@@ -147,94 +171,88 @@ class GraspSamplerNode(Node):
         res.seconds = time.perf_counter() - t0
         return res
 
-    def check_request(self, req) -> tuple[str, int, float]:
-        """Range checks of the request's scalar fields -> (mode, num_samples, gamma); raises
-        SamplerInputError(INVALID_ARGUMENT) naming the field."""
-        g, err = self.g, self.gs.SamplerInputError
-        mode = str(req.mode) or str(g("default_mode"))
+    def check_request(self, req, p: dict) -> tuple[str, int, float]:
+        """Range checks of the request's scalar fields against the request parameters `p` ->
+        (mode, num_samples, gamma); raises SamplerInputError(INVALID_ARGUMENT) naming the field."""
+        err = self.gs.SamplerInputError
+        mode = str(req.mode) or str(p["default_mode"])
         if mode not in self.gs.SAMPLING_MODES:
             raise err("INVALID_ARGUMENT", f"mode: '{log_safe(mode, 40)}' is not one of {list(self.gs.SAMPLING_MODES)}")
         if mode == self.gs.GOAL_MODE and self.goal_sampler is None:
             raise err("MODEL_FAILURE", f"mode: {mode} needs goal_model_path (a GoalDiff checkpoint); none is loaded")
-        n = int(req.num_samples) or int(g("default_num_samples"))
+        n = int(req.num_samples) or int(p["default_num_samples"])
         if n <= 0:
-            raise err("INVALID_ARGUMENT", f"num_samples: {n} (default_num_samples {g('default_num_samples')}) "
+            raise err("INVALID_ARGUMENT", f"num_samples: {n} (default_num_samples {p['default_num_samples']}) "
                       "must be >= 1")
-        if n > int(g("max_num_samples")):
-            raise err("INVALID_ARGUMENT", f"num_samples: {n} > max_num_samples {g('max_num_samples')}")
+        if n > int(p["max_num_samples"]):
+            raise err("INVALID_ARGUMENT", f"num_samples: {n} > max_num_samples {p['max_num_samples']}")
         gamma = float(req.gamma)
         if not np.isfinite(gamma):
             raise err("INVALID_ARGUMENT", f"gamma: not finite ({gamma})")
         if gamma < 0:
             raise err("INVALID_ARGUMENT", f"gamma: {gamma:g} is negative (0 = the per-keyframe-type default)")
-        if gamma > float(g("max_gamma")):
-            raise err("INVALID_ARGUMENT", f"gamma: {gamma:g} > max_gamma {float(g('max_gamma')):g}")
+        if gamma > float(p["max_gamma"]):
+            raise err("INVALID_ARGUMENT", f"gamma: {gamma:g} > max_gamma {float(p['max_gamma']):g}")
         seed = int(req.seed)
         if not -2**63 <= seed < 2**63:   # the int64 field cannot carry more; in-process callers might
             raise err("INVALID_ARGUMENT", f"seed: {seed} is outside int64")
         return mode, n, gamma
 
+    def _object_cloud(self, req, p: dict) -> np.ndarray:
+        """The request's object cloud (K, 3); SamplerInputError(BAD_OBJECT_CLOUD) when it claims
+        more than max_cloud_points or does not convert."""
+        npts = int(req.object_cloud.width) * int(req.object_cloud.height)
+        if npts > int(p["max_cloud_points"]):
+            raise self.gs.SamplerInputError("BAD_OBJECT_CLOUD", f"object_cloud: width x height = {npts} points > "
+                                            f"max_cloud_points {p['max_cloud_points']}")
+        try:
+            return convert.msg_to_cloud(req.object_cloud)
+        except convert.ConversionError as e:
+            raise self.gs.SamplerInputError("BAD_OBJECT_CLOUD", f"object_cloud: {log_safe(e, 300)}") from None
+
     def _sample(self, req, res):
-        g = self.g
-        base = str(g("base_frame"))
+        p = rt.parameter_values(self, REQUEST_PARAMETERS)
+        base = str(p["base_frame"])
         res.grasps = GraspArray()
         res.grasps.header.frame_id = base
-        if self.sampler is None:
-            res.error_code, res.message = ErrorCode.MODEL_FAILURE, self.load_error
-            return
-        fid = req.object_cloud.header.frame_id
-        if fid and fid != base:
-            res.error_code = ErrorCode.INVALID_ARGUMENT
-            res.message = f"object_cloud.header.frame_id: '{log_safe(fid, 80)}', expected '{base}'"
-            return
+        err = self.gs.SamplerInputError
         try:
-            mode, n, gamma = self.check_request(req)
-        except self.gs.SamplerInputError as e:
-            res.error_code, res.message = getattr(ErrorCode, e.code, ErrorCode.INVALID_ARGUMENT), str(e)
-            return
-        npts = int(req.object_cloud.width) * int(req.object_cloud.height)
-        if npts > int(g("max_cloud_points")):
-            res.error_code = ErrorCode.BAD_OBJECT_CLOUD
-            res.message = f"object_cloud: width x height = {npts} points > max_cloud_points {g('max_cloud_points')}"
-            return
-        try:
-            cloud = convert.msg_to_cloud(req.object_cloud)
-        except convert.ConversionError as e:
-            res.error_code, res.message = ErrorCode.BAD_OBJECT_CLOUD, f"object_cloud: {log_safe(e, 300)}"
-            return
-        steps = int(g("sample_steps")) or None
-        ws = np.asarray(g("workspace"), float).reshape(3, 2) if bool(g("use_workspace_constraint")) else None
-        try:
+            if self.sampler is None:
+                raise err("MODEL_FAILURE", self.load_error)
+            fid = req.object_cloud.header.frame_id
+            if fid and fid != base:
+                raise err("INVALID_ARGUMENT", f"object_cloud.header.frame_id: '{log_safe(fid, 80)}', expected '{base}'")
+            mode, n, gamma = self.check_request(req, p)
+            cloud = self._object_cloud(req, p)
             kfs = self._keyframes(req, base)
             goal, sampler, run_mode = {}, self.sampler, mode
             if mode == self.gs.GOAL_MODE:   # the baseline: its goal is the keyframe, nothing is inpainted
                 goal, sampler, run_mode = dict(condition=self.gs.goal_from_keyframes(kfs)), self.goal_sampler, "none"
-            out = sampler.sample(
-                cloud, kfs, mode=run_mode, n=n, seed=int(req.seed), gamma=gamma if gamma > 0 else None, **goal,
-                gamma_by_type={"position": float(g("gamma_position")), "velocity": float(g("gamma_velocity")),
-                               "joint": float(g("gamma_joint")), "approach": float(g("gamma_approach"))},
-                bound=str(g("bound")), center=str(g("center")), steps=steps, noise_known=bool(g("noise_known")),
-                table_z=float(g("table_height")) if bool(g("use_table_constraint")) else None,
-                clearance=float(g("table_clearance")), workspace=ws)
-        except self.gs.SamplerInputError as e:
+            out = sampler.sample(cloud, kfs, mode=run_mode, n=n, seed=int(req.seed),
+                                 gamma=gamma if gamma > 0 else None, **goal, **sample_options(p))
+        except err as e:
             res.error_code, res.message = getattr(ErrorCode, e.code, ErrorCode.INVALID_ARGUMENT), str(e)
             return
-        stamp = req.object_cloud.header.stamp
-        grasps = []
-        for k in range(len(out.T)):
-            ps = PoseStamped(pose=convert.matrix_to_pose(out.T[k]))
-            ps.header.frame_id = base
-            ps.header.stamp = stamp
-            j = int(out.keyframe_index[k])
-            part = kfs[j].part if j >= 0 else ""
-            grasps.append(GraspCandidate(pose=ps, width=float(out.widths[k]), score=float(out.scores[k]),
-                                         keyframe_deviation=float(out.dkey[k]), part=part))
-        res.grasps.header.stamp = stamp
-        res.grasps.grasps = grasps
+        res.grasps.header.stamp = req.object_cloud.header.stamp
+        res.grasps.grasps = grasp_candidates(out, kfs, res.grasps.header)
         res.fallback_steps = int(out.fallback_steps)
         res.error_code = ErrorCode.SUCCESS
-        res.message = f"{len(grasps)} grasps ({mode}, seed {out.stats['seed']})"
+        res.message = f"{len(res.grasps.grasps)} grasps ({mode}, seed {out.stats['seed']})"
 
+
+def grasp_candidates(out, keyframes, header) -> list:
+    """A SampleResult (n grasps) -> n disco_msgs/GraspCandidate, their poses stamped `header`,
+    each naming the part of the keyframe that steered it."""
+    grasps = []
+    for k in range(len(out.T)):
+        ps = PoseStamped(pose=convert.matrix_to_pose(out.T[k]))
+        ps.header.frame_id = header.frame_id
+        ps.header.stamp = header.stamp
+        j = int(out.keyframe_index[k])
+        part = keyframes[j].part if j >= 0 else ""
+        grasps.append(GraspCandidate(pose=ps, width=float(out.widths[k]), score=float(out.scores[k]),
+                                     keyframe_deviation=float(out.dkey[k]), part=part))
+    return grasps
 
 def main(args=None):
     rt.spin_node(GraspSamplerNode, args)
