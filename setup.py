@@ -55,6 +55,6 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [f"{name} = {target}" for name, target in NODES.items()]
-        + ["disco = disco_ros.cli:main"],
+        + ["disco = disco_cli:main"],
     },
 )

@@ -4,7 +4,7 @@
     rgb = render_grasps(scene, "front", [(T_base_tcp, width), ...], colors=None | [(r,g,b,a), ...])
     save_png("out/grasps.png", rgb)
 
-`disco sim render` (disco_ros/cli/sim_render.py) writes the docs/img gallery with these.
+`disco sim render` (disco_lab/gallery.py) writes the docs/img gallery with these.
 """
 from __future__ import annotations
 

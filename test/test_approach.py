@@ -205,7 +205,7 @@ def test_committed_model_follows_an_approach_keyframe():
     import os
 
     from disco_core.grasps import dataset as ds
-    from disco_ros.cli.eval_approach import face_point
+    from disco_lab.evals.approach import face_point
 
     root = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     s = GraspSampler.load(os.path.join(root, "models", "grasp_diffusion"))

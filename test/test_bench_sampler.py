@@ -5,7 +5,7 @@ import sys
 
 
 def test_bench_sampler_reports_latency_solver_and_screen_cost():
-    r = subprocess.run([sys.executable, "-c", "import sys; from disco_ros.cli import main; sys.exit(main())", "bench",
+    r = subprocess.run([sys.executable, "-c", "import sys; from disco_cli import main; sys.exit(main())", "bench",
                         "sampler", "-n", "8", "--repeats", "1", "--cvxpy-steps", "1", "--steps", "10", "--json"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]

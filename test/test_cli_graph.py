@@ -58,7 +58,7 @@ def disco_process(*args, timeout=60) -> subprocess.CompletedProcess:
 @pytest.fixture
 def disco(context, capsys):
     """`disco ARGS` run in this process: (returncode, stdout, stderr) as a CompletedProcess."""
-    from disco_ros.cli import main
+    from disco_cli import main
 
     def run(*args):
         capsys.readouterr()

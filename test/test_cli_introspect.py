@@ -1,4 +1,4 @@
-"""Message <-> YAML conversion of the inspection CLI (disco_ros/cli/_introspect.py) on rclpy's
+"""Message <-> YAML conversion of the inspection CLI (disco_ros/introspect.py) on rclpy's
 generated messages, no graph: nested messages, sequences of messages, numeric sequences
 (array.array), fixed arrays (numpy), octets, truncation, and errors naming the field."""
 from __future__ import annotations
@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from disco_ros import runtime as rt
-from disco_ros.cli._introspect import FieldError, fill, is_hidden, message_from_yaml, to_plain, to_yaml
+from disco_ros.introspect import FieldError, fill, is_hidden, message_from_yaml, to_plain, to_yaml
 
 
 def test_fill_nested_messages_sequences_and_arrays():

@@ -88,7 +88,7 @@ def test_disco_train_condition_writes_a_conditional_checkpoint_that_samples(tmp_
                  __import__("disco_core.diffusion.schedule", fromlist=["Schedule"]).Schedule.make(n_steps=10, kind="cosine"),
                  dict(schedule=dict(n_steps=10, kind="cosine"), n_points=64, rotation="zy")).save(str(init))
     out = tmp_path / condition
-    cmd = [sys.executable, "-c", "import sys; from disco_ros.cli import main; sys.exit(main())", "train",
+    cmd = [sys.executable, "-c", "import sys; from disco_cli import main; sys.exit(main())", "train",
            "--data", str(root), "--out", str(out), "--iters", "30", "--minutes", "2", "--width", "64", "--depth", "1",
            "--feat", "32", "--batch-instances", "3", "--points", "64", "--diffusion-steps", "10", "--log-every", "10",
            "--loss-plot", "", "--condition", condition, "--init", str(init)]

@@ -5,7 +5,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from disco_ros import convert
-from disco_ros.cli.eval_cell import held_parts, scene_spec
+from disco_lab.evals.cell import held_parts, scene_spec
 from sim_bridge import SceneSpec, make_scene
 from sim_bridge.trial import handle_grasp, top_grasp
 

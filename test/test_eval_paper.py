@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-CLI = [sys.executable, "-c", "import sys; from disco_ros.cli import main; sys.exit(main())", "eval", "paper"]
+CLI = [sys.executable, "-c", "import sys; from disco_cli import main; sys.exit(main())", "eval", "paper"]
 
 
 def _run(args, timeout=600):
@@ -54,7 +54,7 @@ def test_keyframe_noise_gives_every_trial_its_own_keyframes_the_same_for_every_m
 
     from disco_core import inpainting as ip
     from disco_core.grasps.sampler import KeyframeSpec
-    from disco_ros.cli.eval_paper import noisy_case
+    from disco_lab.evals.paper import noisy_case
 
     kfs = [KeyframeSpec(np.array([0.5, 0.0, 0.1])),
            KeyframeSpec(np.array([0.5, 0.0, 0.1]), type=ip.TYPE_APPROACH, direction=(0.0, 0.0, -1.0))]
@@ -71,7 +71,7 @@ def test_keyframe_noise_gives_every_trial_its_own_keyframes_the_same_for_every_m
 def test_each_failed_trial_has_one_reason():
     from types import SimpleNamespace as T
 
-    from disco_ros.cli.eval_paper import failure_kind
+    from disco_lab.evals.paper import failure_kind
 
     assert failure_kind(T(success=True, held=True, pushed_held_object=False), True) is None
     assert failure_kind(T(success=True, held=True, pushed_held_object=False), False) == "wrong_part"

@@ -2,7 +2,7 @@
 import numpy as np
 
 from disco_core.perception.fusion import SceneResult, describe_object
-from disco_ros.cli.eval_segmentation import score_scene, summarise
+from disco_lab.evals.segmentation import score_scene, summarise
 
 
 def _cyl(cx, cy, r, h, n=600, seed=0):

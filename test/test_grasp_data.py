@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from disco_core.grasps import dataset as ds
-from disco_ros.cli.data_generate import shard_object
+from disco_lab.data import shard_object
 from sim_bridge.objects import ObjectInstance
 from sim_bridge.trial import GraspTrialRunner
 
 
 def _generate(root, instances, *extra, max_trials=30):
-    cmd = [sys.executable, "-c", "import sys; from disco_ros.cli import main; sys.exit(main())", "data", "generate", "--out", str(root), "--instances",
+    cmd = [sys.executable, "-c", "import sys; from disco_cli import main; sys.exit(main())", "data", "generate", "--out", str(root), "--instances",
            str(instances), "--success-per-instance", "6", "--max-trials", str(max_trials), "--batch", "15", *extra]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=240)
 
@@ -52,7 +52,7 @@ def test_resume_adds_only_missing_instances(small_set):
 def test_one_family_with_its_own_limits_and_the_commands_that_regenerate_the_set(small_set):
     """--only-families adds that family's instances only, each manifest entry keeps its limits, and
     the training record's commands regenerate the set group by group."""
-    from disco_ros.cli.train import data_seed_record
+    from disco_lab.training import data_seed_record
 
     r = _generate(small_set, 5, "--only-families", "fork", max_trials=40)   # instance 3; 4 is a mug
     assert r.returncode == 0, r.stdout + r.stderr
@@ -105,7 +105,7 @@ def test_train_writes_checkpoint_config_metrics_and_plot(small_set, tmp_path):
     from disco_core.grasps.sampler import GraspSampler
 
     out = tmp_path / "model"
-    cmd = [sys.executable, "-c", "import sys; from disco_ros.cli import main; sys.exit(main())", "train",
+    cmd = [sys.executable, "-c", "import sys; from disco_cli import main; sys.exit(main())", "train",
            "--data", str(small_set), "--out", str(out), "--iters", "60", "--minutes", "2", "--width", "64",
            "--depth", "1", "--feat", "32", "--batch-instances", "3", "--log-every", "20",
            "--loss-plot", str(tmp_path / "loss.png")]

@@ -76,7 +76,7 @@ def test_setup_declares_an_entry_point_per_node_of_every_cell():
     for line in scripts:
         name, _, target = (s.strip() for s in line.partition("="))
         declared[name] = target
-    assert declared.get("disco") == "disco_ros.cli:main"
+    assert declared.get("disco") == "disco_cli:main"
     for cell in ("sim", "real"):
         for node in load_cell(cell, check_files=False).nodes:
             assert node.executable in declared, (

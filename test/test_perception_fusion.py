@@ -133,7 +133,7 @@ def test_a_sim_mug_split_at_its_handle_is_fused_and_named_mug(seed, num_objects)
     50263 had it until the mug's base grew to the wall's corners; 50266 is the next 4-object
     scene that splits without fusion.)"""
     pytest.importorskip("mujoco")
-    from disco_ros.cli.eval_segmentation import render, score_scene, truth_cloud
+    from disco_lab.evals.segmentation import render, score_scene, truth_cloud
 
     fr, seg, truth = render(seed, num_objects)
     gp, gl = truth_cloud(fr, seg, 2)

@@ -75,7 +75,7 @@ def test_embedder_resolves_unknown_synonyms_and_rejects_unrelated_nouns():
 
 
 def test_no_eval_instruction_appears_verbatim_in_vocabulary_or_rules():
-    from disco_ros.cli._reasoner_common import load_eval_set
+    from disco_lab.evals.reasoner_scoring import load_eval_set
 
     sets = [load_eval_set(f"config/eval/{n}.yaml") for n in
             ("reasoner_instructions", "reasoner_heldout", "reasoner_heldout2")]

@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from disco_ros.cli import _reasoner_common as C  # noqa: E402
+from disco_lab.evals import reasoner_scoring as C  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

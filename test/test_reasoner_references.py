@@ -265,7 +265,7 @@ def test_no_dev_sentence_is_in_the_held_out_set():
 def test_the_composed_evaluator_judges_ground_truth_with_the_same_frame():
     from types import SimpleNamespace
 
-    from disco_ros.cli._reasoner_common import gt_target, load_eval_set
+    from disco_lab.evals.reasoner_scoring import gt_target, load_eval_set
 
     def g(fam, col, x, y, s=0.04):
         return SimpleNamespace(family=fam, color=col, part_points={"body": box_cloud((x, y), (s, s, s))})

@@ -3,7 +3,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from disco_ros.cli._reasoner_common import score_trial
+from disco_lab.evals.reasoner_scoring import score_trial
 
 
 def ring(r, z0, z1, n=600, seed=0):

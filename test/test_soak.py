@@ -1,5 +1,5 @@
 """The arithmetic of `disco soak`: RSS growth after warm-up, per node, across a respawn."""
-from disco_ros.cli.soak import growth_after_warmup, node_pids, rss_mb
+from disco_lab.soak import growth_after_warmup, node_pids, rss_mb
 
 
 def test_growth_is_measured_from_the_first_sample_after_warmup():

@@ -1,0 +1,5 @@
+import sys
+
+from disco_cli import main
+
+sys.exit(main())

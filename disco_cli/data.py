@@ -1,0 +1,37 @@
+"""`disco data ...`: build training data.
+
+- ``disco data generate``: physics-labelled grasp dataset from the simulated cell (resumable).
+"""
+from __future__ import annotations
+
+from disco_cli.command import Command
+
+
+GROUP_HELP = "build training data"
+
+
+HELP_GENERATE = "generate the grasp diffusion training set (antipodal candidates + physics trials)"
+
+
+def add_generate_arguments(p):
+    p.add_argument("--out", default="data/grasps", help="dataset root (manifest.json + shards/)")
+    p.add_argument("--instances", type=int, default=200, help="object instances")
+    p.add_argument("--families", default="mug,bottle,hammer,fork")
+    p.add_argument("--success-per-instance", type=int, default=100, help="stop an instance at this many successes")
+    p.add_argument("--max-trials", type=int, default=400, help="max physics trials per instance")
+    p.add_argument("--batch", type=int, default=50, help="candidates drawn per round")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--points", type=int, default=1024, help="points kept of the partial cloud")
+    p.add_argument("--heldout-every", type=int, default=10)
+    p.add_argument("--shard", default="0/1", help="k/n: this process does instances with idx %% n == k")
+    p.add_argument("--only-families", default="",
+                   help="generate only the instances of these families (comma list; the set's family cycle and "
+                        "seeds stay those of --families), e.g. to give one family other --max-trials")
+    p.add_argument("--free-space", action="store_true",
+                   help="label grasps in free space (no table; the object is held until the fingers close, then "
+                        "released): the paper's grasp-pose protocol; approaches over the whole sphere")
+
+
+COMMANDS = (
+    Command("generate", HELP_GENERATE, add_generate_arguments, "disco_lab.data:run"),
+)

@@ -1,0 +1,53 @@
+"""disco train: train the grasp diffusion model on CPU and write models/grasp_diffusion/.
+
+``--condition`` picks the model: ``none`` (DISCO's unconditional model, steered by keyframes at
+sampling time), or the paper's fine-tuned baselines ``language`` (LangDiff: the instruction's
+embedding) and ``goal`` (GoalDiff: a 3D goal point). The baselines learn from the grasps that
+satisfy the ``--task-split`` tasks of ``--tasks`` only (the paper trains them on the seen tasks):
+each (grasp, task) pair is one example, its condition the task instruction's embedding, or the
+grasp's own position plus ``--goal-noise`` (the paper's "terminal state as the goal").
+"""
+from __future__ import annotations
+
+from disco_cli.command import Command
+
+
+HELP = "train the grasp diffusion model (CPU; --condition none|language|goal) and write checkpoint + config + metrics"
+
+
+def add_arguments(p):
+    p.add_argument("--data", default="data/grasps")
+    p.add_argument("--out", default="models/grasp_diffusion")
+    p.add_argument("--iters", type=int, default=20000)
+    p.add_argument("--minutes", type=float, default=25.0, help="wall-clock budget; stops early")
+    p.add_argument("--batch-instances", type=int, default=32)
+    p.add_argument("--grasps-per-instance", type=int, default=8)
+    p.add_argument("--points", type=int, default=256, help="cloud points fed to the encoder")
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--width", type=int, default=256)
+    p.add_argument("--depth", type=int, default=4)
+    p.add_argument("--feat", type=int, default=128)
+    p.add_argument("--diffusion-steps", type=int, default=50)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--log-every", type=int, default=200)
+    p.add_argument("--loss-plot", default="docs/figures/train_loss.png", help="PNG of the loss curves ('' = none)")
+    p.add_argument("--canonical", action="store_true",
+                   help="train on one of the two half-turn-symmetric versions of each grasp")
+    p.add_argument("--init", default="", help="start from this checkpoint's weights (same network sizes); e.g. "
+                   "a model of the other rotation representation: its cloud encoder carries over")
+    p.add_argument("--rotation", default="zy", choices=("zy", "xy"),
+                   help="rotation columns of the grasp vector: zy = [approach z, closing y] (the approach axis is "
+                        "linear in the sample, needed for approach keyframes); xy = [x, y] (models before)")
+    p.add_argument("--condition", default="none", choices=("none", "language", "goal"),
+                   help="none = DISCO's unconditional model; language = LangDiff; goal = GoalDiff")
+    p.add_argument("--tasks", default="config/eval/paper_tasks.yaml", help="task file (conditional models)")
+    p.add_argument("--task-split", default="seen", help="conditional models learn these tasks' grasps only")
+    p.add_argument("--goal-noise", type=float, default=0.1,
+                   help="GoalDiff: std of the noise on the goal point (normalised units, ~0.5-1 cm): the goals it "
+                        "will get are keyframes, not the grasp's own position")
+
+
+COMMANDS = (
+    Command("train", HELP, add_arguments, "disco_lab.training:run"),
+)

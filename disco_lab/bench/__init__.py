@@ -1,0 +1,1 @@
+"""Benchmarks: each module measures one thing and prints its figures (`disco bench <name>`)."""
