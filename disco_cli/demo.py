@@ -1,15 +1,6 @@
 """`disco demo` (what `make demo` runs): the simulated cell end to end.
 
-Starts the sim cell as separate rclpy processes on Fast DDS (`disco up` of config/cells/sim.yaml,
-on a private ROS_DOMAIN_ID with localhost discovery unless ROS_DOMAIN_ID is set: sim_bridge, capture, keyframe_reasoner (offline), grasp_sampler (committed
-checkpoint), executor, orchestrator), then asks the language-goal service for
-
-  1. "grasp the mug by the handle"      (a task of the paper)
-  2. "hand over the hammer"             (unseen wording: hold the head so the handle is offered)
-
-on a table with a mug and a hammer, prints what happened (target, keyframes, reasoning, chosen
-grasp, stage times, whether the object was lifted, from the simulator's ground truth), and writes
-a PNG of each executed grasp (front and left views, keyframes, candidates, chosen grasp) to --out.
+The arguments and their help; the work is ``disco_lab.demo.run``.
 """
 from __future__ import annotations
 

@@ -5,6 +5,7 @@
 """
 from __future__ import annotations
 
+from disco_ros.introspect import add_spin_time_argument
 from disco_cli.command import Command
 
 
@@ -15,8 +16,6 @@ HELP_INFO = "show the publishers, subscribers, services and actions of a node"
 
 
 def add_info_arguments(p) -> None:
-    from disco_ros.introspect import add_spin_time_argument
-
     p.add_argument("node_name", help="fully qualified node name, e.g. /capture")
     p.add_argument("--include-hidden", action="store_true",
                    help="also hidden topics and services (action internals included)")
@@ -27,8 +26,6 @@ HELP_LIST = "list the nodes of the running cell"
 
 
 def add_list_arguments(p) -> None:
-    from disco_ros.introspect import add_spin_time_argument
-
     p.add_argument("-a", "--all", action="store_true", help="also hidden nodes (names starting _)")
     p.add_argument("-c", "--count-nodes", action="store_true", help="only print how many")
     add_spin_time_argument(p, "the nodes")

@@ -7,6 +7,7 @@
 """
 from __future__ import annotations
 
+from disco_ros.param_client import add_node_argument
 from disco_cli.command import Command
 
 
@@ -17,8 +18,6 @@ HELP_DUMP = "print a node's parameters as params-file YAML (loadable with --para
 
 
 def add_dump_arguments(p) -> None:
-    from disco_ros.param_client import add_node_argument
-
     add_node_argument(p)
 
 
@@ -26,8 +25,6 @@ HELP_GET = "print a parameter of a node"
 
 
 def add_get_arguments(p) -> None:
-    from disco_ros.param_client import add_node_argument
-
     add_node_argument(p)
     p.add_argument("parameter_name")
 
@@ -36,8 +33,6 @@ HELP_LIST = "list the parameters of a node"
 
 
 def add_list_arguments(p) -> None:
-    from disco_ros.param_client import add_node_argument
-
     add_node_argument(p)
     p.add_argument("--prefix", action="append", default=[], help="only names under this prefix")
 
@@ -46,8 +41,6 @@ HELP_SET = "set a parameter of a node (the value is read as YAML: 0.1, true, [1,
 
 
 def add_set_arguments(p) -> None:
-    from disco_ros.param_client import add_node_argument
-
     add_node_argument(p)
     p.add_argument("parameter_name")
     p.add_argument("value", help="YAML, e.g. 0.05, true, '[0.2, 0.8]', disco")

@@ -1,10 +1,6 @@
 """`disco play BAG`: publish a bag onto live topics with its original timing (like `ros2 bag play`).
 
-An rclpy node publishes each message as the CDR bytes stored in the bag (rclpy's
-``Publisher.publish(bytes)``: no deserialisation) through a publisher of the bag's type, at the
-bag's log-time spacing scaled by --rate; /tf_static is published latched. Any rosbag2 MCAP bag
-plays, including those recorded before the move to rclpy. A damaged bag plays up to the damage
-and then reports where it is.
+The arguments and their help; the work is ``disco_ros.play.run``.
 """
 from __future__ import annotations
 

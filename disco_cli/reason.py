@@ -1,5 +1,6 @@
 """`disco reason "<instruction>" --scene <seed>`: reason keyframes on a simulated scene, print them,
-and write a PNG of the front/left/top views with the key points marked.
+
+The arguments and their help; the work is ``disco_lab.reason.run``.
 """
 from __future__ import annotations
 

@@ -1,12 +1,6 @@
 """`disco record OUT`: write the cell's camera, joint and TF topics to a rosbag2 (MCAP) with rosbags.
 
-An rclpy node subscribes raw (``raw=True``: no deserialisation, the CDR bytes go into the bag as
-they came), stamps each message with its receive time, and keeps /tf_static latched (transient
-local) in the bag's QoS. Subscriptions are best effort (depth 100) so that they match both reliable
-and best-effort (camera, sensor-data QoS) publishers; /tf_static is reliable + transient local.
-Each topic's connection carries the RIHS01 type hash rosidl generated for its type (the installed
-type description, the hash the publishers announce) and the message definition from the installed
-.msg files; a publisher announcing a different hash is reported.
+The arguments and their help; the work is ``disco_ros.record.run``.
 """
 from __future__ import annotations
 

@@ -1,20 +1,6 @@
 """`disco replay BAG --instruction "..."`: capture, reasoning and sampling offline on a bag's frames.
 
-No robot and no running cell: the capture, keyframe_reasoner and grasp_sampler nodes (plain rclpy
-nodes) are built in this process with their params files, on an rclpy context with DDS discovery
-switched off (``ROS_AUTOMATIC_DISCOVERY_RANGE=OFF``: nothing is sent to or received from another
-process, even with a live cell on the same domain), and their service callbacks are called
-directly, so replay runs exactly the code of the live cell. The bag's messages are deserialised
-with ``rclpy.serialization`` into the generated classes; bags recorded before the move to rclpy
-replay the same way.
-
-Snapshots: the bag's camera streams go through the same approximate synchroniser as the capture
-node (same slop); every complete synchronised set with a new stamp is one input snapshot. For each
-one the output bag gets a ``disco_msgs/msg/LanguageGraspRecord`` on ``/disco/replay/result``
-(keyframes, target, grasps, or the error code, message and failing stage) and a MarkerArray on
-``/disco/markers``, both logged at the snapshot's own time. A damaged bag ends with an error record
-(stage ``read``) whose message names the byte offset; camera frames left over without a complete
-set at the end also get an error record. A PNG shows the front view with keyframes and grasps.
+The arguments and their help; the work is ``disco_ros.replay.run``.
 """
 from __future__ import annotations
 

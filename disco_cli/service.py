@@ -5,6 +5,7 @@
 """
 from __future__ import annotations
 
+from disco_ros.introspect import add_spin_time_argument
 from disco_cli.command import Command
 
 
@@ -29,8 +30,6 @@ HELP_LIST = "list the services of the running cell"
 
 
 def add_list_arguments(p) -> None:
-    from disco_ros.introspect import add_spin_time_argument
-
     p.add_argument("-t", "--show-types", action="store_true", help="also print each service's type")
     p.add_argument("-c", "--count-services", action="store_true", help="only print how many")
     p.add_argument("--include-hidden-services", action="store_true",

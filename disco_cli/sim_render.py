@@ -1,4 +1,6 @@
-"""`disco sim render`: PNGs of the simulated cell (families in the three views, grasp outlines).
+"""`disco sim-render`: PNGs of the simulated cell (families in the three views, grasp outlines).
+
+The arguments and their help; the work is ``disco_lab.gallery.run``.
 """
 from __future__ import annotations
 

@@ -1,16 +1,6 @@
 """`disco soak`: many language goals on random scenes, watching success, latency and memory.
 
-Starts the sim cell (`disco up` on a private ROS domain) unless --use-running, then for each goal
-resets the scene to a random one (1-3 objects of the four families, a random seed), asks for a
-random task wording of the target's family (execute on) and records success (the simulator's
-ground truth says the target rose by at least --lift-min), the goal's wall time and, every
---rss-every goals, the resident memory of every node process (/proc/<pid>/status VmRSS, the node
-found by the ``__node:=NAME`` argument `disco up` gives it).
-
-Prints success rate, latency of the first and last decile of goals and each node's RSS growth
-after the warm-up goals; writes soak.json and soak.png (RSS per node over goals, latency per goal)
-to --out. Exits 1 when a node's RSS grew by more than --max-rss-growth-mb after warm-up, 0
-otherwise (a failed goal is a figure, not a failure of the soak).
+The arguments and their help; the work is ``disco_lab.soak.run``.
 """
 from __future__ import annotations
 

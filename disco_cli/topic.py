@@ -8,6 +8,7 @@
 """
 from __future__ import annotations
 
+from disco_ros.introspect import add_spin_time_argument
 from disco_cli.command import Command
 
 
@@ -51,8 +52,6 @@ HELP_INFO = "show a topic's type and who publishes and subscribes to it"
 
 
 def add_info_arguments(p) -> None:
-    from disco_ros.introspect import add_spin_time_argument
-
     p.add_argument("topic", help="topic name")
     p.add_argument("-v", "--verbose", action="store_true",
                    help="each endpoint's node, type hash, GID and QoS")
@@ -63,8 +62,6 @@ HELP_LIST = "list the topics of the running cell"
 
 
 def add_list_arguments(p) -> None:
-    from disco_ros.introspect import add_spin_time_argument
-
     p.add_argument("-t", "--show-types", action="store_true", help="also print each topic's type")
     p.add_argument("-c", "--count-topics", action="store_true", help="only print how many")
     p.add_argument("--include-hidden-topics", action="store_true", help="also hidden (_...) topics")

@@ -1,11 +1,6 @@
-"""disco train: train the grasp diffusion model on CPU and write models/grasp_diffusion/.
+"""`disco train`: train the grasp diffusion model on CPU and write models/grasp_diffusion/.
 
-``--condition`` picks the model: ``none`` (DISCO's unconditional model, steered by keyframes at
-sampling time), or the paper's fine-tuned baselines ``language`` (LangDiff: the instruction's
-embedding) and ``goal`` (GoalDiff: a 3D goal point). The baselines learn from the grasps that
-satisfy the ``--task-split`` tasks of ``--tasks`` only (the paper trains them on the seen tasks):
-each (grasp, task) pair is one example, its condition the task instruction's embedding, or the
-grasp's own position plus ``--goal-noise`` (the paper's "terminal state as the goal").
+The arguments and their help; the work is ``disco_lab.training.run``.
 """
 from __future__ import annotations
 

@@ -1,5 +1,4 @@
-"""`disco up CELL`: start a cell (config/cells/CELL.yaml) as separate node processes.
-"""
+"""`disco up CELL`: start a cell (config/cells/CELL.yaml) as separate node processes."""
 from __future__ import annotations
 
 from disco_cli.command import Command
