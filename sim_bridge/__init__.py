@@ -15,9 +15,10 @@ ROS-free API (all arrays numpy; frames: panda_link0 base, table top z = 0):
     scene.table_height (0.0); scene.model / scene.data (MuJoCo); scene.reset_robot(q7, width)
     scene.tcp_pose() (4,4); scene.arm_q() (7,); scene.warnings() -> list of mjtWarning names
 
-Object families (sim_bridge.objects): mug (rim, handle, body, bottom), bottle (cap, neck, body,
-bottom), hammer (handle, head), fork (handle, head), distractors box (body), can (body, top).
-Geoms are named "obj<id>:<family>:<part>:<k>". Colours: sim_bridge.objects.PALETTE.
+Object families, their parts and the colour palette are disco_core.vocabulary's (BENCHMARK_FAMILIES
+mug, bottle, hammer, fork; DISTRACTOR_FAMILIES box, can; FAMILY_PARTS; PALETTE), re-exported here as
+FAMILIES, ALL_FAMILIES, PARTS and PALETTE (the same objects). Geoms are named
+"obj<id>:<family>:<part>:<k>"; how each family is built: sim_bridge.objects.
 
 Grasp trials (sim_bridge.trial; free-floating Franka Hand, 70 N, ~40 ms CPU per trial):
 

@@ -5,13 +5,15 @@ centre of the object's footprint ON the table, z up, so an object resting on the
 `psi` has T_base_obj = Trans(x, y, table_z) Rz(psi). Each prim carries its part name; geoms are
 named `obj<id>:<family>:<part>:<k>` in the MuJoCo model.
 
-Families and parts (sizes, masses, frictions and colours drawn per seed, see `RANGES`):
-    mug     rim, handle, body, bottom      hollow ceramic mug, handle along +x at yaw 0
-    bottle  cap, neck, body, bottom        filled bottle, 6-7 cm body diameter
-    hammer  handle, head                   lying on its side, head at +x
-    fork    handle, head                   arched: tines tip and handle end touch the table
-    box     body                           distractor
-    can     body, top                      distractor
+Families, parts and colours are disco_core.vocabulary's (FAMILY_PARTS, PALETTE); re-exported here
+as FAMILIES, DISTRACTORS, ALL_FAMILIES, PARTS, PALETTE. How each family is built (sizes, masses,
+frictions and colours drawn per seed, see `RANGES`):
+    mug     hollow ceramic mug, handle along +x at yaw 0
+    bottle  filled bottle, 6-7 cm body diameter
+    hammer  lying on its side, head at +x
+    fork    arched: tines tip and handle end touch the table
+    box     distractor, one rectangular body
+    can     distractor, a cylinder body under a thin top
 """
 from __future__ import annotations
 
@@ -22,31 +24,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from disco_core.geometry import quat_to_matrix
+from disco_core.vocabulary import (ALL_FAMILIES, BENCHMARK_FAMILIES, DISTRACTOR_FAMILIES, FAMILY_PARTS,
+                                   PALETTE)
 
-FAMILIES = ("mug", "bottle", "hammer", "fork")
-DISTRACTORS = ("box", "can")
-ALL_FAMILIES = FAMILIES + DISTRACTORS
-
-PARTS = {
-    "mug": ("rim", "handle", "body", "bottom"),
-    "bottle": ("cap", "neck", "body", "bottom"),
-    "hammer": ("handle", "head"),
-    "fork": ("handle", "head"),
-    "box": ("body",),
-    "can": ("body", "top"),
-}
-
-# Named colour palette (linear-ish sRGB in 0..1); instructions refer to these names.
-PALETTE = {
-    "red": (0.80, 0.10, 0.10),
-    "green": (0.10, 0.60, 0.15),
-    "blue": (0.10, 0.25, 0.85),
-    "yellow": (0.95, 0.85, 0.10),
-    "white": (0.92, 0.92, 0.90),
-    "black": (0.07, 0.07, 0.07),
-    "orange": (0.95, 0.45, 0.05),
-    "purple": (0.50, 0.15, 0.65),
-}
+# The vocabulary (families, parts, palette) is disco_core.vocabulary's; these names are its objects,
+# kept here because the scene generator, the node and the lab read them from the simulator.
+FAMILIES = BENCHMARK_FAMILIES
+DISTRACTORS = DISTRACTOR_FAMILIES
+PARTS = FAMILY_PARTS
 
 # Realistic ranges (metres, kg, Coulomb friction) the per-seed draws come from.
 RANGES = {

@@ -9,6 +9,7 @@ import yaml
 
 from disco_core.grasps import tasks as T
 from disco_core.reasoning.approach import approach_from_instruction
+from disco_core.vocabulary import BENCHMARK_FAMILIES
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "config" / "eval" / "paper_tasks.yaml"
@@ -93,11 +94,6 @@ def test_combinators():
     assert p.describe() == "(holds_part(rim) | holds_part(body) & avoids_part(handle))"
 
 
-def test_family_parts_match_the_simulated_objects():
-    from sim_bridge.objects import PARTS
-    assert {f: set(p) for f, p in T.FAMILY_PARTS.items()} == {f: set(PARTS[f]) for f in T.FAMILY_PARTS}
-
-
 def test_outcome_from_trial_and_bad_pose():
     class Trial:
         success, parts_touched = True, {"left": ["head"], "right": ["head", "handle"]}
@@ -113,7 +109,7 @@ def test_shipped_file_has_the_papers_16_tasks(paper):
     tasks = list(paper.values())
     assert len(tasks) == 16
     assert sum(t.split == "seen" for t in tasks) == 8 and sum(t.split == "unseen" for t in tasks) == 8
-    for fam in T.FAMILY_PARTS:
+    for fam in BENCHMARK_FAMILIES:
         mine = [t for t in tasks if t.family == fam]
         assert len(mine) == 4 and sorted(t.split for t in mine) == ["seen", "seen", "unseen", "unseen"]
     assert {t.clarity for t in tasks} == set(T.CLARITIES)
@@ -198,6 +194,7 @@ def write(tmp_path, tasks, name="bad.yaml"):
 
 @pytest.mark.parametrize("change, field, words", [
     ({"family": "spoon"}, "family", "unknown family 'spoon'"),
+    ({"family": "box"}, "family", "unknown family 'box' (familys: mug, bottle, hammer, fork)"),  # a distractor
     ({"split": "new"}, "split", "unknown split"),
     ({"clarity": "vague"}, "clarity", "unknown clarity"),
     ({"name": "Mug Rim"}, "name", "slug"),

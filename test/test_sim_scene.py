@@ -40,6 +40,21 @@ def test_every_object_geom_is_named_with_id_family_and_part(clutter):
     assert len({o.color for o in clutter.objects}) == 4   # distinct colours within a scene
 
 
+def test_the_simulator_builds_and_paints_from_the_one_vocabulary():
+    import sim_bridge
+    from disco_core import vocabulary as V
+    from sim_bridge import objects
+
+    assert sim_bridge.PARTS is V.FAMILY_PARTS and sim_bridge.PALETTE is V.PALETTE   # the same objects, no copies
+    assert sim_bridge.FAMILIES is V.BENCHMARK_FAMILIES and sim_bridge.ALL_FAMILIES is V.ALL_FAMILIES
+    assert objects.DISTRACTORS is V.DISTRACTOR_FAMILIES
+    rng = np.random.default_rng(0)
+    for fam in V.ALL_FAMILIES:
+        obj = objects.make_object(fam, rng)
+        assert {p.part for p in obj.prims} == set(V.FAMILY_PARTS[fam]), fam
+        assert obj.rgb == V.PALETTE[obj.color], fam
+
+
 def test_objects_rest_stably_on_the_table_without_overlap(clutter):
     before = {o.id: clutter.object_pose(o.id) for o in clutter.objects}
     clutter.step(250)   # 0.5 s more

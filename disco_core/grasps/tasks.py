@@ -20,6 +20,10 @@ docs/reasoner.md "Spatial words"): as an operator standing behind the robot sees
 +z, bottom = -z; "side" = horizontal, on the robot's side of the object. The direction table is
 the reasoner's own, imported, so the two cannot drift apart.
 
+Families (the paper's four, ``BENCHMARK_FAMILIES``) and their part names (``FAMILY_PARTS``, as the
+simulated objects name their geoms and a trial reports the touched parts) are
+:mod:`disco_core.vocabulary`'s.
+
 Pure numpy + PyYAML: no ROS, no MuJoCo.
 """
 from __future__ import annotations
@@ -34,15 +38,8 @@ import numpy as np
 import yaml
 
 from disco_core.reasoning import approach as _approach
+from disco_core.vocabulary import BENCHMARK_FAMILIES, FAMILY_PARTS
 
-#: parts per object family, as the simulated objects name their geoms (sim_bridge.objects.PARTS;
-#: copied, not imported, because disco_core must not import the simulator; a test keeps them equal)
-FAMILY_PARTS = {
-    "mug": ("rim", "handle", "body", "bottom"),
-    "bottle": ("cap", "neck", "body", "bottom"),
-    "hammer": ("handle", "head"),
-    "fork": ("handle", "head"),
-}
 SPLITS = ("seen", "unseen")
 #: the paper's keyframe-quality table: clear = the part or side is named; moderate = an intent whose
 #: expected part is conventional ("lift", "pick up", "give me"); ambiguous = an indirect intent
@@ -237,7 +234,7 @@ class GraspTask:
     family (when the outcome names one), and the predicate holds."""
     name: str                  # slug, e.g. "mug_rim"
     instruction: str           # the paper's wording
-    family: str                # one of FAMILY_PARTS
+    family: str                # one of vocabulary.BENCHMARK_FAMILIES (parts: FAMILY_PARTS)
     split: str                 # "seen" | "unseen"
     clarity: str               # "clear" | "moderate" | "ambiguous"
     predicate: Predicate
@@ -272,7 +269,7 @@ def _task_from_dict(d: dict) -> GraspTask:
             raise SpecError(f, f"must be a non-empty string, got {d[f]!r}")
     if not _SLUG.match(d["name"]):
         raise SpecError("name", f"must be a slug of [a-z0-9_], got {d['name']!r}")
-    for f, allowed in (("family", tuple(FAMILY_PARTS)), ("split", SPLITS), ("clarity", CLARITIES)):
+    for f, allowed in (("family", BENCHMARK_FAMILIES), ("split", SPLITS), ("clarity", CLARITIES)):
         if d[f] not in allowed:
             raise SpecError(f, f"unknown {f} {d[f]!r} ({f}s: {', '.join(allowed)})")
     pred = parse_predicate(d["predicate"], d["family"])

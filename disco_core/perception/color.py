@@ -1,13 +1,12 @@
-"""Colour names from pixels: a small HSV palette matching the scene palette.
+"""Colour names from pixels: hue sectors and saturation/value thresholds that name the palette.
 
-Palette: red, orange, yellow, green, blue, purple, white, black (+ gray). Hue sectors in degrees;
+The names are ``disco_core.vocabulary.COLOR_NAMES``: the simulator's palette (``vocabulary.PALETTE``)
+plus gray; a test checks each palette colour is named its own name here. Hue sectors in degrees;
 achromatic colours by saturation/value. Works on the per-point colours of an object's cloud.
 """
 from __future__ import annotations
 
 import numpy as np
-
-PALETTE = ("red", "orange", "yellow", "green", "blue", "purple", "white", "black", "gray")
 
 # (name, hue_lo, hue_hi) degrees; red wraps around 0
 _HUES = (("red", 345, 360), ("red", 0, 14), ("orange", 14, 40), ("yellow", 40, 70),

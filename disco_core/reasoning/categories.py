@@ -11,8 +11,6 @@ import numpy as np
 
 from .geometry import ShapeFeatures, shape_features
 
-FAMILIES = ("mug", "bottle", "hammer", "fork", "box", "can")
-
 
 def _ramp(x, lo, hi):
     """0 below lo, 1 above hi, linear between."""
@@ -20,6 +18,7 @@ def _ramp(x, lo, hi):
 
 
 def family_scores(f: ShapeFeatures) -> dict:
+    """{family: 0..1} for every family of ``vocabulary.ALL_FAMILIES`` (a test keeps the keys so)."""
     flat = 1.0 - _ramp(f.height, 0.035, 0.055)
     tall = _ramp(f.height, 0.14, 0.17)
     mid = (1.0 - flat) * (1.0 - tall)

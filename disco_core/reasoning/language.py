@@ -1,7 +1,8 @@
 """Instruction parsing for the offline reasoner: object, colour, part, intent, spatial words, negation.
 
 Explicit rules (word lists, small patterns) come first; the offline text embedder
-(``embedder.py``) resolves object nouns and intents the rules do not know. The lexicons hold WORDS
+(``embedder.py``) resolves object nouns and intents the rules do not know. The object, colour and
+part words are :mod:`disco_core.vocabulary`'s. The lexicons hold WORDS
 and short prototype phrases only, never whole instructions (a test checks that no evaluation
 instruction appears in them).
 
@@ -13,19 +14,9 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 
+from ..vocabulary import COLOR_WORDS, OBJECT_WORDS, PART_WORDS  # the synonyms: object, colour and part words
 from . import embedder, intents, references
 
-FAMILIES = ("mug", "bottle", "hammer", "fork", "box", "can")
-
-# family -> nouns (multi-word allowed)
-OBJECT_WORDS = {
-    "mug": ["mug", "cup", "teacup", "coffee cup", "tea cup", "coffee mug", "tea mug", "beaker"],
-    "bottle": ["bottle", "flask", "water bottle", "soda bottle", "wine bottle", "drink bottle"],
-    "hammer": ["hammer", "mallet", "claw hammer", "sledgehammer"],
-    "fork": ["fork", "dinner fork", "table fork", "salad fork"],
-    "box": ["box", "carton", "package", "parcel", "crate", "cube", "block", "brick"],
-    "can": ["can", "tin", "soda can", "tin can", "canister"],
-}
 # prototypes for the embedder when a noun is not in OBJECT_WORDS
 OBJECT_PROTOTYPES = {
     "mug": ["mug", "coffee cup", "cup with a handle", "drinking vessel"],
@@ -39,33 +30,6 @@ GENERIC_OBJECT_WORDS = {"object", "thing", "item", "one", "it", "that", "this", 
                         "utensil", "container", "piece", "anything", "everything", "something", "other",
                         "another", "else", "whatever", "any", "whichever", "either", "each"}
 
-COLOR_WORDS = {
-    "red": ["red", "crimson", "scarlet", "maroon", "ruby", "cherry"],
-    "orange": ["orange", "amber", "tangerine"],
-    "yellow": ["yellow", "golden", "gold", "lemon", "mustard"],
-    "green": ["green", "lime", "olive", "emerald"],
-    "blue": ["blue", "navy", "azure", "cobalt", "turquoise", "cyan", "teal"],
-    "purple": ["purple", "violet", "magenta", "lilac", "lavender", "mauve"],
-    "white": ["white", "ivory", "cream"],
-    "black": ["black", "ebony", "jet"],
-    "gray": ["gray", "grey", "silver"],
-}
-
-# part concepts -> words; mapped to each family's parts by FAMILY_PARTS below
-PART_WORDS = {
-    "handle": ["handle", "grip", "shaft", "haft", "stem", "grip part", "grip end", "hilt", "helve", "loop", "ear"],
-    "rim": ["rim", "lip", "brim", "mouth", "opening", "edge", "rims"],
-    "top": ["top", "upper part", "upper end", "top end", "above", "upper"],
-    "bottom": ["bottom", "base", "underside", "foot", "underneath", "lower part", "lower end", "below", "bottoms"],
-    "body": ["body", "middle", "belly", "barrel", "centre", "center", "main part", "cylinder", "waist", "midsection",
-             "outside", "exterior", "wall"],
-    "side": ["side", "sides", "flank", "flanks"],
-    "head": ["head", "tines", "prongs", "prong", "tine", "striking end", "business end", "working end", "face",
-             "claw", "metal end", "pointy end", "spikes", "teeth"],
-    "cap": ["cap", "lid", "stopper", "cork", "screw top"],
-    "neck": ["neck", "throat", "narrow part"],
-}
-
 # "<adjective> end|part|bit|side": descriptive adjectives of a tool's ends (added after the held-out
 # run showed "the heavy end" unresolved; the text embedder ranks such phrases poorly, see stack notes)
 END_NOUNS = {"end", "part", "bit", "portion", "section", "piece", "half"}
@@ -76,8 +40,10 @@ END_ADJECTIVES = {
                "holding", "gripping", "grippy", "blunt", "round", "rounded"],
 }
 
-# concept -> part of each family (None: not applicable to that family)
-FAMILY_PARTS = {
+# family -> {part concept (a PART_WORDS key) -> the part of that family it means, None: none}.
+# The values are the simulated objects' part names (vocabulary.FAMILY_PARTS) for the benchmark
+# families; the distractors are read as generic upright objects (body, top, rim, bottom: parts.py).
+PART_CONCEPTS = {
     "mug": {"handle": "handle", "rim": "rim", "top": "rim", "bottom": "bottom", "body": "body", "side": "body",
             "cap": "rim", "neck": "rim", "head": None},
     "bottle": {"handle": "neck", "rim": "cap", "top": "cap", "bottom": "bottom", "body": "body", "side": "body",
@@ -424,7 +390,7 @@ def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
 
 
 def family_part(family: str, concept: str) -> str | None:
-    return FAMILY_PARTS.get(family, {}).get(concept)
+    return PART_CONCEPTS.get(family, {}).get(concept)
 
 
 def vocabulary() -> list[str]:

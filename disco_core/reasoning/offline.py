@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..vocabulary import ALL_FAMILIES
 from . import categories, language, parts, references, resolve
 from .approach import approach_from_instruction, approach_keyframe
 from .types import (AMBIGUOUS_OBJECT, NO_OBJECTS, NO_SUCH_OBJECT, SUCCESS, TYPE_APPROACH, UNSUPPORTED_INSTRUCTION,
@@ -96,7 +97,7 @@ class OfflineReasoner:
             family = next((f for f, c in P.negated_mentions if f and c), None)
         if family is None and P.unknown_object and not P.color:
             raise ReasonError(NO_SUCH_OBJECT, f"'{P.unknown_object}' names no object family the cell knows "
-                              f"({', '.join(language.FAMILIES)}); seen: {seen}")
+                              f"({', '.join(ALL_FAMILIES)}); seen: {seen}")
         cands = self._keep(P, cands, lambda o: family is None or o.label == family, f"not a {family}")
         if family and not cands:
             raise ReasonError(NO_SUCH_OBJECT, f"no {family} in the scene (seen: {seen})")

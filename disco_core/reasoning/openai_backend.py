@@ -43,6 +43,7 @@ import numpy as np
 
 from ..perception.views import PaperFrame, triangulate
 from ..text import log_safe
+from ..vocabulary import COLOR_WORDS
 from . import language
 from .approach import approach_keyframe
 from .offline import OfflineReasoner
@@ -518,7 +519,7 @@ class OpenAIReasoner:
             else:
                 words = set(re.findall(r"[a-z]+", name))
                 hits = [o for o in scene.objects if o.label in words and (o.color in words or not
-                                                                           words & set(language.COLOR_WORDS))]
+                                                                           words & set(COLOR_WORDS))]
             if len(hits) == 1:
                 out[hits[0].id] = why
         return out
