@@ -64,15 +64,20 @@ class ConsoleState:
             self._goal_id += 1
             self._goal = {"id": self._goal_id, "instruction": instruction, "execute": bool(execute),
                           "stage": "", "detail": "sending the goal", "elapsed": 0.0, "running": True,
-                          "stages": stage_marks("", execute), "result": None, "started": self.clock()}
+                          "stages": stage_marks("", execute), "reached": {}, "result": None,
+                          "started": self.clock()}
             self._changed()
             return self._goal_id
 
     def goal_feedback(self, goal_id: int, stage: str, detail: str, elapsed: float) -> None:
         with self._cv:
             g = self._goal
-            if g is None or g["id"] != goal_id or not g["running"] or stage not in STAGES:
+            if g is None or g["id"] != goal_id or stage not in STAGES:
                 return
+            # each stage's first feedback, kept even when it lands after the result (a topic vs a service)
+            g["reached"].setdefault(stage, round(float(elapsed), 2))
+            if not g["running"]:
+                return self._changed()
             # feedback travels on a topic: an older stage arriving late never moves the bar back
             if g["stage"] in STAGES and STAGES.index(stage) < STAGES.index(g["stage"]):
                 return
@@ -159,6 +164,6 @@ def _copy(goal):
     if goal is None:
         return None
     g = dict(goal)
-    g["stages"] = dict(goal["stages"])
+    g["stages"], g["reached"] = dict(goal["stages"]), dict(goal["reached"])
     g.pop("started", None)
     return g

@@ -55,10 +55,12 @@
     if (ol.children.length !== s.stages.length) {
       ol.replaceChildren(...s.stages.map((n) => { const li = el("li", "", n); li.dataset.stage = n; return li; }));
     }
-    const marks = s.goal ? s.goal.stages : {};
+    const marks = s.goal ? s.goal.stages : {}, reached = s.goal ? s.goal.reached : {};
     for (const li of ol.children) {
-      const m = marks[li.dataset.stage] || "pending";
+      const name = li.dataset.stage, m = marks[name] || "pending";
       li.className = m; li.dataset.state = m;
+      if (name in reached) { li.dataset.reached = String(reached[name]); li.textContent = name + " " + reached[name].toFixed(1) + " s"; }
+      else { delete li.dataset.reached; li.textContent = name; }
     }
   }
 
