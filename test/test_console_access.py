@@ -10,6 +10,7 @@ import pytest
 sys.path.insert(0, os.path.dirname(__file__))
 from conftest import NodeProcess  # noqa: E402
 from _polling import wait_until  # noqa: E402
+from _console_net import free_port  # noqa: E402
 
 from disco_ros.console.access import AccessError, AccessPolicy, is_loopback, load_token  # noqa: E402
 from disco_ros.console.http import ConsoleHTTPServer  # noqa: E402
@@ -124,12 +125,7 @@ def test_token_from_environment_or_file(tmp_path):
 
 def test_console_node_bound_off_localhost_without_token_refuses_all(tmp_path):
     """The node itself, bound to 0.0.0.0 with no token in its environment: 403 everywhere."""
-    import socket
-
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
+    port = free_port()
     node = NodeProcess([PY, "-m", "disco_ros.nodes.console"],
                        ["-p", "http_host:=0.0.0.0", "-p", f"http_port:={port}", "-p", "foxglove_enabled:=false"],
                        env={"DISCO_CONSOLE_TOKEN": ""}, name="console")

@@ -7,7 +7,6 @@ A fake cell in this process publishes the camera and the markers and serves the 
 """
 import json
 import os
-import socket
 import struct
 import sys
 import threading
@@ -16,6 +15,7 @@ import pytest
 
 sys.path.insert(0, os.path.dirname(__file__))
 from conftest import NodeProcess  # noqa: E402
+from _console_net import free_port  # noqa: E402
 from _polling import wait_until  # noqa: E402
 
 websockets_sync = pytest.importorskip("websockets.sync.client")
@@ -23,14 +23,6 @@ pytest.importorskip("foxglove")
 
 PY = sys.executable
 SUBPROTOCOLS = ["foxglove.sdk.v1", "foxglove.websocket.v1"]
-
-
-def free_port():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 @pytest.fixture(scope="module")
