@@ -14,14 +14,15 @@ import argparse
 import os
 from concurrent.futures import ThreadPoolExecutor
 
-os.environ.setdefault("MUJOCO_GL", "egl")
+from disco_core.process_setup import configure_process
 
 
 def main() -> None:
+    configure_process()   # before mujoco is imported
     import numpy as np
 
     from disco_ros import runtime as rt
-    from disco_ros.cli.soak import rss_mb
+    from disco_lab.soak import rss_mb
     from sim_bridge.scene import SceneSpec, make_scene
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
