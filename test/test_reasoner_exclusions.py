@@ -15,7 +15,7 @@ def _scene(*objs):
 
 
 def _target(text, scene):
-    return OfflineReasoner(use_embedder=False).resolve_target(language.parse(text, False), scene)
+    return OfflineReasoner(use_embedder=False).resolve_target(language.parse(text), scene)
 
 
 @pytest.mark.parametrize("text", ["anything but the mug", "grasp anything except the mug",
@@ -23,7 +23,7 @@ def _target(text, scene):
 def test_an_excluded_family_is_never_the_target(text):
     scene = _scene(("mug", "red"), ("bottle", "green"))
     assert _target(text, scene).label == "bottle"
-    ex = OfflineReasoner.excluded_objects(language.parse(text, False), scene.objects)
+    ex = OfflineReasoner.excluded_objects(language.parse(text), scene.objects)
     assert list(ex) == [0] and "mug" in ex[0]
 
 
@@ -42,6 +42,6 @@ def test_excluding_everything_there_is_says_so():
 
 def test_a_named_colour_is_not_excluded_by_its_own_negation_elsewhere():
     scene = _scene(("mug", "red"), ("bottle", "green"))
-    P = language.parse("the red mug, not the bottle", False)
+    P = language.parse("the red mug, not the bottle")
     assert OfflineReasoner.excluded_objects(P, scene.objects) == {1: "the instruction excludes the bottle"}
     assert _target("the red mug, not the bottle", scene).id == 0

@@ -3,11 +3,13 @@ import re
 
 import pytest
 
-from disco_core.reasoning import embedder, language
+from disco_core.reasoning import language
+from disco_core.reasoning.embedder import TextEmbedder
 from disco_core.reasoning.language import parse
 from disco_core.reasoning.offline import OfflineReasoner
 
 R = OfflineReasoner()
+EMB = TextEmbedder()  # this module's own; loads on the first test that needs it
 
 
 @pytest.mark.parametrize("text,family,part,intent", [
@@ -22,25 +24,25 @@ R = OfflineReasoner()
     ("grip the hammer by its grip", "hammer", "handle", "grasp"),
 ])
 def test_rules(text, family, part, intent):
-    p = parse(text, use_embedder=False)
+    p = parse(text)
     assert p.family == family and p.intent == intent
     assert (p.part_concepts[0] if p.part_concepts else None) == part
 
 
 def test_colours_sides_and_negation():
-    p = parse("take the crimson bottle on its left side", use_embedder=False)
+    p = parse("take the crimson bottle on its left side")
     assert p.color == "red" and p.side == "left" and p.side_is_part
-    p = parse("grab the leftmost mug", use_embedder=False)  # a ranking among objects, not a part side
+    p = parse("grab the leftmost mug")  # a ranking among objects, not a part side
     assert p.reference.rank.by == "left" and p.side is None
-    p = parse("pick up the hammer without touching the head", use_embedder=False)
+    p = parse("pick up the hammer without touching the head")
     assert p.negated_parts == ["head"] and not p.part_concepts
-    p = parse("hold the fork by the handle, not the tines", use_embedder=False)
+    p = parse("hold the fork by the handle, not the tines")
     assert p.part_concepts == ["handle"] and p.negated_parts == ["head"]
-    p = parse("give me the mug so that I can hold the handle", use_embedder=False)
+    p = parse("give me the mug so that I can hold the handle")
     assert p.receiver_parts == ["handle"] and not p.part_concepts and p.intent == "hand_over"
-    p = parse("can you grasp the can", use_embedder=False)  # modal 'can' vs the noun
+    p = parse("can you grasp the can")  # modal 'can' vs the noun
     assert p.family == "can"
-    p = parse("avoid the box and lift the cup", use_embedder=False)
+    p = parse("avoid the box and lift the cup")
     assert p.family == "mug" and p.negated_families == ["box"] and p.intent == "lift"
 
 
@@ -57,20 +59,20 @@ def test_colours_sides_and_negation():
     ("hold the fork by its slim end", "fork", {"handle"}),
 ])
 def test_conventions(text, family, part):
-    p = parse(text, use_embedder=False)
+    p = parse(text)
     assert R.choose_part(p, family)[0] in part
 
 
 def test_embedder_resolves_unknown_synonyms_and_rejects_unrelated_nouns():
-    if not embedder.available():
-        pytest.skip(f"text embedder unavailable: {embedder.failure()}")
-    p = parse("grasp the tumbler")
+    if not EMB.available():
+        pytest.skip(f"text embedder unavailable: {EMB.failure()}")
+    p = parse("grasp the tumbler", EMB)
     assert p.family == "mug" and p.family_source == "embedding"
-    p = parse("grasp the banana")
+    p = parse("grasp the banana", EMB)
     assert p.family is None and p.unknown_object == "banana"
-    p = parse("could you fetch the mug")
+    p = parse("could you fetch the mug", EMB)
     assert p.intent == "hand_over"
-    p = parse("elevate the bottle a little")  # no rule verb -> intent from the embedder or lift rule
+    p = parse("elevate the bottle a little", EMB)  # no rule verb -> intent from the embedder or lift rule
     assert p.intent == "lift"
 
 

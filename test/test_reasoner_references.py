@@ -10,11 +10,13 @@ import re
 import numpy as np
 import pytest
 
-from disco_core.reasoning import embedder, language
+from disco_core.reasoning import language
+from disco_core.reasoning.embedder import TextEmbedder
 from disco_core.reasoning.offline import OfflineReasoner
 from disco_core.reasoning.types import ReasonError, SceneInput, SceneObject
 
 R = OfflineReasoner(use_embedder=False)
+EMB = TextEmbedder()  # this module's own; loads on the first test that needs it
 
 
 def box_cloud(c, size=(0.07, 0.07, 0.09), n=400, seed=0):
@@ -38,7 +40,7 @@ def scene(*objs):
 
 def target(text, sc, embed=False):
     r = OfflineReasoner(use_embedder=embed)
-    return r.resolve_target(language.parse(text, embed), sc)
+    return r.resolve_target(language.parse(text, r.embedder), sc)
 
 
 # ---------------------------------------------------------------- negated attributes / exclusions
@@ -49,7 +51,7 @@ def test_the_fork_that_is_not_black_is_the_orange_one(text, read_as):
     sc = scene(("fork", read_as, (0.5, 0.1)), ("fork", "orange", (0.5, -0.1)))
     t = target(text, sc)
     assert (t.label, t.color) == ("fork", "orange")
-    assert list(OfflineReasoner.excluded_objects(language.parse(text, False), sc.objects)) == [0]
+    assert list(OfflineReasoner.excluded_objects(language.parse(text), sc.objects)) == [0]
 
 
 @pytest.mark.parametrize("text", ["grab anything but the {x}", "pick up anything except the {x}",
@@ -178,7 +180,7 @@ def test_plurals_and_conjunctions_are_a_clear_error(text):
 @pytest.mark.parametrize("text", ["grab one of the mugs on the left", "pick up the mug, not the forks",
                                   "hold the mug by its handle and lift it", "give me the mug that's next to the fork"])
 def test_single_object_wording_with_plural_looking_words_is_not_an_error(text):
-    p = language.parse(text, False)
+    p = language.parse(text)
     assert not p.reference.plural, text
 
 
@@ -203,53 +205,53 @@ def test_reasoning_says_why_each_candidate_was_kept_or_dropped():
     ("pick up the bottle and fill the vase", "pour"),
 ])
 def test_intents_from_meaning(text, intent):
-    if not embedder.available():
-        pytest.skip(f"text embedder unavailable: {embedder.failure()}")
-    p = language.parse(text)
+    if not EMB.available():
+        pytest.skip(f"text embedder unavailable: {EMB.failure()}")
+    p = language.parse(text, EMB)
     assert p.intent == intent and p.intent_source == "embedding", (text, p.intent, p.intent_why)
     assert "similarity" in p.intent_why and 0 < p.intent_score <= 1
 
 
 def test_a_purpose_clause_with_another_person_is_a_hand_over():
-    p = language.parse("grab the bottle so the guest can have it", False)
+    p = language.parse("grab the bottle so the guest can have it")
     assert p.intent == "hand_over" and p.intent_why.startswith("rule")
 
 
 @pytest.mark.parametrize("text", ["loan me the hammer", "let my sister have the fork", "could we borrow the mug"])
 def test_giving_constructions_are_a_hand_over(text):
-    assert language.parse(text, False).intent == "hand_over", text
+    assert language.parse(text).intent == "hand_over", text
 
 
 def test_a_side_phrase_with_no_target_before_it_is_a_part_not_a_relation():
-    p = language.parse("hold the right-hand side of the tall bottle", False)
+    p = language.parse("hold the right-hand side of the tall bottle")
     assert p.family == "bottle" and p.side == "right" and p.side_is_part and p.reference.relation is None
     sc = scene(("mug", "red", (0.5, 0.1)), ("bottle", "green", (0.5, -0.1)))
     assert target("choose any item except the bottle", sc).label == "mug"
 
 
 def test_an_object_noun_alone_is_no_purpose():
-    if not embedder.available():
-        pytest.skip(f"text embedder unavailable: {embedder.failure()}")
+    if not EMB.available():
+        pytest.skip(f"text embedder unavailable: {EMB.failure()}")
     for text, intent in (("approach the bottle's right side and grasp it", "grasp"),
                          ("elevate the bottle off the surface", "lift"), ("grab the fork's handle", "grasp")):
-        assert language.parse(text).intent == intent, text
+        assert language.parse(text, EMB).intent == intent, text
 
 
 def test_low_confidence_answers_the_default_intent_and_says_so():
-    p = language.parse("the mug", use_embedder=False)
+    p = language.parse("the mug")
     assert p.intent == "grasp" and p.intent_source == "default" and "low confidence" in p.intent_why
-    if embedder.available():
-        p = language.parse("the mug quantum zebra")
+    if EMB.available():
+        p = language.parse("the mug quantum zebra", EMB)
         assert p.intent == "grasp" and p.intent_source == "default" and "low confidence" in p.intent_why
 
 
 def test_a_verb_of_use_chooses_the_part_a_person_expects():
-    if not embedder.available():
-        pytest.skip(f"text embedder unavailable: {embedder.failure()}")
+    if not EMB.available():
+        pytest.skip(f"text embedder unavailable: {EMB.failure()}")
     for text, fam, part in (("crack the walnut open with the hammer", "hammer", "handle"),
                             ("mash the potatoes with the fork", "fork", "handle"),
                             ("enjoy a hot tea from the mug", "mug", "handle")):
-        assert R.choose_part(language.parse(text), fam)[0] == part, text
+        assert R.choose_part(language.parse(text, EMB), fam)[0] == part, text
 
 
 def test_no_dev_sentence_is_in_the_held_out_set():

@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import re
 
-from . import embedder
-
 INTENT_RULES = {
     "hand_over": r"\b(hand(s|ing|ed)?\b(?!-)|give|gives|giving|pass|passing|bring|fetch|deliver|offer|toss|"
                  r"let me have|(can|could|may|might) (i|we) (have|get|borrow)|get me|hand it|over to me|to me|"
@@ -59,8 +57,8 @@ def rule(joined: str):
     return next((i for i in INTENT_ORDER if re.search(INTENT_RULES[i], joined)), None)
 
 
-def similarities(text: str) -> dict:
-    """{intent: max cosine similarity of text to its descriptions} (offline embedder)."""
+def similarities(text: str, embedder) -> dict:
+    """{intent: max cosine similarity of text to its descriptions}; embedder: a TextEmbedder."""
     names = list(INTENT_PROTOTYPES)
     protos = [p for k in names for p in INTENT_PROTOTYPES[k]]
     E = embedder.embed([text] + protos)
@@ -72,22 +70,23 @@ def similarities(text: str) -> dict:
     return out
 
 
-def decide(joined: str, rest: list, use_embedder: bool = True, obj: str = "") -> tuple[str, str, float, str]:
+def decide(joined: str, rest: list, embedder=None, obj: str = "") -> tuple[str, str, float, str]:
     """(intent, source 'rule'|'embedding'|'default', confidence 0..1, why).
 
     joined: the instruction's non-negated words, space-padded; rest: its content words not read as
-    object, colour, part or spatial words (verbs included); obj: the object phrase ("with the
-    hammer"), added to the purpose words for context. An object noun alone is no purpose."""
+    object, colour, part or spatial words (verbs included); embedder: a TextEmbedder for the
+    purpose words, or None for the rules alone; obj: the object phrase ("with the hammer"), added
+    to the purpose words for context. An object noun alone is no purpose."""
     hit = rule(joined)
     if hit in SPECIFIC:
         return hit, "rule", 1.0, f"rule: the verb pattern of '{hit}'"
     words = [w for w in rest if not _GENERIC_VERBS.fullmatch(w) and w != "up" and len(w) > 2]
     purpose = " ".join(words + ([obj] if obj and words else []))
-    if use_embedder and purpose and embedder.available():
-        sims = similarities(purpose)
+    if embedder is not None and purpose and embedder.available():
+        sims = similarities(purpose, embedder)
         # the purpose words must carry the meaning by themselves: with the object noun alone, "the
         # mug" already resembles drinking and "the bottle" pouring
-        alone = similarities(" ".join(words))
+        alone = similarities(" ".join(words), embedder)
         best = max(sims, key=sims.get)
         ranked = sorted(SPECIFIC, key=lambda k: -sims[k])
         k, margin = ranked[0], sims[ranked[0]] - sims[ranked[1]]

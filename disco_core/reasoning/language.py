@@ -1,8 +1,8 @@
 """Instruction parsing for the offline reasoner: object, colour, part, intent, spatial words, negation.
 
-Explicit rules (word lists, small patterns) come first; the offline text embedder
-(``embedder.py``) resolves object nouns and intents the rules do not know. The object, colour and
-part words are :mod:`disco_core.vocabulary`'s. The lexicons hold WORDS
+Explicit rules (word lists, small patterns) come first; the offline text embedder the caller passes
+(``embedder.TextEmbedder``) resolves object nouns and intents the rules do not know. The object,
+colour and part words are :mod:`disco_core.vocabulary`'s. The lexicons hold WORDS
 and short prototype phrases only, never whole instructions (a test checks that no evaluation
 instruction appears in them).
 
@@ -15,7 +15,7 @@ import re
 from dataclasses import dataclass, field
 
 from ..vocabulary import COLOR_WORDS, OBJECT_WORDS, PART_WORDS  # the synonyms: object, colour and part words
-from . import embedder, intents, references
+from . import intents, references
 
 # prototypes for the embedder when a noun is not in OBJECT_WORDS
 OBJECT_PROTOTYPES = {
@@ -249,10 +249,15 @@ def _negated_mentions(toks, negated, consumed):
     return out
 
 
-def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
-    """Parse an instruction. Never raises on odd wording; unknown pieces stay None."""
+def parse(text: str, embedder=None) -> ParsedInstruction:
+    """Parse an instruction. Never raises on odd wording; unknown pieces stay None.
+
+    embedder: a :class:`~disco_core.reasoning.embedder.TextEmbedder` for the object nouns and the
+    purposes the rules do not know, or None for the rules alone."""
     if not isinstance(text, str) or not text.strip():
         raise ValueError("instruction is empty")
+    if isinstance(embedder, bool):
+        raise TypeError(f"embedder: a TextEmbedder or None, got {embedder!r} (the use_embedder flag is gone)")
     toks = normalise(text)
     negated_words = set()          # token positions negated by a "non-" prefix
     split = []
@@ -366,7 +371,7 @@ def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
                  and not t.isdigit() and len(t) > 2 and t != "'s"]
         if cands:
             noun = cands[-1]  # English noun phrases end with their head noun
-            if use_embedder and embedder.available():
+            if embedder is not None and embedder.available():
                 fam, score, margin = embedder.nearest(noun, OBJECT_PROTOTYPES)
                 if score >= 0.55 and margin >= 0.04:
                     P.family, P.object_word, P.family_source = fam, noun, "embedding"
@@ -385,7 +390,7 @@ def parse(text: str, use_embedder: bool = True) -> ParsedInstruction:
         k = next((k for k in range(n) if " ".join(toks[k:k + len(P.object_word.split())]) == P.object_word), 0)
         obj = " ".join(([toks[k - 2]] if k >= 2 and toks[k - 1] in DETERMINERS and toks[k - 2] in
                         ("with", "from", "using", "into", "out") else []) + [P.object_word])
-    P.intent, P.intent_source, P.intent_score, P.intent_why = intents.decide(joined, rest, use_embedder, obj)
+    P.intent, P.intent_source, P.intent_score, P.intent_why = intents.decide(joined, rest, embedder, obj)
     return P
 
 

@@ -17,6 +17,7 @@ import numpy as np
 from ..vocabulary import ALL_FAMILIES
 from . import categories, language, parts, references, resolve
 from .approach import approach_from_instruction, approach_keyframe
+from .embedder import TextEmbedder
 from .types import (AMBIGUOUS_OBJECT, NO_OBJECTS, NO_SUCH_OBJECT, SUCCESS, TYPE_APPROACH, UNSUPPORTED_INSTRUCTION,
                     KeyframeOut, ReasonError, ReasonResult, SceneInput)
 
@@ -49,8 +50,13 @@ WHY = {
 class OfflineReasoner:
     name = "offline"
 
-    def __init__(self, use_embedder: bool = True, robot_xy=(0.0, 0.0)):
-        self.use_embedder = use_embedder
+    def __init__(self, use_embedder: bool = True, robot_xy=(0.0, 0.0), embedder: TextEmbedder | None = None):
+        """use_embedder: read unknown nouns and purposes with a text embedder of this reasoner's own
+        (loaded on first need), or by the rules alone; embedder: one to share instead (the lab
+        passes the one it embeds instructions with), which implies use_embedder."""
+        if embedder is None and use_embedder:
+            embedder = TextEmbedder()
+        self.embedder = embedder
         self.robot_xy = robot_xy
 
     # ---------------------------------------------------------------- step 0: labels
@@ -196,7 +202,7 @@ class OfflineReasoner:
     def _reason(self, instruction, scene: SceneInput, hint) -> ReasonResult:
         if not isinstance(instruction, str) or not instruction.strip():
             raise ReasonError("INVALID_ARGUMENT", "instruction is empty")
-        P = language.parse(instruction, self.use_embedder)
+        P = language.parse(instruction, self.embedder)
         self.label_objects(scene)
         excluded = self.excluded_objects(P, scene.objects)
         try:

@@ -461,7 +461,7 @@ class OpenAIReasoner:
 
     def _reason(self, instruction, scene, object_hint) -> ReasonResult:
         # the word rules catch what the cell cannot do and what the task excludes, whatever the VLM says
-        P = language.parse(instruction, use_embedder=False)
+        P = language.parse(instruction, embedder=None)
         if P.reference.plural:
             raise ReasonError(UNSUPPORTED_INSTRUCTION, f"the cell grasps one object at a time and "
                               f"{P.reference.plural}; ask for one of them")
