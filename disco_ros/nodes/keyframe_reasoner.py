@@ -102,58 +102,66 @@ def snapshot_to_scene(snap, box_min=None, box_max=None, max_image_pixels: int = 
     return SceneInput(objs, views, float(snap.table_height), **kw)
 
 
+# all read once at start-up: read-only for `ros2 param set`
+PARAMETERS = {
+    "backend": "offline",
+    "base_frame": "panda_link0",
+    "use_embedder": True,
+    "box_min": [0.20, -0.45, -0.03],
+    "box_max": [0.85, 0.45, 0.50],
+    "openai.base_url": "http://127.0.0.1:8000/v1",
+    "openai.model": "gpt-4o",
+    "openai.api_key_env": "OPENAI_API_KEY",
+    "max_instruction_chars": 1000,
+    "max_object_hint_chars": 200,
+    "max_image_pixels": MAX_IMAGE_PIXELS,
+    "openai.timeout": 60.0,
+    "openai.connect_timeout": 10.0,
+    "openai.deadline": 55.0,
+    "openai.max_reply_bytes": 4_000_000,
+    "openai.max_retries": 2,
+    "openai.backoff": 0.5,
+    "openai.coord_convention": "auto",
+    "openai.structured": "json_schema",
+    "openai.near_object_tol": 0.06,
+}
+
+
+def openai_config(p: dict):
+    """The node's ``openai.*`` parameters -> disco_core's OpenAIConfig."""
+    from disco_core.reasoning.openai_backend import OpenAIConfig
+
+    return OpenAIConfig(base_url=p["openai.base_url"], model=p["openai.model"], api_key_env=p["openai.api_key_env"],
+                        timeout=float(p["openai.timeout"]), connect_timeout=float(p["openai.connect_timeout"]),
+                        deadline=float(p["openai.deadline"]), max_reply_bytes=int(p["openai.max_reply_bytes"]),
+                        max_retries=int(p["openai.max_retries"]), backoff=float(p["openai.backoff"]),
+                        coord_convention=p["openai.coord_convention"], structured=p["openai.structured"],
+                        near_object_tol=float(p["openai.near_object_tol"]))
+
+
 class KeyframeReasonerNode(Node):
     def __init__(self):
         super().__init__("keyframe_reasoner")
         # one reentrant group: callbacks may block on nested calls, and the
         # MultiThreadedExecutor of rt.spin runs the responses meanwhile
         self.group = ReentrantCallbackGroup()
-        # read once at start: read-only for `ros2 param set`
-        d = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731
-        d("backend", "offline")
-        d("base_frame", "panda_link0")
-        d("use_embedder", True)
-        d("box_min", [0.20, -0.45, -0.03])
-        d("box_max", [0.85, 0.45, 0.50])
-        d("openai.base_url", "http://127.0.0.1:8000/v1")
-        d("openai.model", "gpt-4o")
-        d("openai.api_key_env", "OPENAI_API_KEY")
-        d("max_instruction_chars", 1000)
-        d("max_object_hint_chars", 200)
-        d("max_image_pixels", MAX_IMAGE_PIXELS)
-        d("openai.timeout", 60.0)
-        d("openai.connect_timeout", 10.0)
-        d("openai.deadline", 55.0)
-        d("openai.max_reply_bytes", 4_000_000)
-        d("openai.max_retries", 2)
-        d("openai.backoff", 0.5)
-        d("openai.coord_convention", "auto")
-        d("openai.structured", "json_schema")
-        d("openai.near_object_tol", 0.06)
-        g = lambda n: self.get_parameter(n).value  # noqa: E731
-        self.base_frame = g("base_frame")
-        self.box = (list(g("box_min")), list(g("box_max")))
-        self.max_instruction_chars = int(g("max_instruction_chars"))
-        self.max_object_hint_chars = int(g("max_object_hint_chars"))
-        self.max_image_pixels = int(g("max_image_pixels"))
-        backend = str(g("backend"))
+        p = rt.declare_parameters(self, PARAMETERS, read_only=True)
+        self.base_frame = p["base_frame"]
+        self.box = (list(p["box_min"]), list(p["box_max"]))
+        self.max_instruction_chars = int(p["max_instruction_chars"])
+        self.max_object_hint_chars = int(p["max_object_hint_chars"])
+        self.max_image_pixels = int(p["max_image_pixels"])
         from disco_core.reasoning.offline import OfflineReasoner
 
-        self.offline = OfflineReasoner(use_embedder=bool(g("use_embedder")))
+        # the offline reasoner also names objects capture left unlabelled, whatever the backend
+        self.offline = OfflineReasoner(use_embedder=bool(p["use_embedder"]))
+        backend = str(p["backend"])
         if backend == "offline":
             self.backend = self.offline
         elif backend == "openai":
-            from disco_core.reasoning.openai_backend import OpenAIConfig, OpenAIReasoner
+            from disco_core.reasoning.openai_backend import OpenAIReasoner
 
-            cfg = OpenAIConfig(base_url=g("openai.base_url"), model=g("openai.model"),
-                               api_key_env=g("openai.api_key_env"), timeout=float(g("openai.timeout")),
-                               connect_timeout=float(g("openai.connect_timeout")),
-                               deadline=float(g("openai.deadline")),
-                               max_reply_bytes=int(g("openai.max_reply_bytes")),
-                               max_retries=int(g("openai.max_retries")), backoff=float(g("openai.backoff")),
-                               coord_convention=g("openai.coord_convention"), structured=g("openai.structured"),
-                               near_object_tol=float(g("openai.near_object_tol")))
-            self.backend = OpenAIReasoner(cfg)
+            self.backend = OpenAIReasoner(openai_config(p))
         else:
             raise ValueError(f"parameter backend: {backend!r} is not 'offline' or 'openai'")
         self.create_service(ReasonKeyframes, "~/reason", self.on_reason, callback_group=self.group)
@@ -206,20 +214,24 @@ class KeyframeReasonerNode(Node):
                 if not o.label:
                     res.target.label = r.target.label
                 break
-        stamp = self.get_clock().now().nanoseconds
-        kfs = []
-        for kf in r.keyframes:
-            m = Keyframe(type=int(kf.type), part=kf.part, description=kf.description,
-                         axis_mask=[bool(b) for b in kf.axis_mask])
-            m.header = convert.make_header(self.base_frame, stamp)
-            m.position = convert.array_to_point(np.asarray(kf.position, float))
-            if kf.direction is not None:
-                m.direction.x, m.direction.y, m.direction.z = (float(v) for v in kf.direction)
-            kfs.append(m)
-        res.keyframes = kfs
+        res.keyframes = keyframe_msgs(r.keyframes, self.base_frame, self.get_clock().now().nanoseconds)
         self.get_logger().info(f"reason '{log_safe(req.instruction, 120)}': {log_safe(r.message, 300)}, keyframe "
                                f"{np.round(r.keyframes[0].position, 3).tolist()}")
         return res
+
+
+def keyframe_msgs(keyframes, frame_id: str, stamp_ns: int) -> list:
+    """disco_core keyframes -> disco_msgs/Keyframe list in `frame_id`, stamped `stamp_ns`."""
+    out = []
+    for kf in keyframes:
+        m = Keyframe(type=int(kf.type), part=kf.part, description=kf.description,
+                     axis_mask=[bool(b) for b in kf.axis_mask])
+        m.header = convert.make_header(frame_id, stamp_ns)
+        m.position = convert.array_to_point(np.asarray(kf.position, float))
+        if kf.direction is not None:
+            m.direction.x, m.direction.y, m.direction.z = (float(v) for v in kf.direction)
+        out.append(m)
+    return out
 
 
 def main(args=None):
