@@ -105,96 +105,106 @@ class TransformBuffer:
         return None
 
 
+_SCENE = SceneParams()
+# all read once at start-up: read-only for `ros2 param set`
+PARAMETERS = {
+    "cameras": ["front", "left", "top"],
+    "color_topic": "/{camera}/color/image_raw",
+    "depth_topic": "/{camera}/aligned_depth_to_color/image_raw",
+    "info_topic": "/{camera}/color/camera_info",
+    "base_frame": "panda_link0",
+    "sync_slop": 0.05,
+    "max_age": 2.0,
+    "age_from": "receipt",            # receipt | stamp
+    "clock_jump_threshold": 1.0,      # s: a clock or stamp this far back empties the buffers
+    "max_future_stamp": 1.0,          # s: frames stamped further ahead of the node clock are dropped (0: off)
+    "scene_reset_topic": "/sim_bridge/scene_reset",   # std_msgs/Header; "" = none
+    "depth_scale": 0.001,
+    "stride": 2,
+    "voxel_size": _SCENE.voxel_size,
+    "box_min": list(_SCENE.box_min),
+    "box_max": list(_SCENE.box_max),
+    "view_box_min": list(VIEW_BOX[0]),
+    "view_box_max": list(VIEW_BOX[1]),
+    "outlier_neighbors": _SCENE.outlier_neighbors,
+    "outlier_std": _SCENE.outlier_std,
+    "plane_distance": _SCENE.plane_distance,
+    "table_clearance": _SCENE.table_clearance,
+    "cluster_eps": _SCENE.cluster_eps,
+    "min_object_points": _SCENE.min_object_points,
+    "plane_sample": _SCENE.plane_sample,
+    "fuse_parts": _SCENE.fuse_parts,
+    "fuse_gap": _SCENE.fuse_gap,
+    "support_gap": _SCENE.support_gap,
+    "label_objects": True,
+}
+
+
+def scene_params(p: dict) -> SceneParams:
+    """The node's fusion and segmentation parameters -> disco_core's SceneParams."""
+    return SceneParams(voxel_size=float(p["voxel_size"]), box_min=tuple(p["box_min"]), box_max=tuple(p["box_max"]),
+                       outlier_neighbors=int(p["outlier_neighbors"]), outlier_std=float(p["outlier_std"]),
+                       plane_distance=float(p["plane_distance"]), table_clearance=float(p["table_clearance"]),
+                       cluster_eps=float(p["cluster_eps"]), min_object_points=int(p["min_object_points"]),
+                       plane_sample=int(p["plane_sample"]), fuse_parts=bool(p["fuse_parts"]),
+                       fuse_gap=float(p["fuse_gap"]), support_gap=float(p["support_gap"]))
+
+
 class CaptureNode(Node):
     def __init__(self):
         super().__init__("capture")
         # one reentrant group: callbacks may block on nested calls, and the
         # MultiThreadedExecutor of rt.spin runs the responses meanwhile
         self.group = ReentrantCallbackGroup()
-        P = SceneParams()
-        # read once at start: read-only for `ros2 param set`
-        d = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731
-        d("cameras", ["front", "left", "top"])
-        d("color_topic", "/{camera}/color/image_raw")
-        d("depth_topic", "/{camera}/aligned_depth_to_color/image_raw")
-        d("info_topic", "/{camera}/color/camera_info")
-        d("base_frame", "panda_link0")
-        d("sync_slop", 0.05)
-        d("max_age", 2.0)
-        d("age_from", "receipt")   # receipt | stamp
-        d("clock_jump_threshold", 1.0)  # s: a clock or stamp this far back empties the buffers
-        d("max_future_stamp", 1.0)      # s: frames stamped further ahead of the node clock are dropped (0: off)
-        d("scene_reset_topic", "/sim_bridge/scene_reset")  # std_msgs/Header; "" = none
-        d("depth_scale", 0.001)
-        d("stride", 2)
-        d("voxel_size", P.voxel_size)
-        d("box_min", list(P.box_min))
-        d("box_max", list(P.box_max))
-        d("view_box_min", list(VIEW_BOX[0]))
-        d("view_box_max", list(VIEW_BOX[1]))
-        d("outlier_neighbors", P.outlier_neighbors)
-        d("outlier_std", P.outlier_std)
-        d("plane_distance", P.plane_distance)
-        d("table_clearance", P.table_clearance)
-        d("cluster_eps", P.cluster_eps)
-        d("min_object_points", P.min_object_points)
-        d("plane_sample", P.plane_sample)
-        d("fuse_parts", P.fuse_parts)
-        d("fuse_gap", P.fuse_gap)
-        d("support_gap", P.support_gap)
-        d("label_objects", True)
-        g = lambda n: self.get_parameter(n).value  # noqa: E731
-        self.cameras = [str(c) for c in g("cameras")]
+        p = rt.declare_parameters(self, PARAMETERS, read_only=True)
+        self.cameras = [str(c) for c in p["cameras"]]
         if not self.cameras:
             raise ValueError("parameter cameras: empty list")
-        self.base_frame = g("base_frame")
-        self.max_age = float(g("max_age"))
-        self.age_from = str(g("age_from"))
+        self.base_frame = p["base_frame"]
+        self.max_age = float(p["max_age"])
+        self.age_from = str(p["age_from"])
         if self.age_from not in ("receipt", "stamp"):
             raise ValueError(f"parameter age_from: {self.age_from!r} is not 'receipt' or 'stamp'")
-        self.depth_scale = float(g("depth_scale"))
-        self.stride = int(g("stride"))
-        self.label = bool(g("label_objects"))
-        self.params = SceneParams(voxel_size=float(g("voxel_size")), box_min=tuple(g("box_min")),
-                                  box_max=tuple(g("box_max")), outlier_neighbors=int(g("outlier_neighbors")),
-                                  outlier_std=float(g("outlier_std")), plane_distance=float(g("plane_distance")),
-                                  table_clearance=float(g("table_clearance")), cluster_eps=float(g("cluster_eps")),
-                                  min_object_points=int(g("min_object_points")), plane_sample=int(g("plane_sample")),
-                                  fuse_parts=bool(g("fuse_parts")), fuse_gap=float(g("fuse_gap")),
-                                  support_gap=float(g("support_gap")))
+        self.depth_scale = float(p["depth_scale"])
+        self.stride = int(p["stride"])
+        self.label = bool(p["label_objects"])
+        self.params = scene_params(p)
         # the table plane of the last capture, reused while no camera pose changed (issue #14)
         self.plane_cache = PlaneCache()
-        self.view_box = (tuple(g("view_box_min")), tuple(g("view_box_max")))
+        self.view_box = (tuple(p["view_box_min"]), tuple(p["view_box_max"]))
         streams = [f"{c}/{k}" for c in self.cameras for k in ("color", "depth", "info")]
-        self.sync = ApproximateSync(streams, slop=float(g("sync_slop")), queue_size=5,
-                                    jump_threshold=float(g("clock_jump_threshold")),
-                                    max_future=float(g("max_future_stamp")))
+        self.sync = ApproximateSync(streams, slop=float(p["sync_slop"]), queue_size=5,
+                                    jump_threshold=float(p["clock_jump_threshold"]),
+                                    max_future=float(p["max_future_stamp"]))
         self._lock = threading.Lock()
         self._seen: set[str] = set()     # streams that delivered at least once (NO_CAMERA_DATA vs STALE)
         self._resets_logged = 0
         self.tf = TransformBuffer()
-        qos = qos_profile_sensor_data
+        self._subscribe(p)
+        self.pub_cloud = self.create_publisher(PointCloud2, "~/scene_cloud", 1)
+        self.pub_objects = self.create_publisher(ObjectArray, "~/objects", 1)
+        self.create_service(Capture, "~/capture", self.on_capture, callback_group=self.group)
+        self.get_logger().info(f"capture ready: cameras {self.cameras}, base {self.base_frame}")
+
+    def _subscribe(self, p: dict) -> None:
+        """The camera streams (sensor-data QoS), /tf_static + /tf, and the scene reset topic."""
         for c in self.cameras:
-            for kind, typ, topic in (("color", Image, g("color_topic")), ("depth", Image, g("depth_topic")),
-                                     ("info", CameraInfo, g("info_topic"))):
-                self.create_subscription(typ, topic.format(camera=c), self._on_stream(f"{c}/{kind}"), qos,
-                                         callback_group=self.group)
+            for kind, typ, topic in (("color", Image, p["color_topic"]), ("depth", Image, p["depth_topic"]),
+                                     ("info", CameraInfo, p["info_topic"])):
+                self.create_subscription(typ, topic.format(camera=c), self._on_stream(f"{c}/{kind}"),
+                                         qos_profile_sensor_data, callback_group=self.group)
         tf_static_qos = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                                      reliability=ReliabilityPolicy.RELIABLE)
+                                   reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(TFMessage, "/tf_static", lambda m: self._on_tf(m, True), tf_static_qos,
                                  callback_group=self.group)
         self.create_subscription(TFMessage, "/tf", lambda m: self._on_tf(m, False), 100, callback_group=self.group)
-        reset_topic = str(g("scene_reset_topic"))
+        reset_topic = str(p["scene_reset_topic"])
         self._reset_sub = None
         if reset_topic:
             reset_qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                                    reliability=ReliabilityPolicy.RELIABLE)
             self._reset_sub = self.create_subscription(Header, reset_topic, self._on_scene_reset, reset_qos,
                                                        callback_group=self.group)
-        self.pub_cloud = self.create_publisher(PointCloud2, "~/scene_cloud", 1)
-        self.pub_objects = self.create_publisher(ObjectArray, "~/objects", 1)
-        self.create_service(Capture, "~/capture", self.on_capture, callback_group=self.group)
-        self.get_logger().info(f"capture ready: cameras {self.cameras}, base {self.base_frame}")
 
     def _now(self) -> float | None:
         """The node clock in seconds; None while use_sim_time has not received /clock yet (0)."""
@@ -311,33 +321,37 @@ class CaptureNode(Node):
                                f"{sorted(old)}{note}")
         frames, msgs = [], {}
         for c in self.cameras:
-            cm, dm, im = (synced.items[f"{c}/{k}"][0] for k in ("color", "depth", "info"))
-            try:
-                rgb = convert.msg_to_image(cm)
-                depth = convert.msg_to_image(dm)
-                K = convert.msg_to_intrinsics(im)
-            except Exception as e:
-                raise CaptureError("INVALID_ARGUMENT", f"camera {c}: {log_safe(e, 300)}") from None
-            if cm.encoding == "bgr8":
-                rgb = rgb[..., ::-1].copy()
-            if rgb.ndim != 3 or depth.ndim != 2 or rgb.shape[:2] != depth.shape:
-                raise CaptureError("INVALID_ARGUMENT", f"camera {c}: colour {rgb.shape} and depth {depth.shape} "
-                                   "are not aligned")
-            if not np.all(np.isfinite(K)):
-                raise CaptureError("NAN_IN_INPUT", f"camera {c}: camera_info.k has NaN/inf")
-            if depth.dtype.kind == "f":
-                if np.isnan(depth).all():
-                    raise CaptureError("NAN_IN_INPUT", f"camera {c}: depth image is all NaN")
-                depth = np.nan_to_num(depth / self.depth_scale * 1e-3 if self.depth_scale != 1e-3 else depth * 1000.0)
-                depth = np.clip(depth, 0, 65535).astype(np.uint16)
-            frame = dm.header.frame_id.lstrip("/") or im.header.frame_id.lstrip("/") or f"{c}_color_optical_frame"
-            T = self.tf.lookup(self.base_frame, frame)
-            if T is None:
-                raise CaptureError("NO_CAMERA_DATA", f"camera {c}: no transform {self.base_frame} -> "
-                                   f"{log_safe(frame, 100)} on /tf_static or /tf")
-            frames.append(Frame(c, rgb[..., :3], depth, K, T, synced.stamps[f"{c}/color"]))
-            msgs[c] = (cm, dm, im)
+            msgs[c] = tuple(synced.items[f"{c}/{k}"][0] for k in ("color", "depth", "info"))
+            frames.append(self._frame(c, *msgs[c], synced.stamps[f"{c}/color"]))
         return frames, msgs, synced, summary
+
+    def _frame(self, c: str, cm, dm, im, stamp: float) -> Frame:
+        """One camera's synchronised colour, depth and camera_info -> a perception Frame in the
+        base frame (depth as uint16 mm); CaptureError naming the camera when they do not convert."""
+        try:
+            rgb = convert.msg_to_image(cm)
+            depth = convert.msg_to_image(dm)
+            K = convert.msg_to_intrinsics(im)
+        except Exception as e:
+            raise CaptureError("INVALID_ARGUMENT", f"camera {c}: {log_safe(e, 300)}") from None
+        if cm.encoding == "bgr8":
+            rgb = rgb[..., ::-1].copy()
+        if rgb.ndim != 3 or depth.ndim != 2 or rgb.shape[:2] != depth.shape:
+            raise CaptureError("INVALID_ARGUMENT", f"camera {c}: colour {rgb.shape} and depth {depth.shape} "
+                               "are not aligned")
+        if not np.all(np.isfinite(K)):
+            raise CaptureError("NAN_IN_INPUT", f"camera {c}: camera_info.k has NaN/inf")
+        if depth.dtype.kind == "f":
+            if np.isnan(depth).all():
+                raise CaptureError("NAN_IN_INPUT", f"camera {c}: depth image is all NaN")
+            depth = np.nan_to_num(depth / self.depth_scale * 1e-3 if self.depth_scale != 1e-3 else depth * 1000.0)
+            depth = np.clip(depth, 0, 65535).astype(np.uint16)
+        frame = dm.header.frame_id.lstrip("/") or im.header.frame_id.lstrip("/") or f"{c}_color_optical_frame"
+        T = self.tf.lookup(self.base_frame, frame)
+        if T is None:
+            raise CaptureError("NO_CAMERA_DATA", f"camera {c}: no transform {self.base_frame} -> "
+                               f"{log_safe(frame, 100)} on /tf_static or /tf")
+        return Frame(c, rgb[..., :3], depth, K, T, stamp)
 
     def on_capture(self, req, res):
         try:
