@@ -160,81 +160,92 @@ class ControllerRejected(RuntimeError):
     """The controller refused a trajectory (FollowJointTrajectory INVALID_GOAL: its own limits)."""
 
 
+# all read once at start (the safety limits among them): read-only for `ros2 param set`
+PARAMETERS = {
+    "arm_action": "/panda_arm_controller/follow_joint_trajectory",
+    "gripper_action": "/panda_gripper/gripper_action",
+    "joint_states_topic": "/joint_states",
+    "base_frame": "panda_link0",
+    "pregrasp_distance": 0.10,
+    "lift_height": 0.10,
+    "velocity_scale": 0.3,
+    "acceleration_scale": 0.3,
+    "trajectory_dt": 0.05,
+    "time_parametrization": "toppra",   # toppra (time-optimal along the path) | trapezoid
+    "plan_reuse_tolerance": 1e-3,       # rad; a plan_only plan is executed as is from within this
+    "collision_margin": 0.003,
+    "cloud_resolution": 0.005,
+    "workspace_min": [0.0, -0.7, 0.0],
+    "workspace_max": [0.9, 0.7, 0.9],
+    "table_height": 0.0,                # m, z of the table top in base_frame; a request may only raise it
+    "table_margin": 0.0,                # m, the TCP stays >= table_height + table_margin (links: collision_margin)
+    "max_candidates": 64,
+    "ik_restarts": 12,
+    "gripper_max_effort": 70.0,         # N; the Franka Hand holds 70 N continuous
+    "gripper_position_per_width": 0.5,  # GripperCommand position = k * width (franka_gripper, sim: per finger = 0.5)
+    "empty_width": 0.004,               # m; closed narrower than this = nothing in the hand
+    "server_timeout": 5.0,
+    "motion_timeout_margin": 10.0,      # s beyond the trajectory duration
+    "gripper_timeout": 10.0,
+    "joint_state_timeout": 2.0,
+    "goal_tolerance": 0.005,            # rad per joint at the end of each trajectory (0: controller default)
+    "goal_time_tolerance": 2.0,         # s allowed after the end to settle (0: controller default)
+    "seed": 0,
+}
+
+
+def planner_config(p: dict):
+    """The node's planning parameters -> disco_core's PlannerConfig; ValueError naming
+    time_parametrization when it is not a known method."""
+    from disco_core.kinematics import PlannerConfig
+    from disco_core.kinematics.timing import METHODS
+
+    cfg = PlannerConfig(pregrasp_distance=float(p["pregrasp_distance"]), lift_height=float(p["lift_height"]),
+                        vel_scale=float(p["velocity_scale"]), acc_scale=float(p["acceleration_scale"]),
+                        dt=float(p["trajectory_dt"]), collision_margin=float(p["collision_margin"]),
+                        ik_restarts=int(p["ik_restarts"]), timing=str(p["time_parametrization"]),
+                        workspace_lo=tuple(float(x) for x in p["workspace_min"]),
+                        workspace_hi=tuple(float(x) for x in p["workspace_max"]))
+    if cfg.timing not in METHODS:
+        raise ValueError(f"parameter time_parametrization: '{cfg.timing}' is not one of {', '.join(METHODS)}")
+    return cfg
+
+
 class ExecutorNode(Node):
     def __init__(self):
         super().__init__("executor")
         # one reentrant group: callbacks may block on nested calls, and the
         # MultiThreadedExecutor of rt.spin runs the responses meanwhile
         self.group = ReentrantCallbackGroup()
-        from disco_core.kinematics import (CollisionChecker, GraspPlanner, PandaKinematics,
-                                           PlannerConfig, SafetyLimits)
-        # read once at start (the safety limits among them): read-only for `ros2 param set`
-        P = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731
-        P("arm_action", "/panda_arm_controller/follow_joint_trajectory")
-        P("gripper_action", "/panda_gripper/gripper_action")
-        P("joint_states_topic", "/joint_states")
-        P("base_frame", "panda_link0")
-        P("pregrasp_distance", 0.10)
-        P("lift_height", 0.10)
-        P("velocity_scale", 0.3)
-        P("acceleration_scale", 0.3)
-        P("trajectory_dt", 0.05)
-        P("time_parametrization", "toppra")   # toppra (time-optimal along the path) | trapezoid
-        P("plan_reuse_tolerance", 1e-3)        # rad; a plan_only plan is executed as is from within this
-        P("collision_margin", 0.003)
-        P("cloud_resolution", 0.005)
-        P("workspace_min", [0.0, -0.7, 0.0])
-        P("workspace_max", [0.9, 0.7, 0.9])
-        P("table_height", 0.0)                 # m, z of the table top in base_frame; a request may only raise it
-        P("table_margin", 0.0)                 # m, the TCP stays >= table_height + table_margin (links: collision_margin)
-        P("max_candidates", 64)
-        P("ik_restarts", 12)
-        P("gripper_max_effort", 70.0)          # N; the Franka Hand holds 70 N continuous
-        P("gripper_position_per_width", 0.5)   # GripperCommand position = k * width (franka_gripper, sim: per finger = 0.5)
-        P("empty_width", 0.004)                # m; closed narrower than this = nothing in the hand
-        P("server_timeout", 5.0)
-        P("motion_timeout_margin", 10.0)       # s beyond the trajectory duration
-        P("gripper_timeout", 10.0)
-        P("joint_state_timeout", 2.0)
-        P("goal_tolerance", 0.005)             # rad per joint at the end of each trajectory (0: controller default)
-        P("goal_time_tolerance", 2.0)          # s allowed after the end to settle (0: controller default)
-        P("seed", 0)
-        g = lambda n: self.get_parameter(n).value  # noqa: E731
-        self.kin = PandaKinematics()
-        cfg = PlannerConfig(pregrasp_distance=float(g("pregrasp_distance")), lift_height=float(g("lift_height")),
-                            vel_scale=float(g("velocity_scale")), acc_scale=float(g("acceleration_scale")),
-                            dt=float(g("trajectory_dt")), collision_margin=float(g("collision_margin")),
-                            ik_restarts=int(g("ik_restarts")), timing=str(g("time_parametrization")),
-                            workspace_lo=tuple(float(x) for x in g("workspace_min")),
-                            workspace_hi=tuple(float(x) for x in g("workspace_max")))
-        from disco_core.kinematics.timing import METHODS
-        if cfg.timing not in METHODS:
-            raise ValueError(f"parameter time_parametrization: '{cfg.timing}' is not one of {', '.join(METHODS)}")
-        cc = CollisionChecker(self.kin, margin=cfg.collision_margin, resolution=float(g("cloud_resolution")))
-        self.planner = GraspPlanner(self.kin, cc, cfg)
-        self.limits = SafetyLimits.for_panda(self.kin, cfg.workspace_lo, cfg.workspace_hi,
-                                             table_height=float(g("table_height")),
-                                             table_margin=float(g("table_margin")))
-        self.planner.limits = self.limits
-        self.p = {n: g(n) for n in ("base_frame", "max_candidates", "gripper_max_effort", "gripper_position_per_width",
-                                    "empty_width", "server_timeout", "motion_timeout_margin", "gripper_timeout",
-                                    "joint_state_timeout", "seed", "goal_tolerance", "goal_time_tolerance",
-                                    "plan_reuse_tolerance")}
+        self.p = rt.declare_parameters(self, PARAMETERS, read_only=True)
+        self._build_planner(self.p)
         self._last_plan = None                 # (key, q_start, GraspPlan) of the last plan_only success
-        if cfg.timing == "toppra":             # its first import takes seconds: not in the first goal
-            import toppra.algorithm  # noqa: F401
         self._lock = threading.Lock()          # one execution at a time
         self._stop = threading.Event()         # set by ~/stop; cleared when an execute_grasp starts
         self._active_lock = threading.Lock()
         self._active = {}                      # what -> ClientGoalHandle of the goals in flight
-        self.joint_states = JointStateReader(self, g("joint_states_topic"), self.kin.joint_names,
+        self.joint_states = JointStateReader(self, self.p["joint_states_topic"], self.kin.joint_names,
                                              self.kin.desc.finger_joints)
-        self.arm = ActionClient(self, FJT, g("arm_action"), callback_group=self.group)
-        self.gripper = ActionClient(self, GripperCommand, g("gripper_action"),
-                                    callback_group=self.group)
+        self.arm = ActionClient(self, FJT, self.p["arm_action"], callback_group=self.group)
+        self.gripper = ActionClient(self, GripperCommand, self.p["gripper_action"], callback_group=self.group)
         self.create_service(ExecuteGrasp, "~/execute_grasp", self.on_execute, callback_group=self.group)
         self.create_service(Trigger, "~/stop", self.on_stop, callback_group=self.group)
-        self.get_logger().info(f"ready: arm '{g('arm_action')}', gripper '{g('gripper_action')}'")
+        self.get_logger().info(f"ready: arm '{self.p['arm_action']}', gripper '{self.p['gripper_action']}'")
+
+    def _build_planner(self, p: dict) -> None:
+        """The Panda's kinematics, its collision checker, the grasp planner and the safety limits."""
+        from disco_core.kinematics import CollisionChecker, GraspPlanner, PandaKinematics, SafetyLimits
+
+        self.kin = PandaKinematics()
+        cfg = planner_config(p)
+        cc = CollisionChecker(self.kin, margin=cfg.collision_margin, resolution=float(p["cloud_resolution"]))
+        self.planner = GraspPlanner(self.kin, cc, cfg)
+        self.limits = SafetyLimits.for_panda(self.kin, cfg.workspace_lo, cfg.workspace_hi,
+                                             table_height=float(p["table_height"]),
+                                             table_margin=float(p["table_margin"]))
+        self.planner.limits = self.limits
+        if cfg.timing == "toppra":             # its first import takes seconds: not in the first goal
+            import toppra.algorithm  # noqa: F401
 
     # ------------------------------------------------------------------------------ state
     def current_state(self):
@@ -354,30 +365,17 @@ class ExecutorNode(Node):
             res.error_code, res.message = ErrorCode.EXECUTION_FAILED, f"current state {q0.round(3).tolist()} is outside joint limits"
             return res
         q0 = np.clip(q0, self.kin.lower, self.kin.upper)
-        rng = np.random.default_rng(int(self.p["seed"]))
-        plan, counts, first_err = None, {}, None
+        counts, first_err = {}, None
         t0 = time.monotonic()
         key = self._plan_key(poses[0], widths[0], eff, req.lift_height, cloud)
         last, self._last_plan = self._last_plan, None          # a kept plan is used once at most
-        reused = False
-        if (not req.plan_only and last is not None and last[0] == key
-                and np.max(np.abs(last[1] - q0)) <= float(self.p["plan_reuse_tolerance"])):
-            plan, res.chosen_index, reused = last[2], 0, True    # planned moments ago from this very state
-        for i, (T, w) in enumerate(zip(poses, widths)):
-            if plan is not None:
-                break
-            if i >= int(self.p["max_candidates"]):
-                break
-            if self._stop.is_set():
-                raise Stopped(f"planning ended after {i} candidates")
-            p = self.planner.plan(T, w, q0, cloud, float(eff.table_height), rng=rng,
-                                  lift_height=float(req.lift_height), limits=eff)
-            if p.ok:
-                plan = p
-                res.chosen_index = i
-                break
-            counts[p.error] = counts.get(p.error, 0) + 1
-            first_err = first_err or p
+        reused = (not req.plan_only and last is not None and last[0] == key
+                  and np.max(np.abs(last[1] - q0)) <= float(self.p["plan_reuse_tolerance"]))
+        if reused:
+            plan, res.chosen_index = last[2], 0                # planned moments ago from this very state
+        else:
+            plan, res.chosen_index, counts, first_err = self._first_feasible(poses, widths, q0, cloud, eff,
+                                                                             float(req.lift_height))
         tried = sum(counts.values()) + (1 if plan else 0)
         summary = ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))
         if plan is None:
@@ -403,6 +401,25 @@ class ExecutorNode(Node):
             res.error_code, res.message = ErrorCode.SUCCESS, f"planned (not executed): {plan.message}"
             return res
         return self._run(plan, res, eff)
+
+    def _first_feasible(self, poses, widths, q0, cloud, eff, lift_height: float):
+        """Plan the candidates in rank order (at most max_candidates) up to the first feasible one
+        -> (plan or None, its index or -1, {error: count} of the infeasible ones, the first of
+        those or None). Stopped when ~/stop was called before a candidate."""
+        rng = np.random.default_rng(int(self.p["seed"]))
+        counts, first_err = {}, None
+        for i, (T, w) in enumerate(zip(poses, widths)):
+            if i >= int(self.p["max_candidates"]):
+                break
+            if self._stop.is_set():
+                raise Stopped(f"planning ended after {i} candidates")
+            p = self.planner.plan(T, w, q0, cloud, float(eff.table_height), rng=rng, lift_height=lift_height,
+                                  limits=eff)
+            if p.ok:
+                return p, i, counts, first_err
+            counts[p.error] = counts.get(p.error, 0) + 1
+            first_err = first_err or p
+        return None, -1, counts, first_err
 
     @staticmethod
     def _plan_key(T, width, eff, lift_height, cloud) -> tuple:
