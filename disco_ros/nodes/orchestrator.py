@@ -17,8 +17,10 @@ the controller goals are cancelled, the arm holds where it is) and its answer aw
 """
 from __future__ import annotations
 
+import math
 import threading
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -34,7 +36,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from disco_core.grasps.sampler import SAMPLING_MODES as MODES
 from disco_core.markers import gripper_outline
-from disco_core.selection import ResamplePolicy, SelectionConfig, contact_objects, select_candidates
+from disco_core.selection import (ResamplePolicy, RoundCandidates, RoundPlan, SelectionConfig, contact_objects,
+                                  resample_rounds, round_seed, select_candidates)
 from disco_core.text import log_safe
 from disco_ros import convert
 from disco_ros import runtime as rt
@@ -116,56 +119,60 @@ def build_markers(keyframes, grasps, chosen_pose=None, chosen_width=0.0, target=
     return MarkerArray(markers=ms)
 
 
+# read once at start-up (read-only for `ros2 param set`): the stage services
+START_PARAMETERS = {
+    "capture_service": "/capture/capture",
+    "reason_service": "/keyframe_reasoner/reason",
+    "sample_service": "/grasp_sampler/sample_grasps",
+    "execute_service": "/executor/execute_grasp",
+    "executor_stop_service": "/executor/stop",
+}
+# re-read at every goal, so `ros2 param set /orchestrator ...` applies to the next one
+GOAL_PARAMETERS = {
+    "capture_timeout": 15.0,
+    "reason_timeout": 60.0,
+    "sample_timeout": 30.0,
+    "execute_timeout": 120.0,
+    "stop_timeout": 5.0,
+    "default_mode": "disco",
+    "default_num_samples": 32,
+    "max_num_samples": 1024,
+    "max_instruction_chars": 1000,
+    "include_images": True,
+    "capture_max_age": 5.0,
+    "lift_height": 0.0,
+    "max_candidates": 64,
+    "selection_w_dkey": 0.5,
+    "selection_w_approach": 0.2,
+    "keyframe_tolerance": 0.05,
+    "gamma_escalation": [1.0, 1.0],
+    "gamma_relaxation": [1e-3],
+    "max_sample_rounds": 3,
+    "far_round_min_near_infeasible": 4,
+    "far_round_near_radius": 0.02,
+    "base_frame": "panda_link0",
+}
+STAGE_SERVICES = {"capture": Capture, "reason": ReasonKeyframes, "sample": SampleGrasps, "execute": ExecuteGrasp}
+
+
 class OrchestratorNode(Node):
     def __init__(self):
         super().__init__("orchestrator")
         # one reentrant group: callbacks may block on nested calls, and the
         # MultiThreadedExecutor of rt.spin runs the responses meanwhile
         self.group = ReentrantCallbackGroup()
-        P = self.declare_parameter       # re-read at every goal (_read_parameters)
-        ro = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731  (read at start)
-        ro("capture_service", "/capture/capture")
-        ro("reason_service", "/keyframe_reasoner/reason")
-        ro("sample_service", "/grasp_sampler/sample_grasps")
-        ro("execute_service", "/executor/execute_grasp")
-        ro("executor_stop_service", "/executor/stop")
-        P("capture_timeout", 15.0)
-        P("reason_timeout", 60.0)
-        P("sample_timeout", 30.0)
-        P("execute_timeout", 120.0)
-        P("stop_timeout", 5.0)
-        P("default_mode", "disco")
-        P("default_num_samples", 32)
-        P("max_num_samples", 1024)
-        P("max_instruction_chars", 1000)
-        P("include_images", True)
-        P("capture_max_age", 5.0)
-        P("lift_height", 0.0)
-        P("max_candidates", 64)
-        P("selection_w_dkey", 0.5)
-        P("selection_w_approach", 0.2)
-        P("keyframe_tolerance", 0.05)
-        P("gamma_escalation", [1.0, 1.0])
-        P("gamma_relaxation", [1e-3])
-        P("max_sample_rounds", 3)
-        P("far_round_min_near_infeasible", 4)
-        P("far_round_near_radius", 0.02)
-        P("base_frame", "panda_link0")
-        g = lambda n: self.get_parameter(n).value  # noqa: E731
+        start = rt.declare_parameters(self, START_PARAMETERS, read_only=True)
+        rt.declare_parameters(self, GOAL_PARAMETERS)
         self._read_parameters()
-        self.names = {s: g(f"{s}_service") for s in ("capture", "reason", "sample", "execute")}
-        self.stage_clients = {
-            "capture": self.create_client(Capture, self.names["capture"], callback_group=self.group),
-            "reason": self.create_client(ReasonKeyframes, self.names["reason"], callback_group=self.group),
-            "sample": self.create_client(SampleGrasps, self.names["sample"], callback_group=self.group),
-            "execute": self.create_client(ExecuteGrasp, self.names["execute"], callback_group=self.group),
-        }
+        self.names = {stage: start[f"{stage}_service"] for stage in STAGE_SERVICES}
+        self.stage_clients = {stage: self.create_client(srv, self.names[stage], callback_group=self.group)
+                              for stage, srv in STAGE_SERVICES.items()}
         self._busy = threading.Lock()
         self._stop = threading.Event()      # /disco/stop while a goal runs; cleared when a goal starts
         self._idle = threading.Event()
         self._idle.set()
         self._goal = {"instruction": "", "stage": "idle"}
-        self.stop_client = self.create_client(Trigger, g("executor_stop_service"), callback_group=self.group)
+        self.stop_client = self.create_client(Trigger, start["executor_stop_service"], callback_group=self.group)
         self.markers_pub = self.create_publisher(MarkerArray, "/disco/markers", 10)
         self.status_pub = self.create_publisher(CellStatus, "/disco/status", 10)
         self.create_service(LanguageGraspSrv, "/disco/language_grasp", self.on_service, callback_group=self.group)
@@ -268,18 +275,10 @@ class OrchestratorNode(Node):
             goal_handle.abort()
         return res
 
-    GOAL_PARAMETERS = ("capture_timeout", "reason_timeout", "sample_timeout", "execute_timeout", "stop_timeout",
-                       "default_mode",
-                       "default_num_samples", "max_num_samples", "max_instruction_chars", "include_images",
-                       "capture_max_age",
-                       "lift_height", "max_candidates", "selection_w_dkey", "selection_w_approach", "base_frame",
-                       "keyframe_tolerance", "gamma_escalation", "gamma_relaxation", "max_sample_rounds",
-                       "far_round_min_near_infeasible", "far_round_near_radius")
-
     def _read_parameters(self) -> None:
         """Re-read at every goal, so `ros2 param set /orchestrator ...` applies to the next one
         (the service names are fixed when the node starts)."""
-        self.p = {k: self.get_parameter(k).value for k in self.GOAL_PARAMETERS}
+        self.p = rt.parameter_values(self, GOAL_PARAMETERS)
 
     def on_stop(self, req, res):
         """/disco/stop: stop the running goal (service- or action-started) at its next safe point
@@ -317,7 +316,7 @@ class OrchestratorNode(Node):
             return self._stop.is_set() or bool(outer())
 
         try:
-            self._run(req, res, feedback, goal_cancelled, state)
+            GoalRun(self, req, res, feedback, goal_cancelled, state).run()
             res.success = res.error_code == ErrorCode.SUCCESS
         except GoalError as e:
             res.success, res.error_code, res.message = False, e.code, e.message
@@ -333,197 +332,6 @@ class OrchestratorNode(Node):
                                f"[{res.error_code}] {log_safe(res.message, 400)}")
         return res
 
-    # ------------------------------------------------------------------------------ pipeline
-    def _run(self, req, res, feedback, cancelled, state):
-        call = lambda stage, request: self.call(stage, request, cancelled)  # noqa: E731
-        instruction = str(req.instruction).strip()
-        if not instruction:
-            raise GoalError(ErrorCode.INVALID_ARGUMENT, "instruction is empty")
-        if len(instruction) > int(self.p["max_instruction_chars"]):
-            raise GoalError(ErrorCode.INVALID_ARGUMENT, f"instruction: {len(instruction)} characters, more than "
-                            f"max_instruction_chars {self.p['max_instruction_chars']}")
-        mode = (req.mode or self.p["default_mode"]).strip().lower()
-        if mode not in MODES:
-            raise GoalError(ErrorCode.INVALID_ARGUMENT, f"mode '{req.mode}' is not one of {', '.join(MODES)}")
-        gamma = float(req.gamma)
-        if not np.isfinite(gamma):
-            raise GoalError(ErrorCode.INVALID_ARGUMENT, "gamma is not finite")
-        n = int(req.num_samples) or int(self.p["default_num_samples"])
-        if n > int(self.p["max_num_samples"]):
-            raise GoalError(ErrorCode.INVALID_ARGUMENT, f"num_samples {n} exceeds max_num_samples {self.p['max_num_samples']}")
-        seed = int(req.seed)
-        times = []
-
-        def stage(name, detail=""):
-            if cancelled():
-                raise GoalError(ErrorCode.CANCELLED, f"cancelled before stage '{name}'")
-            state["stage"] = name
-            self.publish_status(name, instruction, 0, detail)
-            if feedback:
-                feedback(name, detail)
-            return time.monotonic()
-
-        def done(name, t0):
-            times.append(StageTime(stage=name, seconds=time.monotonic() - t0))
-            res.stage_times = list(times)
-
-        # capture
-        t0 = stage("capture")
-        # stale or missing frames are retried until the stage's timeout: cameras may lag a moment
-        deadline = t0 + float(self.p["capture_timeout"])
-        while True:
-            cap = call("capture", Capture.Request(max_age=float(self.p["capture_max_age"]),
-                                                       include_images=bool(self.p["include_images"])))
-            if cap.error_code not in (ErrorCode.STALE_CAMERA_DATA, ErrorCode.NO_CAMERA_DATA) or \
-                    time.monotonic() + 0.5 > deadline or cancelled():
-                break
-            time.sleep(0.5)
-        done("capture", t0)
-        if cancelled():
-            raise GoalError(ErrorCode.CANCELLED, "cancelled in stage 'capture'")
-        if cap.error_code != ErrorCode.SUCCESS:
-            raise GoalError(cap.error_code, f"capture: {cap.message}")
-        snap = cap.snapshot
-        # reason
-        t0 = stage("reason", f"{len(snap.objects.objects)} objects")
-        rea = call("reason", ReasonKeyframes.Request(instruction=instruction, snapshot=snap, object_hint=""))
-        done("reason", t0)
-        res.reasoning = rea.reasoning
-        res.keyframes = list(rea.keyframes)
-        res.target = rea.target
-        if rea.error_code != ErrorCode.SUCCESS:
-            raise GoalError(rea.error_code, f"reason: {rea.message}")
-        target = rea.target
-        # a second check behind the reasoner: never grasp what the instruction excludes
-        excluded = {int(i): why for i, why in zip(rea.excluded_ids, list(rea.excluded_reasons) +
-                                                  [""] * len(rea.excluded_ids))}
-        if int(target.id) in excluded:
-            raise GoalError(ErrorCode.NO_SUCH_OBJECT, f"reason: the target #{target.id} {target.label} is one "
-                            f"the instruction excludes ({excluded[int(target.id)] or 'excluded'}): not grasping it")
-        objects = list(snap.objects.objects)
-        object_points = [convert.msg_to_cloud(o.cloud) for o in objects]
-        excluded_index = np.array([int(o.id) in excluded for o in objects] + [False])  # [-1] = no object
-        cloud = target.cloud
-        if cloud.width * cloud.height == 0:   # reasoner gave the id only: take the snapshot's object
-            match = [o for o in snap.objects.objects if o.id == target.id]
-            if match:
-                cloud = match[0].cloud
-                res.target = match[0]
-        self._publish_markers(res.keyframes, [], None, 0.0, res.target)
-        # sample -> select (the executor plans IK + collisions, plan_only), in rounds whose gamma
-        # disco_core.selection.ResamplePolicy picks: stronger when the feasible grasps are far from
-        # the keyframe, weaker when none is feasible, none when the candidates near the keyframe were
-        # all planned and infeasible. An explicit request gamma is used alone.
-        policy = ResamplePolicy(list(self.p["gamma_escalation"]), list(self.p["gamma_relaxation"]),
-                                int(self.p["max_sample_rounds"]), int(self.p["far_round_min_near_infeasible"]),
-                                float(self.p["far_round_near_radius"]))
-        g = policy.first(gamma)
-        tol = float(self.p["keyframe_tolerance"])
-        r_near = min(policy.near_radius, tol)     # the policy's evidence radius (a far round plans all within tol)
-        cfg = SelectionConfig(w_dkey=float(self.p["selection_w_dkey"]), w_approach=float(self.p["selection_w_approach"]),
-                              max_candidates=int(self.p["max_candidates"]))
-        best = None          # (plan response, ranked, T, W, order, smp, execute request)
-        last_err = None
-        rnd = -1
-        while g is not None:
-            rnd += 1
-            t0 = stage("sample", f"{n} samples, mode {mode}" + (f", gamma {g:g}" if g > 0 else ""))
-            smp = call("sample", SampleGrasps.Request(object_cloud=cloud, keyframes=list(rea.keyframes), mode=mode,
-                                                           gamma=g, num_samples=n,
-                                                           seed=(seed + rnd) % 2**63 if seed >= 0 else seed))
-            done("sample", t0)
-            if smp.error_code != ErrorCode.SUCCESS:
-                raise GoalError(smp.error_code, f"sample: {smp.message}")
-            grasps = list(smp.grasps.grasps)
-            res.candidates = smp.grasps
-            if not grasps:
-                raise GoalError(ErrorCode.NO_VALID_GRASP, "sample: the sampler returned no grasps")
-            t0 = stage("select", f"{len(grasps)} candidates")
-            T = np.stack([convert.pose_to_matrix(c.pose.pose) for c in grasps])
-            W = np.array([c.width for c in grasps])
-            on_excluded = excluded_index[contact_objects(T, object_points)] if excluded else None
-            sel = select_candidates(T, W, np.array([c.score for c in grasps]),
-                                    np.array([c.keyframe_deviation for c in grasps]), float(snap.table_height), cfg,
-                                    excluded=on_excluded)
-            self._publish_markers(res.keyframes, [(T[i], W[i]) for i in sel.order], None, 0.0, res.target)
-            if not sel.order:
-                done("select", t0)
-                last_err = GoalError(ErrorCode.NO_VALID_GRASP, f"select: no executable candidate ({sel.summary()})")
-                g = policy.next("infeasible", have_feasible=best is not None)
-                continue
-            ranked = GraspArray(grasps=[grasps[i] for i in sel.order])
-            ranked.header = smp.grasps.header
-            ex_req = ExecuteGrasp.Request(candidates=ranked, scene_cloud=snap.scene_cloud,
-                                          table_height=float(snap.table_height),
-                                          lift_height=float(self.p["lift_height"]), plan_only=True)
-            plan = call("execute", ex_req)
-            done("select", t0)
-            # the executor plans in rank order up to the first feasible candidate (all of them when
-            # none is; its max_candidates is not below ours), so those before chosen_index were tried;
-            # the policy counts the tried ones within r_near of the keyframe (all infeasible)
-            dk = [float(c.keyframe_deviation) if res.keyframes else np.inf for c in ranked.grasps]
-            if plan.error_code != ErrorCode.SUCCESS:
-                last_err = GoalError(plan.error_code, f"select: {plan.message}")
-                g = policy.next("infeasible", have_feasible=best is not None,
-                                near_infeasible=sum(d <= r_near for d in dk))
-                if g is not None:
-                    self.get_logger().info(f"round {rnd}: no feasible grasp ({plan.message[:80]}); "
-                                           f"sampling again with a weaker pull (gamma {g:g})")
-                continue
-            dev = float(plan.chosen.keyframe_deviation)
-            order = list(sel.order)                 # sampler indices of `ranked`'s candidates
-            near = [k for k in range(plan.chosen_index + 1, len(dk)) if dk[k] <= tol]
-            tried = set(range(plan.chosen_index))   # the executor passed them: infeasible
-            if dev > tol and near:
-                # before another round: the untried candidates within the tolerance, planned alone
-                t0 = stage("select", f"{len(near)} candidates within {tol * 100:.0f} cm of the keyframe")
-                ranked2 = GraspArray(grasps=[ranked.grasps[k] for k in near])
-                ranked2.header = ranked.header
-                ex2 = ExecuteGrasp.Request(candidates=ranked2, scene_cloud=snap.scene_cloud,
-                                           table_height=float(snap.table_height),
-                                           lift_height=float(self.p["lift_height"]), plan_only=True)
-                plan2 = call("execute", ex2)
-                done("select", t0)
-                if plan2.error_code == ErrorCode.SUCCESS:       # within the tolerance: this round ends it
-                    plan, ranked, ex_req, order = plan2, ranked2, ex2, [order[k] for k in near]
-                    dev = float(plan.chosen.keyframe_deviation)
-                else:                                           # every candidate within the tolerance failed
-                    tried.update(near)
-            if best is None or dev < float(best[0].chosen.keyframe_deviation):
-                best = (plan, ranked, T, W, order, smp, ex_req)
-            if not res.keyframes or dev <= tol:
-                break
-            # (reached with the round's first plan only: its chosen grasp lies beyond tol >= r_near)
-            g = policy.next("far", near_infeasible=sum(dk[k] <= r_near for k in tried),
-                            near_untried=sum(d <= r_near for k, d in enumerate(dk) if k not in tried))
-            self.get_logger().info(f"round {rnd}: best feasible grasp is {dev * 100:.1f} cm from the keyframe "
-                                   f"(> {tol * 100:.1f} cm): {policy.reason}")
-        if best is None:
-            raise last_err
-        plan, ranked, T, W, order, smp, ex_req = best
-        res.candidates = smp.grasps
-        if req.execute:
-            t0 = stage("execute", f"candidate {order[plan.chosen_index]}")
-            ex_req.plan_only = False
-            ex_req.candidates = GraspArray(grasps=[ranked.grasps[plan.chosen_index]] +
-                                           [g for i, g in enumerate(ranked.grasps) if i != plan.chosen_index])
-            ex_req.candidates.header = ranked.header
-            ex = call("execute", ex_req)
-            done("execute", t0)
-        else:
-            ex = plan
-        if ex.chosen_index >= 0:
-            res.chosen = ex.chosen
-            Tc = convert.pose_to_matrix(ex.chosen.pose.pose)
-            self._publish_markers(res.keyframes, [(T[i], W[i]) for i in order], Tc, ex.chosen.width, res.target)
-        if ex.error_code != ErrorCode.SUCCESS:
-            raise GoalError(ex.error_code, f"{'execute' if req.execute else 'select'}: {ex.message}")
-        res.error_code = ErrorCode.SUCCESS
-        part = ex.chosen.part or (res.keyframes[0].part if res.keyframes else "")
-        verb = "grasped and lifted" if req.execute else "planned"
-        res.message = (f"{verb} the {res.target.label or 'object'} (id {res.target.id})"
-                       f"{' by the ' + part if part else ''}: {ex.message}")
-
     def _publish_markers(self, keyframes, grasps, chosen, width, target):
         try:
             kf = marker_keyframes(keyframes)
@@ -531,6 +339,240 @@ class OrchestratorNode(Node):
                                                    self.get_clock().now().to_msg()))
         except Exception as e:  # noqa: BLE001 - markers are for people; never fail a goal on them
             self.get_logger().warning(f"markers not published: {e!r}")
+
+
+def check_goal(req, p: dict) -> tuple:
+    """A LanguageGrasp request against the goal parameters `p` -> (instruction, mode, gamma,
+    num_samples, seed); GoalError(INVALID_ARGUMENT) naming the field."""
+    instruction = str(req.instruction).strip()
+    if not instruction:
+        raise GoalError(ErrorCode.INVALID_ARGUMENT, "instruction is empty")
+    if len(instruction) > int(p["max_instruction_chars"]):
+        raise GoalError(ErrorCode.INVALID_ARGUMENT, f"instruction: {len(instruction)} characters, more than "
+                        f"max_instruction_chars {p['max_instruction_chars']}")
+    mode = (req.mode or p["default_mode"]).strip().lower()
+    if mode not in MODES:
+        raise GoalError(ErrorCode.INVALID_ARGUMENT, f"mode '{req.mode}' is not one of {', '.join(MODES)}")
+    gamma = float(req.gamma)
+    if not np.isfinite(gamma):
+        raise GoalError(ErrorCode.INVALID_ARGUMENT, "gamma is not finite")
+    n = int(req.num_samples) or int(p["default_num_samples"])
+    if n > int(p["max_num_samples"]):
+        raise GoalError(ErrorCode.INVALID_ARGUMENT, f"num_samples {n} exceeds max_num_samples {p['max_num_samples']}")
+    return instruction, mode, gamma, n, int(req.seed)
+
+
+def resample_policy(p: dict) -> ResamplePolicy:
+    """The goal parameters -> the gamma of each sampling round (disco_core.selection)."""
+    return ResamplePolicy(list(p["gamma_escalation"]), list(p["gamma_relaxation"]), int(p["max_sample_rounds"]),
+                          int(p["far_round_min_near_infeasible"]), float(p["far_round_near_radius"]))
+
+
+def selection_config(p: dict) -> SelectionConfig:
+    return SelectionConfig(w_dkey=float(p["selection_w_dkey"]), w_approach=float(p["selection_w_approach"]),
+                           max_candidates=int(p["max_candidates"]))
+
+
+@dataclass
+class _Sampled:
+    """A sampling round as the orchestrator keeps it (RoundCandidates.payload): the sampler's
+    answer, its poses T (N, 4, 4) and widths W (N,), selection's order (indices into them, best
+    first), the ranked candidates (messages) and selection's summary."""
+
+    answer: object
+    T: np.ndarray
+    W: np.ndarray
+    order: list
+    ranked: list
+    summary: str
+
+
+class GoalRun:
+    """One language goal: the request's checks, capture -> reason -> the sampling rounds
+    (disco_core.selection.resample_rounds over this goal's sample and plan) -> execute, each stage
+    with its status, feedback and time; the messages of every stage. Raises GoalError."""
+
+    def __init__(self, node: "OrchestratorNode", req, res, feedback, cancelled, state: dict):
+        self.node, self.p = node, node.p
+        self.req, self.res = req, res
+        self.feedback, self.cancelled = feedback, cancelled   # feedback(stage, detail) or None; cancelled()
+        self.state = state                                     # the node's view of the goal: {"stage": ...}
+        self.times = []
+        self.select_t0 = 0.0       # the round's select stage starts in sample() and ends in plan()
+
+    def run(self) -> None:
+        self.instruction, self.mode, self.gamma, self.n, self.seed = check_goal(self.req, self.p)
+        self.snap = self.capture()
+        self.reason()
+        self.target_scene()
+        tol = float(self.p["keyframe_tolerance"])
+        self.tolerance = tol if self.res.keyframes else math.inf
+        # sample -> select (the executor plans IK + collisions, plan_only) in rounds whose gamma
+        # ResamplePolicy picks; an explicit request gamma is used alone
+        out = resample_rounds(resample_policy(self.p), self.sample, self.plan, self.gamma, self.tolerance,
+                              log=self.node.get_logger().info)
+        if not out.found:
+            raise self.round_error(out.failure)
+        self.execute(out)
+
+    # ------------------------------------------------------------------ stages
+    def call(self, stage: str, request):
+        return self.node.call(stage, request, self.cancelled)
+
+    def stage(self, name: str, detail: str = "") -> float:
+        """Start stage `name`: CANCELLED if the goal was cancelled, else status + feedback; its start time."""
+        if self.cancelled():
+            raise GoalError(ErrorCode.CANCELLED, f"cancelled before stage '{name}'")
+        self.state["stage"] = name
+        self.node.publish_status(name, self.instruction, 0, detail)
+        if self.feedback:
+            self.feedback(name, detail)
+        return time.monotonic()
+
+    def done(self, name: str, t0: float) -> None:
+        self.times.append(StageTime(stage=name, seconds=time.monotonic() - t0))
+        self.res.stage_times = list(self.times)
+
+    def capture(self):
+        """The snapshot; stale or missing frames are retried until the stage's timeout (cameras
+        may lag a moment)."""
+        t0 = self.stage("capture")
+        deadline = t0 + float(self.p["capture_timeout"])
+        request = Capture.Request(max_age=float(self.p["capture_max_age"]),
+                                  include_images=bool(self.p["include_images"]))
+        while True:
+            cap = self.call("capture", request)
+            if cap.error_code not in (ErrorCode.STALE_CAMERA_DATA, ErrorCode.NO_CAMERA_DATA) or \
+                    time.monotonic() + 0.5 > deadline or self.cancelled():
+                break
+            time.sleep(0.5)
+        self.done("capture", t0)
+        if self.cancelled():
+            raise GoalError(ErrorCode.CANCELLED, "cancelled in stage 'capture'")
+        if cap.error_code != ErrorCode.SUCCESS:
+            raise GoalError(cap.error_code, f"capture: {cap.message}")
+        return cap.snapshot
+
+    def reason(self) -> None:
+        """Target and keyframes into the result; the ids the instruction excludes into self.excluded."""
+        res = self.res
+        t0 = self.stage("reason", f"{len(self.snap.objects.objects)} objects")
+        rea = self.call("reason", ReasonKeyframes.Request(instruction=self.instruction, snapshot=self.snap,
+                                                          object_hint=""))
+        self.done("reason", t0)
+        res.reasoning, res.keyframes, res.target = rea.reasoning, list(rea.keyframes), rea.target
+        if rea.error_code != ErrorCode.SUCCESS:
+            raise GoalError(rea.error_code, f"reason: {rea.message}")
+        target = rea.target
+        # a second check behind the reasoner: never grasp what the instruction excludes
+        self.excluded = {int(i): why for i, why in zip(rea.excluded_ids, list(rea.excluded_reasons) +
+                                                       [""] * len(rea.excluded_ids))}
+        if int(target.id) in self.excluded:
+            raise GoalError(ErrorCode.NO_SUCH_OBJECT, f"reason: the target #{target.id} {target.label} is one "
+                            f"the instruction excludes ({self.excluded[int(target.id)] or 'excluded'}): "
+                            "not grasping it")
+
+    def target_scene(self) -> None:
+        """The target's cloud (the snapshot's object when the reasoner gave the id only) and every
+        object's points, to tell which object a grasp would close on."""
+        objects = list(self.snap.objects.objects)
+        self.object_points = [convert.msg_to_cloud(o.cloud) for o in objects]
+        self.excluded_index = np.array([int(o.id) in self.excluded for o in objects] + [False])  # [-1] = no object
+        target = self.res.target
+        self.cloud = target.cloud
+        if self.cloud.width * self.cloud.height == 0:
+            match = [o for o in objects if o.id == target.id]
+            if match:
+                self.cloud = match[0].cloud
+                self.res.target = match[0]
+        self.node._publish_markers(self.res.keyframes, [], None, 0.0, self.res.target)
+
+    # ------------------------------------------------------------------ the rounds' callables
+    def sample(self, round_index: int, gamma: float) -> RoundCandidates:
+        """One sampling round, then selection (its select stage stays open for plan())."""
+        res = self.res
+        t0 = self.stage("sample", f"{self.n} samples, mode {self.mode}" + (f", gamma {gamma:g}" if gamma > 0 else ""))
+        smp = self.call("sample", SampleGrasps.Request(object_cloud=self.cloud, keyframes=list(res.keyframes),
+                                                       mode=self.mode, gamma=gamma, num_samples=self.n,
+                                                       seed=round_seed(self.seed, round_index)))
+        self.done("sample", t0)
+        if smp.error_code != ErrorCode.SUCCESS:
+            raise GoalError(smp.error_code, f"sample: {smp.message}")
+        grasps = list(smp.grasps.grasps)
+        res.candidates = smp.grasps
+        if not grasps:
+            raise GoalError(ErrorCode.NO_VALID_GRASP, "sample: the sampler returned no grasps")
+        self.select_t0 = self.stage("select", f"{len(grasps)} candidates")
+        T = np.stack([convert.pose_to_matrix(c.pose.pose) for c in grasps])
+        W = np.array([c.width for c in grasps])
+        on_excluded = self.excluded_index[contact_objects(T, self.object_points)] if self.excluded else None
+        sel = select_candidates(T, W, np.array([c.score for c in grasps]),
+                                np.array([c.keyframe_deviation for c in grasps]), float(self.snap.table_height),
+                                selection_config(self.p), excluded=on_excluded)
+        self.node._publish_markers(res.keyframes, [(T[i], W[i]) for i in sel.order], None, 0.0, res.target)
+        if not sel.order:
+            self.done("select", self.select_t0)
+        ranked = [grasps[i] for i in sel.order]
+        dk = [float(c.keyframe_deviation) if res.keyframes else math.inf for c in ranked]
+        return RoundCandidates(dk, _Sampled(smp, T, W, list(sel.order), ranked, sel.summary()))
+
+    def plan(self, cands: RoundCandidates, indices: list, within_tolerance: bool) -> RoundPlan:
+        """The executor plans (plan_only) the round's ranked candidates `indices`."""
+        if within_tolerance:
+            t0 = self.stage("select", f"{len(indices)} candidates within {self.tolerance * 100:.0f} cm of the keyframe")
+        else:
+            t0 = self.select_t0
+        sampled = cands.payload
+        ranked = GraspArray(grasps=[sampled.ranked[k] for k in indices])
+        ranked.header = sampled.answer.grasps.header
+        request = ExecuteGrasp.Request(candidates=ranked, scene_cloud=self.snap.scene_cloud,
+                                       table_height=float(self.snap.table_height),
+                                       lift_height=float(self.p["lift_height"]), plan_only=True)
+        answer = self.call("execute", request)
+        self.done("select", t0)
+        if answer.error_code != ErrorCode.SUCCESS:
+            return RoundPlan(False, message=answer.message, payload=(answer, request))
+        return RoundPlan(True, int(answer.chosen_index), float(answer.chosen.keyframe_deviation), answer.message,
+                         payload=(answer, request))
+
+    @staticmethod
+    def round_error(failure) -> GoalError:
+        """The last round's failure -> the goal's error."""
+        if isinstance(failure, RoundPlan):
+            answer, _ = failure.payload
+            return GoalError(answer.error_code, f"select: {answer.message}")
+        return GoalError(ErrorCode.NO_VALID_GRASP, f"select: no executable candidate ({failure.payload.summary})")
+
+    # ------------------------------------------------------------------ execute
+    def execute(self, out) -> None:
+        """The best plan of the rounds: executed (req.execute) or reported; the result's message."""
+        req, res = self.req, self.res
+        sampled, (plan, request) = out.candidates.payload, out.plan.payload
+        ranked = request.candidates
+        order = [sampled.order[k] for k in out.indices]      # sampler indices of `ranked`'s candidates
+        res.candidates = sampled.answer.grasps
+        if req.execute:
+            t0 = self.stage("execute", f"candidate {order[plan.chosen_index]}")
+            request.plan_only = False
+            request.candidates = GraspArray(grasps=[ranked.grasps[plan.chosen_index]] +
+                                            [g for i, g in enumerate(ranked.grasps) if i != plan.chosen_index])
+            request.candidates.header = ranked.header
+            ex = self.call("execute", request)
+            self.done("execute", t0)
+        else:
+            ex = plan
+        if ex.chosen_index >= 0:
+            res.chosen = ex.chosen
+            Tc = convert.pose_to_matrix(ex.chosen.pose.pose)
+            self.node._publish_markers(res.keyframes, [(sampled.T[i], sampled.W[i]) for i in order], Tc,
+                                       ex.chosen.width, res.target)
+        if ex.error_code != ErrorCode.SUCCESS:
+            raise GoalError(ex.error_code, f"{'execute' if req.execute else 'select'}: {ex.message}")
+        res.error_code = ErrorCode.SUCCESS
+        part = ex.chosen.part or (res.keyframes[0].part if res.keyframes else "")
+        verb = "grasped and lifted" if req.execute else "planned"
+        res.message = (f"{verb} the {res.target.label or 'object'} (id {res.target.id})"
+                       f"{' by the ' + part if part else ''}: {ex.message}")
 
 
 def main(args=None):
