@@ -27,6 +27,11 @@ def add_generate_arguments(p):
     p.add_argument("--only-families", default="",
                    help="generate only the instances of these families (comma list; the set's family cycle and "
                         "seeds stay those of --families), e.g. to give one family other --max-trials")
+    p.add_argument("--test-instances", type=int, default=0,
+                   help="instead of the train/validation set, add this many TEST instances (new objects, scene "
+                        "seeds from disco_core.grasps.dataset.TEST_SEED_BASE on, families in turn) to --out; "
+                        "give the set's own --families/--seed/--free-space; --max-trials 0 labels none (the "
+                        "evaluations need only the object and its cloud)")
     p.add_argument("--free-space", action="store_true",
                    help="label grasps in free space (no table; the object is held until the fingers close, then "
                         "released): the paper's grasp-pose protocol; approaches over the whole sphere")

@@ -48,6 +48,8 @@ def add_cell_arguments(p):
     p.add_argument("--scenes", default=",".join(SCENES))
     p.add_argument("--splits", default="seen,unseen")
     p.add_argument("--goal-model", default="models/grasp_goaldiff", help="GoalDiff checkpoint for mode goaldiff")
+    p.add_argument("--split", default="validation", choices=("validation", "test"),
+                   help="the range the scene seeds are drawn from: validation (the default; every choice is made there) or test (new, reported only)")
     p.add_argument("--lift-min", type=float, default=0.05, help="m the target must rise")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="/tmp/disco_eval_cell", help="folder for the cell's logs")
@@ -62,14 +64,16 @@ HELP_PAPER = "the paper's grasp-pose table: 16 tasks x 5 methods (+ ground-truth
 
 def add_paper_arguments(p):
     p.add_argument("--tasks", default="config/eval/paper_tasks.yaml", help="task file (other wordings: another file)")
-    p.add_argument("--data", default="data/grasps_free", help="dataset whose held-out instances are evaluated")
+    p.add_argument("--data", default="data/grasps_free", help="dataset whose --split instances are evaluated")
+    p.add_argument("--split", default="validation", choices=("validation", "test"),
+                   help="the object instances of --data evaluated: validation (the default; every choice is made there) or test (new, reported only)")
     p.add_argument("--model", default="models/grasp_diffusion_free", help="the unconditional model (none/vanilla/disco)")
     p.add_argument("--langdiff", default="models/grasp_langdiff")
     p.add_argument("--goaldiff", default="models/grasp_goaldiff")
     p.add_argument("--methods", default=",".join(PAPER_METHODS))
     p.add_argument("--only", default="", help="comma list of task names (default: all)")
     p.add_argument("--trials", type=int, default=50, help="trials per task and method")
-    p.add_argument("--instances", type=int, default=0, help="limit held-out instances per family (0 = all)")
+    p.add_argument("--instances", type=int, default=0, help="limit the split's instances per family (0 = all)")
     p.add_argument("--env", default="free", choices=("free", "table"), help="trial environment")
     p.add_argument("--gamma", type=float, default=0.0, help="DISCO's gamma (0 = the sampler's default per type)")
     p.add_argument("--keyframe-noise-cm", type=float, default=0.0,
@@ -109,6 +113,8 @@ def add_sampler_arguments(p):
     p.add_argument("--model", default="models/grasp_diffusion")
     p.add_argument("--data", default="data/grasps")
     p.add_argument("--instances", type=int, default=0, help="limit held-out instances (0 = all)")
+    p.add_argument("--split", default="validation", choices=("validation", "test"),
+                   help="the object instances of --data evaluated: validation (the default; every choice is made there) or test (new, reported only)")
     p.add_argument("--uncond-samples", type=int, default=32)
     p.add_argument("--samples", type=int, default=8, help="grasps sampled (and trialled) per keyframe case")
     p.add_argument("--noise-cm", default="0,2,5")

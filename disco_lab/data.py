@@ -66,8 +66,10 @@ def generate_instance(idx: int, args, families) -> dict:
     from sim_bridge import SceneSpec, make_scene
     from sim_bridge.trial import GraspTrialRunner
 
+    from disco_core.grasps.dataset import instance_seed
+
     fam = families[idx % len(families)]
-    seed = args.seed * 1_000_003 + idx
+    seed = instance_seed(idx, args.seed)
     scene = make_scene(seed=seed, spec=SceneSpec(families=[fam], num_objects=1))
     try:
         obj = copy.deepcopy(scene.objects[0])
@@ -108,11 +110,30 @@ def generate_instance(idx: int, args, families) -> dict:
                 part_centroids=np.array([gt.part_centroids[n] for n in names], np.float64))
 
 
+def test_config(args) -> dict:
+    """The manifest's record of how the test instances were made (config["test"])."""
+    from disco_core.grasps import dataset as ds
+
+    return dict(instances=args.test_instances, idx_base=ds.TEST_IDX_BASE, seed_base=ds.TEST_SEED_BASE,
+                max_trials=args.max_trials, success_per_instance=args.success_per_instance,
+                note="new objects for reporting only: scene seeds from seed_base on, a range no command had "
+                     "drawn a scene from before; labelled with max_trials physics trials each (the evaluations "
+                     "use only an instance's object and cloud and run their own trials)")
+
+
+def instance_indices(args) -> list:
+    """The instance indices this run is asked for: the train/validation set (0 .. --instances-1) or,
+    with --test-instances N, the test instances TEST_IDX_BASE .. TEST_IDX_BASE + N - 1."""
+    from disco_core.grasps import dataset as ds
+
+    if args.test_instances:
+        return [ds.TEST_IDX_BASE + j for j in range(args.test_instances)]
+    return list(range(args.instances))
+
+
 def run(args) -> int:
-    import fcntl
     import os
     import time
-
 
     from tqdm import tqdm
 
@@ -122,6 +143,9 @@ def run(args) -> int:
     only = [f.strip() for f in args.only_families.split(",") if f.strip()] or families
     if set(only) - set(families):
         print(f"error: --only-families: {sorted(set(only) - set(families))} not in --families {families}")
+        return 1
+    if args.test_instances < 0 or args.max_trials < 0:
+        print("error: --test-instances / --max-trials: must be >= 0")
         return 1
     k, n = (int(x) for x in args.shard.split("/"))
     man = ds.load_manifest(args.out)
@@ -134,9 +158,16 @@ def run(args) -> int:
         print(f"error: {args.out} was generated with a different --families/--seed/--free-space ({man['config']}); "
               "use another --out")
         return 1
+    if args.test_instances:
+        if not man["config"]:
+            print(f"error: --test-instances: {args.out} has no train/validation set yet; generate it first")
+            return 1
+        # the test instances are added to the set; its train/validation config stays as it was
+        cfg = dict(man["config"], test=test_config(args))
     done = {r["idx"] for r in man["instances"]}
     os.makedirs(args.out, exist_ok=True)
-    todo = [i for i in range(args.instances) if i % n == k and i not in done and families[i % len(families)] in only]
+    todo = [i for i in instance_indices(args)
+            if i % n == k and i not in done and families[i % len(families)] in only]
     # shards written by an interrupted run but not yet in the manifest are re-read
     t0 = time.time()
     trials = 0
@@ -149,20 +180,7 @@ def run(args) -> int:
             z = generate_instance(idx, args, families)
             ds.write_shard(args.out, idx, **z)
         trials += len(z["success"])
-        lock = open(os.path.join(args.out, ".manifest.lock"), "w")
-        fcntl.flock(lock, fcntl.LOCK_EX)           # other --shard processes update it too
-        man = ds.load_manifest(args.out)
-        man["config"] = cfg
-        man["instances"] = [r for r in man["instances"] if r["idx"] != idx] + [dict(
-            idx=idx, seed=int(z["seed"]), family=str(z["family"]), file=os.path.relpath(path, args.out),
-            n_trials=int(len(z["success"])), n_success=int(z["success"].sum()), n_points=int(len(z["cloud"])),
-            # per instance: a family can be regenerated with other limits than the rest of the set
-            max_trials=args.max_trials, success_per_instance=args.success_per_instance,
-            split=ds.split_of(idx, args.heldout_every, len(families)))]
-        man["instances"].sort(key=lambda r: r["idx"])
-        ds.save_manifest(args.out, man)
-        fcntl.flock(lock, fcntl.LOCK_UN)
-        lock.close()
+        record_instance(args, cfg, idx, path, z, len(families))
         bar.set_postfix(trials=trials, rate=f"{trials / max(time.time() - t0, 1e-9):.1f}/s")
     man = ds.load_manifest(args.out)
     tot = sum(r["n_trials"] for r in man["instances"])
@@ -170,3 +188,25 @@ def run(args) -> int:
     print(f"{len(man['instances'])} instances, {tot} trials, {ok} successful grasps "
           f"({ok / max(tot, 1):.1%}) in {args.out}; this run {time.time() - t0:.0f} s")
     return 0
+
+
+def record_instance(args, cfg: dict, idx: int, path: str, z: dict, n_families: int) -> None:
+    """Add instance ``idx`` to the manifest under a file lock (other --shard processes update it too)."""
+    import fcntl
+    import os
+
+    from disco_core.grasps import dataset as ds
+
+    with open(os.path.join(args.out, ".manifest.lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        man = ds.load_manifest(args.out)
+        man["config"] = cfg
+        man["instances"] = [r for r in man["instances"] if r["idx"] != idx] + [dict(
+            idx=idx, seed=int(z["seed"]), family=str(z["family"]), file=os.path.relpath(path, args.out),
+            n_trials=int(len(z["success"])), n_success=int(z["success"].sum()), n_points=int(len(z["cloud"])),
+            # per instance: a family can be regenerated with other limits than the rest of the set
+            max_trials=args.max_trials, success_per_instance=args.success_per_instance,
+            split=ds.split_of(idx, args.heldout_every, n_families))]
+        man["instances"].sort(key=lambda r: r["idx"])
+        ds.save_manifest(args.out, man)
+        fcntl.flock(lock, fcntl.LOCK_UN)

@@ -12,6 +12,10 @@ from __future__ import annotations
 from disco_lab import report as _report
 
 
+# the split val_loss is computed on (early stopping and model choice read it); never the test split
+VALIDATION = "validation"
+
+
 def data_seed_record(root: str, config: dict, instances: list | None = None) -> dict:
     """data_seed.json: the data set's generator config and the commands that regenerate it.
 
@@ -64,7 +68,7 @@ def conditional_examples(ds, tasks, condition: str):
 
 
 def plot_losses(log: list, path: str, title: str = "") -> str:
-    """Train (EMA) and held-out loss against iteration, from train_metrics.json's "log"."""
+    """Train (EMA) and validation loss against iteration, from train_metrics.json's "log"."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -74,7 +78,7 @@ def plot_losses(log: list, path: str, title: str = "") -> str:
     fig, ax = plt.subplots(figsize=(6, 3.4))
     ax.semilogy(its, [r["loss"] for r in log], label="train (EMA)")
     if any(r.get("val_loss") is not None for r in log):
-        ax.semilogy(its, [r["val_loss"] for r in log], label="held-out instances")
+        ax.semilogy(its, [r["val_loss"] for r in log], label="validation instances")
     ax.set_xlabel("iteration")
     ax.set_ylabel("L_simple (epsilon MSE)")
     ax.set_title(title, fontsize=9)
@@ -116,12 +120,12 @@ def run(args) -> int:
         print(f"error: {e}")
         return 1
     try:
-        va = load_training_set(args.data, "heldout", n_points=1024, seed=args.seed, canonical=args.canonical,
+        va = load_training_set(args.data, VALIDATION, n_points=1024, seed=args.seed, canonical=args.canonical,
                                rotation=args.rotation, tasks=tasks)
     except ValueError:
         va = None
     print(f"train: {len(tr.clouds)} instances, {len(tr.grasps)} grasps; "
-          f"held-out: {0 if va is None else len(va.clouds)} instances, {0 if va is None else len(va.grasps)} grasps")
+          f"validation: {0 if va is None else len(va.clouds)} instances, {0 if va is None else len(va.grasps)} grasps")
     sched_cfg = dict(n_steps=args.diffusion_steps, kind="cosine")
     sched = Schedule.make(**sched_cfg)
     model = GraspDiffusionModel(feat=args.feat, width=args.width, depth=args.depth, condition=cond)
@@ -229,7 +233,7 @@ def run(args) -> int:
                           threads=args.threads, seconds=round(time.time() - t0, 1)),
                data=dict(root=args.data, generator_config=man.get("config", {}),
                          train_instances=len(tr.clouds), train_grasps=int(len(tr.grasps)),
-                         heldout_instances=0 if va is None else len(va.clouds),
+                         val_split=VALIDATION, heldout_instances=0 if va is None else len(va.clouds),
                          heldout_idx=[r["idx"] for r in (va.instances if va is not None else [])]))
     s = GraspSampler(model, sched, cfg)
     path = s.save(args.out)
@@ -244,5 +248,5 @@ def run(args) -> int:
         print("wrote", plot_losses(log, args.loss_plot, f"{args.out}: {it + 1} iterations, "
                                    f"{len(tr.clouds)} train instances, {len(tr.grasps)} grasps"))
     print(f"wrote {path} ({os.path.getsize(path) / 1e6:.1f} MB); train loss {log[-1]['loss']:.4f}, "
-          f"held-out loss {log[-1]['val_loss']}")
+          f"validation loss {log[-1]['val_loss']}")
     return 0

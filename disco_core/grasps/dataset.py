@@ -2,6 +2,9 @@
 
     <root>/manifest.json                 {"config": {...}, "instances": [{idx, seed, family, file,
                                            n_trials, n_success, split}, ...]}
+                                         split: "train" | "validation" | "test" (:data:`SPLITS`;
+                                         manifests written before the test split say "heldout"
+                                         for validation: :func:`split_name`)
     <root>/shards/inst_<idx:05d>.npz     cloud (P, 3) f32 base frame (partial, noisy, segmented),
                                          T_base_obj (4, 4), grasps (M, 4, 4) f32 T_base_tcp,
                                          widths (M,), success (M,) bool, part (M,) str (part held,
@@ -55,11 +58,52 @@ def save_manifest(root: str, manifest: dict) -> None:
     os.replace(p + ".tmp", p)
 
 
+# Three splits of object instances. validation: every choice (gamma, tolerances, model selection,
+# early stopping, reasoner tuning) is made on it; test: reported only. The test instances are new
+# objects: seeds from TEST_SEED_BASE on, a range no command had drawn from before they were made
+# (train/validation seeds are seed * 1_000_003 + idx with idx < 10_000; scene seeds of the other
+# evaluations stay below 1_000_000), at indices from TEST_IDX_BASE on.
+SPLITS = ("train", "validation", "test")
+TEST_SEED_BASE = 900_000_000
+TEST_IDX_BASE = 10_000
+
+
 def split_of(idx: int, heldout_every: int = 10, n_families: int = 4) -> str:
-    """Deterministic instance split: families go round-robin over idx, so whole rounds of
-    n_families consecutive instances are held out (every `heldout_every`-th round): one held-out
-    instance per family per round (idx 36-39, 76-79, ... for 4 families)."""
-    return "heldout" if (idx // max(n_families, 1)) % heldout_every == heldout_every - 1 else "train"
+    """Deterministic instance split: indices from TEST_IDX_BASE on are test instances; below it,
+    families go round-robin over idx, so whole rounds of n_families consecutive instances are
+    validation (every `heldout_every`-th round): one per family per round (idx 36-39, 76-79, ...
+    for 4 families), the rest train."""
+    if idx >= TEST_IDX_BASE:
+        return "test"
+    return "validation" if (idx // max(n_families, 1)) % heldout_every == heldout_every - 1 else "train"
+
+
+def instance_seed(idx: int, base_seed: int) -> int:
+    """The scene seed instance ``idx`` of a data set generated with ``--seed base_seed`` is drawn
+    from: test instances (idx >= TEST_IDX_BASE) from TEST_SEED_BASE on, whatever the base seed."""
+    if idx >= TEST_IDX_BASE:
+        return TEST_SEED_BASE + idx - TEST_IDX_BASE
+    return base_seed * 1_000_003 + idx
+
+
+def split_name(rec: dict) -> str:
+    """A manifest record's split; "heldout" (manifests before the test split) reads as validation."""
+    s = rec.get("split", "")
+    return "validation" if s == "heldout" else s
+
+
+def check_split(split: str) -> str:
+    """``split`` itself if it is one of :data:`SPLITS` ("heldout" reads as validation), else ValueError."""
+    split = "validation" if split == "heldout" else split
+    if split not in SPLITS:
+        raise ValueError(f"split: unknown {split!r}; choose from {SPLITS}")
+    return split
+
+
+def split_records(manifest: dict, split: str) -> list:
+    """The manifest's instance records of ``split`` (train / validation / test), in idx order."""
+    split = check_split(split)
+    return [r for r in manifest["instances"] if split_name(r) == split]
 
 
 @dataclass
@@ -105,8 +149,8 @@ def load_training_set(root: str, split: str = "train", n_points: int = 256, seed
     man = load_manifest(root)
     rng = np.random.default_rng(seed)
     clouds, grasps, owner, insts, labels = [], [], [], [], []
-    for rec in man["instances"]:
-        if rec.get("split") != split or rec.get("n_success", 0) == 0:
+    for rec in split_records(man, split):
+        if rec.get("n_success", 0) == 0:
             continue
         z = read_shard(os.path.join(root, rec["file"]))
         fr = norm_frame(z["cloud"])

@@ -1,4 +1,4 @@
-"""disco eval approach: approach-direction keyframes on held-out instances (physics trials).
+"""disco eval approach: approach-direction keyframes on validation instances (physics trials).
 
 For each held-out instance and asked direction (``top`` = from above, ``side`` = horizontal from
 the robot towards the object, ``left`` / ``right`` / ``front`` / ``behind`` as the operator behind
@@ -39,7 +39,7 @@ def run(args) -> int:
     from disco_core import inpainting as ip
     from disco_core.grasps import sampler as gs
     from disco_core.reasoning.approach import approach_from_instruction
-    from disco_lab.evals.sampler import heldout_cases, trial_outcomes
+    from disco_lab.evals.sampler import split_cases, trial_outcomes
 
     torch.set_num_threads(args.threads)
     s = gs.GraspSampler.load(args.model)
@@ -48,15 +48,15 @@ def run(args) -> int:
               "(disco train --rotation zy)")
         return 1
     t0 = time.time()
-    cases = [] if args.skip_trials else heldout_cases(args.data, args.instances)
+    cases = [] if args.skip_trials else split_cases(args.data, "validation", args.instances)
     if args.skip_trials:
         from disco_core.grasps import dataset as ds
 
-        held = [r for r in ds.load_manifest(args.data)["instances"] if r.get("split") == "heldout"]
+        held = ds.split_records(ds.load_manifest(args.data), "validation")
         held = held[: args.instances] if args.instances else held
         cases = [(r, ds.read_shard(os.path.join(args.data, r["file"])), None) for r in held]
     if not cases:
-        print(f"error: no held-out instances in {args.data}")
+        print(f"error: no validation instances in {args.data}")
         return 1
     dirs = [d.strip() for d in args.directions.split(",") if d.strip()]
     rng = np.random.default_rng(args.seed)
@@ -108,7 +108,7 @@ def run(args) -> int:
         return float(np.mean(v)) if v else float("nan")
 
     summary = []
-    print(f"\nheld-out instances: {len(cases)}, {args.samples} grasps per instance x direction x request; "
+    print(f"\nvalidation instances: {len(cases)}, {args.samples} grasps per instance x direction x request; "
           f"model {args.model}")
     print(f"{'direction':9s} {'request':24s} {'within %g deg' % args.within_deg:>14s} {'mean deg':>9s} "
           f"{'lift success':>13s} {'lifted+within':>14s} {'D_key cm':>9s}")

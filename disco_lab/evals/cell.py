@@ -5,6 +5,8 @@ other families), split (the seen / unseen tasks of ``--tasks``) and method (``go
 ``vanilla`` | ``disco``: the sampler's modes), ``--trials`` language goals run through the whole
 cell: capture, the offline reasoner, the sampler, the planner and the executor driving the MuJoCo
 Panda. Trial k of a (scene, split) uses the same scene seed and task for every method (paired).
+``--split`` picks the range the scene seeds come from (:func:`scene_seed_base`): validation (the
+default, where choices are made) or test (new scenes, reported only).
 
 Success, from the simulator's ground truth: the target object rose >= ``--lift-min`` and no
 other object did (the right object lifted), and the instruction is satisfied: the task's
@@ -35,6 +37,40 @@ def scene_spec(kind: str, family: str, rng) -> dict:
     others = [f for f in OTHER_FAMILIES if f != family]
     n = int(rng.integers(2, 5))
     return dict(families=[family] + [str(f) for f in rng.choice(others, n - 1, replace=False)], num_objects=n)
+
+
+# Scene seeds per split of the cell's scenes: validation draws them below 1_000_000 (every cell run
+# before the test split did); test from a range above TEST_SEED_BASE + 1_000_000 that no command
+# had drawn a scene from (nor do the data sets' test instances, which sit just above TEST_SEED_BASE).
+SEED_SPAN = 1_000_000
+
+
+def scene_seed_base(split: str) -> int:
+    """The first scene seed of ``split`` (validation | test) for the cell table."""
+    from disco_core.grasps.dataset import TEST_SEED_BASE
+
+    if split not in ("validation", "test"):
+        raise ValueError(f"split: {split!r} is not validation or test")
+    return 0 if split == "validation" else TEST_SEED_BASE + SEED_SPAN
+
+
+def cell_plan(tasks, scenes, task_splits, trials: int, seed: int, split: str = "validation") -> list:
+    """[(scene, task split, k, task, scene seed, ResetScene spec)]: the goals every method runs,
+    trial by trial over all cells (a run stopped early stays balanced). Scene seeds lie in
+    ``split``'s range (:func:`scene_seed_base`): the only place the cell table draws scenes."""
+    import numpy as np
+
+    base = scene_seed_base(split)
+    rng = np.random.default_rng(seed)
+    plan = []
+    for sc in scenes:
+        for sp in task_splits:
+            pool = [t for t in tasks if t.split == sp]
+            for k in range(trials):
+                task = pool[k % len(pool)]
+                plan.append((sc, sp, k, task, base + int(rng.integers(0, SEED_SPAN)), scene_spec(sc, task.family, rng)))
+    plan.sort(key=lambda p: p[2])
+    return plan
 
 
 def held_parts(seed: int, spec: dict, gt, target_id: int, T_tcp, width: float) -> dict:
@@ -146,15 +182,7 @@ def run(args) -> int:
         return 1
     t0 = time.time()
     os.makedirs(args.out, exist_ok=True)
-    rng = np.random.default_rng(args.seed)
-    plan = []   # (scene, split, k, task, seed, spec): the same for every method
-    for sc in scenes:
-        for sp in splits:
-            pool = [t for t in tasks if t.split == sp]
-            for k in range(args.trials):
-                task = pool[k % len(pool)]
-                plan.append((sc, sp, k, task, int(rng.integers(0, 1_000_000)), scene_spec(sc, task.family, rng)))
-    plan.sort(key=lambda p: p[2])   # trial by trial over all cells: a run stopped early stays balanced
+    plan = cell_plan(tasks, scenes, splits, args.trials, args.seed, args.split)
     rows = []
     sampler_params = {"grasp_sampler": {"goal_model_path": os.path.abspath(args.goal_model)}} if "goaldiff" in methods else None
     with RunningCell(args.out, node_parameters=sampler_params):
@@ -210,7 +238,8 @@ def report(args, rows, methods, scenes, splits, seconds: float) -> int:
     n = max((v["n"] for v in summary.values()), default=0)
     md = markdown(summary, methods, f"## The cell table (up to {n} goals per cell, execute on)\n\n`{cmd}`")
     print("\n" + md)
-    res = dict(command=cmd, summary=summary, rows=rows, paper=PAPER, seconds=round(seconds, 1))
+    res = dict(command=cmd, split=getattr(args, "split", "validation"), summary=summary, rows=rows, paper=PAPER,
+               seconds=round(seconds, 1))
     _report.write_texts([(args.out_json, json.dumps(res, indent=1)), (args.out_md, md)])
     if args.png:
         print("wrote", plot(summary, methods, args.png))

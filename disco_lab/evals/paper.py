@@ -1,7 +1,9 @@
 """disco eval paper: the paper's grasp-pose table (its 16 tasks x its five methods), measured here.
 
 For every task of ``--tasks`` (config/eval/paper_tasks.yaml: instruction, family, split, predicate)
-and every held-out instance of that family in ``--data``:
+and every instance of that family in ``--data``'s ``--split`` of object instances (validation, the
+default: every choice is made there; test: new objects, reported only; see
+``disco_core.grasps.dataset.SPLITS``):
 
 1. keyframes from language, as in the paper: the instruction and the object's three camera views
    (the scene the instance's cloud was taken in, rendered again from its seed) go through the
@@ -19,11 +21,13 @@ and every held-out instance of that family in ``--data``:
    from the pre-grasp to the grasp (``disco_core.grasps.screen``, the hand-only part of what the
    cell's executor checks before it moves); where too few are clear, the best unclear ones fill
    up. ``--screen none``: the raw samples, the paper's protocol;
-4. every kept sample is one physics trial (``--env free``: the paper's free-space protocol; ``table``:
-   on the table), judged by the task's predicate (lifted, held through the shake, and the grasp
+4. every kept sample is one physics trial (``--env free``: in free space, as the paper; ``table``:
+   on the table) under ``--protocol`` (``strict``: approach, gravity, lift and shake; ``se3dif``:
+   SE(3)-DiffusionFields' evaluator, which the paper used: gravity off, the hand placed at the
+   grasp, close, pull; see sim_bridge.trial), judged by the task's predicate (held, and the grasp
    satisfies the instruction).
 
-Success rate per task and method over ``--trials`` trials (spread over the held-out instances,
+Success rate per task and method over ``--trials`` trials (spread over the instances,
 fixed seeds), with its standard error; printed beside the paper's numbers in the paper's layout
 (methods x {seen, unseen} x {mug, bottle, hammer, fork}); also the paper's keyframe-quality table
 (by instruction clarity: share of tasks, DISCO's gain over vanilla, normalised keyframe deviation
@@ -316,6 +320,26 @@ def plot(summary, methods, path):
 
 
 # ------------------------------------------------------------------------------------ main
+def paper_cases(data: str, split: str, per_family: int = 0, free_space: bool = True) -> dict:
+    """family -> [case]: the ``split`` instances of ``data`` (validation or test; at most
+    ``per_family`` of each family, 0 = all), each a dict(rec, z, runner) with a trial runner on
+    the instance's object. The only place the paper table reads instances."""
+    import os
+
+    from disco_core.grasps import dataset as ds
+    from disco_lab.data import shard_object
+    from sim_bridge.trial import GraspTrialRunner
+
+    by_family = {}
+    for r in ds.split_records(ds.load_manifest(data), split):
+        if per_family and len(by_family.get(r["family"], [])) >= per_family:
+            continue
+        z = ds.read_shard(os.path.join(data, r["file"]))
+        runner = GraspTrialRunner(shard_object(z), free_space=free_space)
+        by_family.setdefault(r["family"], []).append(dict(rec=r, z=z, runner=runner))
+    return by_family
+
+
 def run(args) -> int:
     import json
     import os
@@ -330,9 +354,6 @@ def run(args) -> int:
     from disco_core.grasps.tasks import TaskFileError, load_tasks
     from disco_core.reasoning.embedder import TextEmbedder
     from disco_core.reasoning.offline import OfflineReasoner
-    from disco_lab.data import shard_object
-    from sim_bridge.trial import GraspTrialRunner
-
     torch.set_num_threads(args.threads)
     t0 = time.time()
     try:
@@ -372,14 +393,13 @@ def run(args) -> int:
         if s.condition != want_cond[key]:
             print(f"error: {key}: the checkpoint's condition is {s.condition!r}, expected {want_cond[key]!r}")
             return 1
-    held = [r for r in ds.load_manifest(args.data)["instances"] if r.get("split") == "heldout"]
-    if not held:
-        print(f"error: --data: no held-out instances in {args.data}")
+    by_family = paper_cases(args.data, args.split, args.instances, args.env == "free")
+    if not by_family:
+        print(f"error: --data: no {args.split} instances in {args.data}")
         return 1
     reasoner = OfflineReasoner()
     text_embedder = TextEmbedder()
     embed = lambda text: text_embedder.embed([text])[0]  # noqa: E731
-    free = args.env == "free"
     screen = None
     if args.screen == "hand":
         from disco_core.grasps.screen import HandSweepScreen
@@ -387,18 +407,10 @@ def run(args) -> int:
 
         screen = HandSweepScreen(approach=PREGRASP_DIST)
 
-    # cases: per family, its held-out instances with a trial runner; per task, the keyframes
-    by_family = {}
-    for r in held:
-        if args.instances and len(by_family.get(r["family"], [])) >= args.instances:
-            continue
-        z = ds.read_shard(os.path.join(args.data, r["file"]))
-        by_family.setdefault(r["family"], []).append(dict(rec=r, z=z, runner=GraspTrialRunner(shard_object(z),
-                                                                                               free_space=free)))
     rows, per_task = [], []
     jobs = [t for t in tasks if t.family in by_family]
     for t in [t for t in tasks if t.family not in by_family]:
-        print(f"warning: task {t.name}: no held-out {t.family} instance in {args.data}; skipped")
+        print(f"warning: task {t.name}: no {args.split} {t.family} instance in {args.data}; skipped")
     bar = tqdm(total=len(jobs) * len(methods), desc="tasks x methods", unit="cell")
     rng = np.random.default_rng(args.seed)
     for ti, task in enumerate(jobs):
@@ -437,11 +449,13 @@ def run(args) -> int:
     screened = (f", hand screen ({args.oversample}x samples, the clear ones kept; "
                 f"{sum(r['unclear'] for r in rows)} of {sum(r['n'] for r in rows)} trials had to take an unclear one)"
                 if screen is not None else ", raw samples (no screen)")
-    header = (f"## Grasp-pose table ({args.env} space, {args.trials} trials per task and method, "
-              f"{sum(len(v) for v in by_family.values())} held-out instances of {args.data}{noise}{screened})\n\n`{cmd}`")
+    header = (f"## Grasp-pose table ({args.env} space, {args.trials} trials per task and "
+              f"method, {sum(len(v) for v in by_family.values())} {args.split} instances of {args.data}{noise}"
+              f"{screened})\n\n`{cmd}`")
     md = markdown(summary, per_task, clarity, methods, header, rows)
     print("\n" + md)
-    res = dict(command=cmd, env=args.env, trials=args.trials, keyframe_noise_cm=args.keyframe_noise_cm,
+    res = dict(command=cmd, env=args.env, split=args.split,
+               instances=sorted(c["rec"]["idx"] for v in by_family.values() for c in v), trials=args.trials, keyframe_noise_cm=args.keyframe_noise_cm,
                screen=args.screen, oversample=args.oversample if screen is not None else 1,
                methods=methods, rows=rows, per_task=per_task,
                summary=summary, clarity=clarity, paper=PAPER, paper_clarity=PAPER_CLARITY,

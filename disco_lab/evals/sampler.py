@@ -1,7 +1,8 @@
-"""disco eval sampler: physics evaluation of the grasp diffusion model on held-out instances.
+"""disco eval sampler: physics evaluation of the grasp diffusion model on the instances of one split
+(``--split validation``, the default, or ``test``).
 
 1. unconditional samples: lift success rate (target >= 80 %);
-2. keyframes at every part of every held-out instance (part centroid + Gaussian noise of 0 / 2 /
+2. keyframes at every part of every instance of the split (part centroid + Gaussian noise of 0 / 2 /
    5 cm) for none / vanilla / disco: lift success, the part actually grasped (part match =
    lifted AND held by the keyframe's part), D_key;
 3. the gamma sweep of the paper's ablation (1e-5 .. 1e1) for both bound readings (excess, nll):
@@ -41,7 +42,7 @@ def _plots(res, fig_dir):
         ax.set_xlabel("keyframe noise")
         ax.set_title(title, fontsize=10)
     axes[2].legend(fontsize=8, loc="upper left")
-    fig.suptitle(f"held-out instances: {res['heldout_instances']}, unconditional success "
+    fig.suptitle(f"{res.get('split', 'validation')} instances: {res['heldout_instances']}, unconditional success "
                  f"{res['unconditional']['success']:.0%}", fontsize=10)
     fig.tight_layout()
     p = os.path.join(fig_dir, "sampler_eval.png")
@@ -80,17 +81,18 @@ def _sweep_plot(res, fig_dir, paths):
     return paths
 
 
-def heldout_cases(data: str, instances: int = 0, free_space: bool = False) -> list:
-    """[(manifest record, shard arrays, GraspTrialRunner)] of the held-out instances (the first
-    ``instances``; 0 = all), each object exactly as its grasps were labelled (pose included: its
-    cloud was taken there); trials on the table or in free space. Shared with ``disco eval approach``."""
+def split_cases(data: str, split: str = "validation", instances: int = 0, free_space: bool = False) -> list:
+    """[(manifest record, shard arrays, GraspTrialRunner)] of the ``split`` instances of ``data``
+    (validation or test; the first ``instances``, 0 = all), each object exactly as its grasps were
+    labelled (pose included: its cloud was taken there); trials on the table or in free space.
+    Shared with ``disco eval approach`` and ``disco eval steps``."""
     import os
 
     from disco_core.grasps import dataset as ds
     from disco_lab.data import shard_object
     from sim_bridge.trial import GraspTrialRunner
 
-    held = [r for r in ds.load_manifest(data)["instances"] if r.get("split") == "heldout"]
+    held = ds.split_records(ds.load_manifest(data), split)
     held = held[:instances] if instances else held
     return [(r, z, GraspTrialRunner(shard_object(z), free_space=free_space))
             for r, z in ((r, ds.read_shard(os.path.join(data, r["file"]))) for r in held)]
@@ -124,10 +126,10 @@ def run(args) -> int:
     modes = args.modes.split(",")
     gammas = [float(x) for x in args.gammas.split(",")]
     t0 = time.time()
-    cases = heldout_cases(args.data, args.instances, free_space=args.env == "free")
+    cases = split_cases(args.data, args.split, args.instances, free_space=args.env == "free")
     table = {} if args.table_z is None else dict(table_z=args.table_z)
     if not cases:
-        print(f"error: no held-out instances in {args.data}")
+        print(f"error: no {args.split} instances in {args.data}")
         return 1
 
     def trials(runner, out, part=None):
@@ -137,7 +139,8 @@ def run(args) -> int:
         pm = [t[0] and part is not None and t[1] == part for t in tr]
         return float(np.mean(ok)), float(np.mean(pm)), float(np.mean(out.dkey[list(idx)]))
 
-    res = dict(model=args.model, env=args.env, heldout_instances=len(cases), command=_report.command_line("disco eval sampler", args))
+    res = dict(model=args.model, env=args.env, split=args.split, instances=[r["idx"] for r, _, _ in cases],
+               heldout_instances=len(cases), command=_report.command_line("disco eval sampler", args))
     # 1. unconditional
     unc = []
     for r, z, runner in tqdm([] if args.skip_cond else cases, desc="unconditional", unit="inst"):
@@ -186,7 +189,7 @@ def run(args) -> int:
     res["seconds"] = round(time.time() - t0, 1)
 
     # table
-    print(f"\nheld-out instances: {len(cases)} ({', '.join(f'{f}' for f in fams)}); model {args.model}")
+    print(f"\n{args.split} instances: {len(cases)} ({', '.join(f'{f}' for f in fams)}); model {args.model}")
     print(f"unconditional lift success: {res['unconditional']['success']:.1%}  per family: "
           + ", ".join(f"{f} {v:.0%}" for f, v in res["unconditional"]["per_family"].items()))
     print(f"\n{'mode':8s} {'noise':>6s} {'success':>8s} {'part match':>11s} {'D_key cm':>9s}")

@@ -1,7 +1,7 @@
 """`disco eval steps`: what fewer reverse diffusion steps and fewer samples cost, in one run.
 
 For each number of reverse steps (strided DDIM-style below the model's 50, eta 1) and each number
-of samples per request, on the held-out instances (physics trials, as `disco eval sampler`):
+of samples per request, on the validation instances (physics trials, as `disco eval sampler`):
 
 - latency of one request (median over the held-out clouds, disco mode, ranking included);
 - unconditional lift success (the first --trials grasps of each instance's request);
@@ -58,15 +58,15 @@ def run(args) -> int:
 
     from disco_core.grasps import sampler as gs
     from disco_core.selection import select_candidates
-    from disco_lab.evals.sampler import heldout_cases, trial_outcomes
+    from disco_lab.evals.sampler import split_cases, trial_outcomes
 
     torch.set_num_threads(args.threads)
     s = gs.GraspSampler.load(args.model)
     steps = [int(x) for x in args.steps.split(",")]
     samples = sorted(int(x) for x in args.samples.split(","))
-    cases = heldout_cases(args.data, args.instances)
+    cases = split_cases(args.data, "validation", args.instances)
     if not cases:
-        print(f"error: no held-out instances in {args.data}")
+        print(f"error: no validation instances in {args.data}")
         return 1
     rng = np.random.default_rng(args.seed)
     t_start = time.time()
@@ -106,7 +106,7 @@ def run(args) -> int:
                command="disco eval steps " + " ".join(f"--{k.replace('_', '-')} {v}" for k, v in vars(args).items()
                                                      if k not in ("_module", "command", "subcommand") and v != ""),
                rows=rows)
-    print(f"\nheld-out instances: {len(cases)}; model {args.model}; {res['seconds']} s")
+    print(f"\nvalidation instances: {len(cases)}; model {args.model}; {res['seconds']} s")
     print(f"{'steps':>5} {'samples':>7} {'ms':>7} {'uncond':>7} {'kf lift':>8} {'part':>6} {'top1':>6} {'top1 part':>9}")
     for r in rows:
         print(f"{r['steps']:>5} {r['samples']:>7} {1000 * r['latency_s']:>7.0f} {r['uncond_success']:>7.1%} "
