@@ -252,6 +252,33 @@ def test_hand_check_agrees_with_the_full_arm_check(kin):
     assert seen[True] >= 3 and seen[False] >= 3              # both outcomes were exercised
 
 
+def test_plane_clearance_agrees_with_the_table_collision_check():
+    """The controller's clearance (signed distance to the table and the box, exact below `near`)
+    is negative exactly where the planner's coal collision check hits the table; below `near` it
+    is the exact distance (the broad phase off, near = inf, gives the same), above a lower bound."""
+    from disco_core.kinematics.collision import link_name, workspace_planes
+
+    cc = CollisionChecker(PandaKinematics(), margin=0.0)
+    table_only = workspace_planes(cc, 0.0, (-9, -9, -9), (9, 9, 9))
+    rng = np.random.default_rng(11)
+    seen = {True: 0, False: 0}
+    for _ in range(150):
+        q = cc.kin.random_q(rng)
+        d, geom, plane = cc.plane_clearance(q, 0.06, table_only)
+        hits = cc.check(q, 0.06, cloud=False)
+        assert (d < 0) == bool(hits), (d, geom, hits)
+        if hits:
+            assert plane == "the table" and f"{geom}~table" in hits, (geom, plane, hits)
+        exact = cc.plane_clearance(q, 0.06, table_only, near=np.inf)
+        if d < 0.05:                                  # exact below `near` ...
+            assert (d, geom) == (pytest.approx(exact[0]), exact[1])
+        else:                                         # ... and a lower bound >= near above it
+            assert 0.05 <= d <= exact[0] + 1e-12
+        seen[d < 0] += 1
+    assert seen[True] >= 10 and seen[False] >= 10
+    assert link_name("panda_leftfinger_3") == "panda_leftfinger" and link_name("panda_hand") == "panda_hand"
+
+
 def test_broad_phase_changes_no_answer(kin, monkeypatch):
     """Skipping geometries by bounding spheres gives the same hits as testing every geometry."""
     cc = CollisionChecker(kin, margin=0.003)

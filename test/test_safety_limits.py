@@ -96,3 +96,18 @@ def test_controller_check_interpolates_between_points(kin):
     wide = SafetyLimits.for_panda(kin, (-2, -2, -2), (2, 2, 2), check_acc=False)
     msg = check_path_limits(tr, kin.fk, wide, names, goal_offset=1)
     assert "trajectory.points[0] and trajectory.points[1]" in msg and "panda_joint4" in msg and "outside joint limits" in msg, msg
+
+
+def test_the_panda_limits_come_from_one_place_with_a_scale(kin):
+    """SafetyLimits.for_panda: URDF positions and velocities, the datasheet's accelerations
+    (PANDA_ACC_LIMITS), each scaled for the executor (0.3) or the controller (1.0)."""
+    from disco_core.kinematics import PANDA_ACC_LIMITS
+
+    full = SafetyLimits.for_panda(kin)
+    assert np.array_equal(full.amax, PANDA_ACC_LIMITS) and np.array_equal(full.vmax, kin.vmax)
+    slow = SafetyLimits.for_panda(kin, vel_scale=0.3, acc_scale=0.3)
+    assert np.allclose(slow.vmax, 0.3 * kin.vmax) and np.allclose(slow.amax, 0.3 * PANDA_ACC_LIMITS)
+    assert np.array_equal(slow.lower, kin.lower)
+    for bad in (0.0, 1.5, float("nan")):
+        with pytest.raises(ValueError, match="acc_scale"):
+            SafetyLimits.for_panda(kin, acc_scale=bad)

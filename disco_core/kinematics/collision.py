@@ -8,12 +8,20 @@ finger boxes (meshes replaced by their convex hulls, solid for GJK) are placed b
     cc.set_scene(cloud_xyz, table_height=0.0)
     hits = cc.check(q_arm, finger_width=0.08)          # [] when free, else names of colliding links
     hits = cc.check_hand(T_base_tcp, finger_width)     # the hand alone at a TCP pose, no IK needed
+    planes = workspace_planes(cc, table_height=0.0, box_lo=(-0.3, -0.85, -0.05), box_hi=(1.0, 0.85, 1.2))
+    d, link, plane = cc.plane_clearance(q_arm, 0.08, planes)   # signed m: < 0 = into the table / out of the box
+    R = cc.joint_reach()                               # (7,) m: how far any geometry is from each joint
+
+The last two serve the controller's whole-arm check (sim_bridge.controller.check_arm_clearance):
+the same geometry the planner checks, swept along a trajectory by conservative advancement.
 
 Broad phase: a geometry whose bounding sphere lies above the table plane (plus margin), or farther
 from the cloud's bounding box than the margin, cannot touch it, so its narrow-phase coal call is
 skipped; most arm links, most of the time. The answer is the same as without the broad phase.
 """
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import coal
 import numpy as np
@@ -40,6 +48,43 @@ def grasp_region_mask(points: np.ndarray, T_base_tcp: np.ndarray, width: float,
         & (np.abs(p[:, 1]) <= width / 2.0 + pad)
         & (p[:, 2] >= -depth) & (p[:, 2] <= 0.02 + pad)
     )
+
+
+class Planes(NamedTuple):
+    """Solid halfspaces {x : normal . x <= offset} that given geometries may not enter."""
+    names: list             # P strings, e.g. "the table", "the workspace box (x <= 1 m)"
+    normals: np.ndarray     # (P, 3) unit, base frame
+    offsets: np.ndarray     # (P,) m
+    applies: np.ndarray     # (G, P) bool: geometry g is checked against plane p
+    halfspaces: list        # P coal.Halfspace
+
+
+def workspace_planes(cc: "CollisionChecker", table_height: float | None, box_lo, box_hi) -> Planes:
+    """The table top (for the geometries the table check covers: link0 and link1 stand on it) and
+    the six faces of the workspace box (for every geometry): the outside of the box is
+    x <= lo_x, x >= hi_x, ... . box_lo, box_hi: (3,) m in the base frame."""
+    G = len(cc.names)
+    names, normals, offsets, applies = [], [], [], []
+    if table_height is not None:
+        names.append("the table")
+        normals.append(np.array([0.0, 0.0, 1.0]))
+        offsets.append(float(table_height))
+        applies.append(np.isin(np.arange(G), cc.table_check))
+    for ax, axis in enumerate("xyz"):
+        for sign, bound, op in ((1.0, box_lo, ">="), (-1.0, box_hi, "<=")):
+            names.append(f"the workspace box ({axis} {op} {float(bound[ax]):g} m)")
+            normals.append(sign * np.eye(3)[ax])
+            offsets.append(sign * float(bound[ax]))
+            applies.append(np.ones(G, bool))
+    N = np.array(normals)
+    return Planes(names, N, np.array(offsets), np.stack(applies, axis=1),
+                  [coal.Halfspace(n, o) for n, o in zip(N, offsets)])
+
+
+def link_name(geometry_name: str) -> str:
+    """'panda_link6_0' -> 'panda_link6': the URDF link a collision geometry belongs to."""
+    head, _, tail = geometry_name.rpartition("_")
+    return head if tail.isdigit() else geometry_name
 
 
 class CollisionChecker:
@@ -199,3 +244,47 @@ class CollisionChecker:
         T = np.asarray(T_base_tcp, float)
         placements = {i: pin.SE3(T @ off) for i, off in self.hand_offsets(finger_width)}
         return self._hits(placements, self._request(), table, list(placements), first_hit)
+
+    def plane_clearance(self, q_arm: np.ndarray, finger_width: float, planes: list,
+                        near: float = 0.05) -> tuple:
+        """(d, geometry name, plane name): the smallest signed distance (m) from any geometry to
+        the solid side of any plane at q_arm (7,); d < 0 is the depth inside it.
+
+        Broad phase: a geometry's bounding sphere gives a lower bound on its distance; coal's exact
+        (signed) distance is computed only where that bound is below `near`. So d is exact when
+        below `near`, and otherwise a lower bound that is itself >= near (what a sweep needs)."""
+        q = self.kin.full_q(q_arm, finger_width)
+        pin.updateGeometryPlacements(self.kin.model, self.kin.data, self.gm, self.gd, q)
+        centres = np.array([self.gd.oMg[i].act(c) for i, c in enumerate(self._sphere_c)])    # (G, 3)
+        bound = centres @ planes.normals.T - planes.offsets - self._sphere_r[:, None]     # (G, P) sphere to plane
+        bound[~planes.applies] = np.inf
+        d = bound.copy()
+        req = coal.DistanceRequest()
+        for i, k in np.argwhere(bound < near).tolist():
+            d[i, k] = coal.distance(self.gm.geometryObjects[i].geometry, self.gd.oMg[i], planes.halfspaces[k],
+                                    coal.Transform3s(), req, coal.DistanceResult())
+        i, k = np.unravel_index(int(np.argmin(d)), d.shape)
+        return float(d[i, k]), self.names[i], planes.names[k]
+
+    def joint_reach(self) -> np.ndarray:
+        """(7,) m: for each arm joint j, a bound on the distance from its origin to any point of a
+        geometry it moves, in every configuration. A point p moved by the arm then travels at
+        |dp/dt| <= sum_j |qd_j| R_j (each joint turns p about an axis through its origin), and a
+        geometry's distance to a fixed plane changes no faster. The bound follows the chain: the
+        fixed distances between consecutive joint origins, plus a prismatic joint's (finger) travel,
+        plus the geometry's bounding sphere (centre distance + radius) in its own joint's frame."""
+        m = self.kin.model
+        arm = [m.getJointId(n) for n in self.kin.joint_names]
+        reach = np.zeros(len(arm))
+        for g, obj in enumerate(self.gm.geometryObjects):
+            far = np.linalg.norm(obj.placement.act(self._sphere_c[g])) + self._sphere_r[g]
+            k = obj.parentJoint
+            while k > 0:                       # walk up from the geometry's joint to the base
+                if k in arm:
+                    a = arm.index(k)
+                    reach[a] = max(reach[a], far)
+                far += np.linalg.norm(m.jointPlacements[k].translation)
+                if not m.joints[k].shortname().startswith("JointModelR"):   # prismatic: its travel
+                    far += max(abs(m.lowerPositionLimit[m.joints[k].idx_q]), abs(m.upperPositionLimit[m.joints[k].idx_q]))
+                k = m.parents[k]
+        return reach

@@ -43,9 +43,15 @@ class SafetyLimits:
     @classmethod
     def for_panda(cls, kin, workspace_lo=(0.0, -0.7, 0.0), workspace_hi=(0.9, 0.7, 0.9),
                   check_acc: bool = True, table_height: float | None = None,
-                  table_margin: float = 0.0) -> "SafetyLimits":
-        return cls(kin.lower.copy(), kin.upper.copy(), kin.vmax.copy(),
-                   kin.amax.copy() if check_acc else None,
+                  table_margin: float = 0.0, vel_scale: float = 1.0, acc_scale: float = 1.0) -> "SafetyLimits":
+        """The Panda's limits: URDF positions, URDF (= datasheet) velocities x vel_scale and
+        datasheet accelerations (panda.PANDA_ACC_LIMITS) x acc_scale; the one source both the
+        executor and the controller (sim_bridge) take them from."""
+        for name, k in (("vel_scale", vel_scale), ("acc_scale", acc_scale)):
+            if not (np.isfinite(k) and 0.0 < k <= 1.0):
+                raise ValueError(f"{name} must be in (0, 1], got {k}")
+        return cls(kin.lower.copy(), kin.upper.copy(), kin.vmax * float(vel_scale),
+                   kin.amax * float(acc_scale) if check_acc else None,
                    np.asarray(workspace_lo, float), np.asarray(workspace_hi, float),
                    table_height=None if table_height is None else float(table_height),
                    table_margin=float(table_margin))
