@@ -137,3 +137,19 @@ def test_console_node_bound_off_localhost_without_token_refuses_all(tmp_path):
     finally:
         node.proc.terminate()
         node.proc.wait(10)
+
+
+def test_viewer_stand_in_reads_events_and_fetches_each_new_frame(server):
+    """The benchmark's stand-in for one browser: every announced frame fetched once, with the token."""
+    from disco_ros.console.viewer import ViewerStandIn
+
+    token = "bench-token-0123456789"
+    port, backend = server("0.0.0.0", token=token)
+    v = ViewerStandIn(f"http://127.0.0.1:{port}", token=token).start()
+    try:
+        for seq in (1, 2, 3):
+            backend.state.set_camera("front", seq, 640, 480)
+            assert wait_until(lambda: v.frames == seq, 10), (v.frames, v.events)
+    finally:
+        v.stop()
+    assert v.events >= 3

@@ -21,6 +21,7 @@ from disco_msgs.msg import CellStatus, ErrorCode
 from disco_msgs.srv import LanguageGrasp as LanguageGraspSrv
 from rclpy.action import ActionClient
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message, serialize_message
@@ -89,7 +90,8 @@ class ConsoleNode(Node):
                                      qos_profile_sensor_data, callback_group=self.group)
         self.fox = self._start_foxglove() if p["foxglove_enabled"] else None
         self.http = self._start_http() if p["http_enabled"] else None
-        self.create_timer(0.5, self.reconcile, callback_group=self.group)
+        # wall-clock timer: with use_sim_time a paused simulator would stop a ROS-time one
+        self.create_timer(0.5, self.reconcile, callback_group=self.group, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # ------------------------------------------------------------------ servers
     def _start_foxglove(self):
@@ -124,6 +126,10 @@ class ConsoleNode(Node):
 
     # ------------------------------------------------------------------ subscriptions
     def on_status(self, m):
+        if m.state == "capture" and self.state.snapshot()["status"]["state"] != "capture":
+            # a new goal: the last goal's markers would be drawn on the new scene until its own arrive
+            self.scene = views.marker_scene([])
+            self._update_overlays()
         self.state.set_status(m.state, m.instruction, m.error_code, m.message)
 
     def on_tf_static(self, m):

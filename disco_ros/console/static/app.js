@@ -59,8 +59,9 @@
     for (const li of ol.children) {
       const name = li.dataset.stage, m = marks[name] || "pending";
       li.className = m; li.dataset.state = m;
-      if (name in reached) { li.dataset.reached = String(reached[name]); li.textContent = name + " " + reached[name].toFixed(1) + " s"; }
-      else { delete li.dataset.reached; li.textContent = name; }
+      li.replaceChildren(el("span", "", name));
+      if (name in reached) { li.dataset.reached = String(reached[name]); li.append(el("small", "", reached[name].toFixed(1) + " s")); }
+      else { delete li.dataset.reached; }
     }
   }
 
