@@ -9,7 +9,7 @@
 """
 from __future__ import annotations
 
-from disco_lab.bench.cell import FAMILIES
+from disco_core.vocabulary import BENCHMARK_FAMILIES
 from disco_lab.bench.transport import EXECUTORS, ROWS
 from disco_cli.command import Command
 
@@ -35,7 +35,7 @@ HELP_CELL = "time per stage of a language goal (capture, reason, sample, select/
 
 def add_cell_arguments(p) -> None:
     p.add_argument("--runs", type=int, default=8, help="goals in all, spread over the families")
-    p.add_argument("--families", nargs="*", default=list(FAMILIES))
+    p.add_argument("--families", nargs="*", default=list(BENCHMARK_FAMILIES))
     p.add_argument("--instruction", default="pick up the {family}",
                    help="instruction template; {family} is replaced by the goal's target family")
     p.add_argument("--max-objects", type=int, default=1, help="clutter: 1..N objects per scene (distinct families)")

@@ -14,10 +14,10 @@ otherwise (a failed goal is a figure, not a failure of the soak).
 """
 from __future__ import annotations
 
+from disco_core.vocabulary import BENCHMARK_FAMILIES
 
 NODES = ("sim_bridge", "capture", "keyframe_reasoner", "grasp_sampler", "executor", "orchestrator")
-FAMILIES = ("mug", "bottle", "hammer", "fork")
-# task wordings per family ({f} = family); parts are the family's own (sim_bridge.objects)
+# task wordings per family ({f} = family); parts are the family's own (disco_core.vocabulary)
 TASKS = {
     "mug": ("pick up the {f}", "grasp the {f} by the handle", "grasp the {f} rim", "hand me the {f}"),
     "bottle": ("pick up the {f}", "lift the {f}", "grasp the {f}", "hand over the {f}"),
@@ -121,7 +121,7 @@ def run(args) -> int:
                 if k % max(1, args.rss_every) == 0:
                     samples.append(_sample(k))
                 n_obj = int(rng.integers(1, 4))
-                fams = [str(f) for f in rng.choice(FAMILIES, size=n_obj, replace=False)]
+                fams = [str(f) for f in rng.choice(BENCHMARK_FAMILIES, size=n_obj, replace=False)]
                 seed = int(rng.integers(0, 1_000_000))
                 try:
                     client.reset_scene(seed=seed, families=fams, num_objects=n_obj)

@@ -15,8 +15,8 @@ goal calls alone (from /proc/<pid>/stat).
 """
 from __future__ import annotations
 
+from disco_core.vocabulary import BENCHMARK_FAMILIES
 
-FAMILIES = ("mug", "bottle", "hammer", "fork")
 STAGES = ("capture", "reason", "sample", "select", "to_first_motion")
 
 
@@ -55,7 +55,7 @@ def goal_plan(runs: int, families, max_objects: int, seed: int) -> list:
     for k in range(runs):
         fam = families[k % len(families)]
         rng = np.random.default_rng(seed + k)
-        others = [f for f in FAMILIES if f != fam]
+        others = [f for f in BENCHMARK_FAMILIES if f != fam]
         n_clutter = int(rng.integers(0, min(max_objects, len(others) + 1)))
         clutter = [str(f) for f in rng.choice(others, n_clutter, replace=False)] if n_clutter else []
         out.append((seed + k, fam, [fam] + clutter))
@@ -127,9 +127,9 @@ def run(args) -> int:
 
     from disco_ros.client import CellClient, RunningCell, error_name
 
-    unknown = [f for f in args.families if f not in FAMILIES]
+    unknown = [f for f in args.families if f not in BENCHMARK_FAMILIES]
     if unknown or not args.families:
-        print(f"error: --families: unknown {unknown} (known: {', '.join(FAMILIES)})")
+        print(f"error: --families: unknown {unknown} (known: {', '.join(BENCHMARK_FAMILIES)})")
         return 2
     plan = goal_plan(args.runs, list(args.families), max(1, args.max_objects), args.seed)
     ctx = contextlib.nullcontext() if args.use_running else RunningCell(args.out)
