@@ -21,13 +21,21 @@ sim_bridge:
                                 # grew 36 MB over a 200-goal soak, flat once goals expired
     goal_tolerance: 0.0005      # rad per joint, unless the goal gives goal_tolerance
     goal_time_tolerance: 1.0    # s after the trajectory's end to reach the tolerance
-    # Controller-side limits (the second check behind the executor's, like a real robot's): a
-    # FollowJointTrajectory goal whose interpolated path (every point and every check_step s of
-    # trajectory time between them) leaves the TCP box, brings the TCP below table_height +
-    # table_margin, or exceeds the URDF joint position / velocity limits is refused with
-    # INVALID_GOAL and an error_string naming the point, joint or TCP position and the bound.
-    workspace_min: [-0.3, -0.85, -0.05]  # m, TCP box in panda_link0 (encloses the executor's)
+    # Controller-side limits (the second check behind the executor's, like a real robot's), on
+    # every FollowJointTrajectory goal from anyone, as it will be interpolated, before the arm
+    # moves: joint positions, velocities and accelerations exactly on every segment (URDF position
+    # limits, URDF velocity x velocity_scale, Franka datasheet acceleration x acceleration_scale:
+    # disco_core.kinematics.SafetyLimits.for_panda); the TCP every check_step s inside the box and
+    # >= table_height + table_margin; every link and the hand (the executor's coal geometry) at
+    # least arm_clearance from the table and inside the box, swept by conservative advancement
+    # (sim_bridge.controller.check_arm_clearance). A goal that fails is refused with INVALID_GOAL
+    # and an error_string naming the point or time, the joint or link and the value or distance.
+    workspace_min: [-0.3, -0.85, -0.05]  # m, box in panda_link0 (encloses the executor's TCP box)
     workspace_max: [1.0, 0.85, 1.2]
     table_height: 0.0           # m, table top z in panda_link0 (the sim table)
     table_margin: 0.0           # m, TCP must stay >= table_height + table_margin
-    check_step: 0.01            # s of trajectory time between interpolated checks
+    check_step: 0.01            # s of trajectory time between interpolated TCP checks
+    velocity_scale: 1.0         # (0, 1]: the controller allows the full limits; the executor plans at 0.3
+    acceleration_scale: 1.0     # of them, and its 50 ms knots as interpolated here reach 0.30 of the
+                                # velocity and 0.36 of the acceleration limits (tools/bench_controller_check.py)
+    arm_clearance: 0.0          # m, least distance of any link / the hand to the table and the box

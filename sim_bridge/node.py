@@ -10,11 +10,15 @@ Actions: FollowJointTrajectory (param `arm_action`, default
   franka_gripper, command.max_effort = grasp force in N, <= 0 -> 70 N continuous).
 Services: ~/reset_scene (disco_msgs/ResetScene), ~/ground_truth (GetGroundTruth),
   ~/set_rate (SetSimRate).
-Controller-side limits: a FollowJointTrajectory goal whose interpolated path leaves the joint
-position / velocity limits, the TCP workspace box or goes below table_height + table_margin
-(parameters) is accepted and at once aborted with FollowJointTrajectory.Result.INVALID_GOAL and an
-error_string naming the point, joint or TCP position and the bound (sim_bridge.controller
-.check_path_limits); the trajectory running meanwhile is not disturbed. A cancelled trajectory
+Controller-side limits: every FollowJointTrajectory goal, from anyone, is checked as it will be
+interpolated before the arm moves: joint positions, velocities and accelerations exactly (the
+Panda's URDF / datasheet limits x velocity_scale / acceleration_scale, SafetyLimits.for_panda),
+the TCP against the workspace box and table_height + table_margin, and every link and the hand
+(the executor's coal geometry, CollisionChecker.plane_clearance) swept by conservative advancement
+against the table and the box (sim_bridge.controller.check_path_limits). A goal that fails is
+accepted and at once aborted with FollowJointTrajectory.Result.INVALID_GOAL and an error_string
+naming the point or time, the joint or link and the value or distance, and logged; the
+trajectory running meanwhile is not disturbed. A cancelled trajectory
 brakes to rest (`stop_trajectory`, ~0.1 s from 0.3 vmax) and holds there; a cancelled gripper goal
 holds the fingers' commanded opening.
 Physics runs in its own thread (dt 2 ms); cameras render in another from state snapshots.
@@ -65,7 +69,7 @@ from disco_ros import convert
 from disco_ros import runtime as rt
 
 from .build import ARM_KP, ARM_KV, FINGER_SPEED, GRIP_FORCE, GRIP_FORCE_PEAK
-from .controller import RestDetector, Trajectory, check_path_limits, validate_trajectory
+from .controller import ArmClearance, RestDetector, Trajectory, check_path_limits, validate_trajectory
 from .scene import SceneSpec, make_scene
 
 
@@ -142,7 +146,10 @@ class SimBridge(Node):
         P("workspace_max", [1.0, 0.85, 1.2])
         P("table_height", 0.0)         # m, table top z; the TCP stays >= table_height + table_margin
         P("table_margin", 0.0)
-        P("check_step", 0.01)          # s of trajectory time between interpolated limit checks
+        P("check_step", 0.01)          # s of trajectory time between interpolated TCP checks
+        P("velocity_scale", 1.0)       # of the URDF joint velocity limits the controller allows
+        P("acceleration_scale", 1.0)   # of the datasheet joint acceleration limits the controller allows
+        P("arm_clearance", 0.0)        # m every link and the hand keep from the table and the box
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self.realtime, self.rate = bool(g("realtime")), float(g("rate"))
         self.cam_names = list(g("cameras"))
@@ -153,13 +160,7 @@ class SimBridge(Node):
         self.js_period_ns, self.clock_period_ns, self.tf_period_ns = (
             int(round(x * 1e9)) for x in (self.js_period, self.clock_period, self.tf_period))
         self.goal_tol, self.goal_time_tol = float(g("goal_tolerance")), float(g("goal_time_tolerance"))
-        from disco_core.kinematics import PandaKinematics, SafetyLimits
-        self.kin = PandaKinematics(with_geometry=False)       # the same URDF MuJoCo loads
-        self.limits = SafetyLimits.for_panda(self.kin, [float(x) for x in g("workspace_min")],
-                                             [float(x) for x in g("workspace_max")], check_acc=False,
-                                             table_height=float(g("table_height")),
-                                             table_margin=float(g("table_margin")))
-        self.check_step = float(g("check_step"))
+        self._init_limits(g)
         self._fk_lock = threading.Lock()     # pinocchio Data is not shared between threads
         self.lock = threading.RLock()
         self.data, self.clock_offset_ns = None, 0  # set by _build
@@ -212,6 +213,31 @@ class SimBridge(Node):
             self.cam_thread.start()
         self.get_logger().info(f"ready: {len(self.scene.objects)} objects {[o.family for o in self.scene.objects]}, "
                                f"cameras {self.cam_names} at {self.camera_rate} Hz, realtime={self.realtime}")
+
+    def _init_limits(self, g) -> None:
+        """The controller's limits (read-only parameters) and the whole-arm geometry."""
+        from disco_core.kinematics import CollisionChecker, PandaKinematics, SafetyLimits
+        from disco_core.kinematics.collision import workspace_planes
+        self.kin = PandaKinematics()       # the same URDF MuJoCo loads, with the executor's coal geometry
+        box = [float(x) for x in g("workspace_min")], [float(x) for x in g("workspace_max")]
+        try:
+            self.limits = SafetyLimits.for_panda(self.kin, *box, table_height=float(g("table_height")),
+                                                 table_margin=float(g("table_margin")),
+                                                 vel_scale=float(g("velocity_scale")),
+                                                 acc_scale=float(g("acceleration_scale")))
+        except ValueError as e:     # name the parameters, not the function's arguments
+            raise ValueError(f"parameters velocity_scale / acceleration_scale: {e}") from e
+        self.check_step = float(g("check_step"))
+        self.collision = CollisionChecker(self.kin, margin=0.0)
+        self.planes = workspace_planes(self.collision, float(g("table_height")), *box)
+        self.reach = self.collision.joint_reach()
+        self.arm_clearance = float(g("arm_clearance"))
+
+    def _arm_check(self, finger_width: float) -> ArmClearance:
+        """The whole-arm sweep for a goal, with the fingers at their opening now; a finger moving
+        meanwhile (FINGER_SPEED) counts in the speed bound."""
+        return ArmClearance(lambda q: self.collision.plane_clearance(q, finger_width, self.planes), self.reach,
+                            min_clearance=self.arm_clearance, extra_speed=FINGER_SPEED)
 
     # ------------------------------------------------------------------ scene
     def _build(self, seed: int, spec: SceneSpec) -> None:
@@ -393,6 +419,7 @@ class SimBridge(Node):
         vel = [np.asarray(p.velocities, float) for p in tr.points]
         with self.lock:
             q_now = self.scene.arm_q()
+            width = float(self.scene.gripper_width())
         joints = list(self.scene.desc.arm_joints)
         traj, err = validate_trajectory(list(tr.joint_names), times, pos, vel, q_now, joints,
                                         lower=self.limits.lower, upper=self.limits.upper, vmax=self.limits.vmax)
@@ -400,7 +427,7 @@ class SimBridge(Node):
             return None, err
         with self._fk_lock:
             err = check_path_limits(traj, self.kin.fk, self.limits, joints, self.check_step,
-                                    goal_offset=1 if times and times[0] > 0 else 0)
+                                    goal_offset=1 if times and times[0] > 0 else 0, arm=self._arm_check(width))
         return (None, err) if err else (traj, "")
 
     def on_trajectory_goal(self, goal):

@@ -137,11 +137,69 @@ def test_a_goal_below_the_table_is_refused_by_the_controller(cell):
     status, result = rt.run_action(client, goal, timeout_sec=60)
     assert status == GoalStatus.STATUS_ABORTED and result.error_code == FJT.Result.INVALID_GOAL
     msg = result.error_string
-    assert "below the table" in msg and "trajectory.points[" in msg and "TCP z" in msg, msg
+    # the fingers reach the table a moment before the TCP does: the whole-arm check names them
+    assert "trajectory.points[" in msg and ("reaches the table" in msg or "TCP z" in msg), msg
     js.ev.clear()
     assert js.ev.wait(10)
     assert np.max(np.abs(np.asarray(js.msg.position, float)[:7] - q0)) < 1e-3     # nothing moved
     assert "INVALID_GOAL" in proc.output()
+
+
+class Recorder:
+    """Every /joint_states message: (sim stamp s, arm positions (7,))."""
+
+    def __init__(self):
+        self.lock, self.rows = threading.Lock(), []
+
+    def __call__(self, msg):
+        with self.lock:
+            self.rows.append((msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec,
+                              np.asarray(msg.position, float)[:7].copy()))
+
+    def wait_span(self, since: float, span: float, timeout: float = 60.0) -> list:
+        """The rows stamped from `since` on, once they cover `span` s of sim time."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self.lock:
+                rows = [r for r in self.rows if r[0] >= since]
+            if rows and rows[-1][0] - rows[0][0] >= span:
+                return rows
+            time.sleep(0.02)
+        raise AssertionError(f"/joint_states covered less than {span} s of sim time after {since}")
+
+
+def test_a_goal_with_the_wrist_in_the_table_is_refused_and_the_arm_stays(cell):
+    """Issue #25's attack through the action server: the TCP 10 cm above the table (pointing up),
+    the wrist 11 cm below it, positions-only from the current state. The TCP-only check let it
+    run until the arm jammed; the whole-arm check refuses it before any motion (INVALID_GOAL
+    naming the link, the time and the depth, logged) and /joint_states stay still."""
+    from disco_core.kinematics import PandaKinematics
+
+    rt, node, proc = cell
+    rec = Recorder()
+    node.create_subscription(JS, "/joint_states", rec, 50)
+    rows = rec.wait_span(0.0, 0.0)
+    t_start, q0 = rows[-1]
+    kin = PandaKinematics(with_geometry=False)
+    T = np.eye(4)
+    T[:3, 3] = [0.45, 0.0, 0.10]                       # rotation identity: the approach axis up
+    r = kin.ik(T, q0, rng=np.random.default_rng(0), restarts=40)
+    assert r.success and kin.fk(r.q, "panda_link7")[2, 3] < -0.10
+    goal = FJT.Goal()
+    goal.trajectory.joint_names = list(kin.joint_names)
+    goal.trajectory.points = [P(positions=r.q, time_from_start=Dur(sec=8, nanosec=0))]
+    client = rclpy.action.ActionClient(node, FJT, "/panda_arm_controller/follow_joint_trajectory")
+    status, result = rt.run_action(client, goal, timeout_sec=60)
+    msg = result.error_string
+    assert status == GoalStatus.STATUS_ABORTED and result.error_code == FJT.Result.INVALID_GOAL, msg
+    assert "reaches the table" in msg and "whole-arm check" in msg and "deepest" in msg, msg
+    assert msg.startswith("t = ") and any(f"panda_{x}" in msg for x in ("link5", "link6", "link7", "hand")), msg
+    with rec.lock:
+        t_result = rec.rows[-1][0]
+    rows = rec.wait_span(t_start, (t_result - t_start) + 1.0)     # until 1 s of sim time after the answer
+    moved = max(np.max(np.abs(q - q0)) for _, q in rows)
+    assert moved < 1e-3, f"the arm moved {moved:.4f} rad"
+    assert proc.wait_for_output("whole-arm check", timeout=10), proc.output()[-2000:]
 
 
 def test_a_finished_goal_is_forgotten_after_action_result_timeout(cell):
