@@ -14,6 +14,10 @@ from disco_lab.evals.cell import METHODS as CELL_METHODS, SCENES
 from disco_lab.evals.paper import METHODS as PAPER_METHODS
 from disco_cli.command import Command
 
+# sim_bridge.trial.PROTOCOLS, written out so that parsing the command line loads no MuJoCo
+# (test_sim_trial checks the two agree)
+PROTOCOLS = ("strict", "se3dif")
+
 
 GROUP_HELP = "run an evaluation and print its table"
 
@@ -75,6 +79,10 @@ def add_paper_arguments(p):
     p.add_argument("--trials", type=int, default=50, help="trials per task and method")
     p.add_argument("--instances", type=int, default=0, help="limit the split's instances per family (0 = all)")
     p.add_argument("--env", default="free", choices=("free", "table"), help="trial environment")
+    p.add_argument("--protocol", default="strict", choices=PROTOCOLS,
+                   help="trial protocol: strict (approach, gravity, lift and shake; ours) or se3dif "
+                        "(SE(3)-DiffusionFields' evaluator, the paper's: gravity off, hand placed at the grasp, "
+                        "close, pull up, object within 0.3 m; --env free only)")
     p.add_argument("--gamma", type=float, default=0.0, help="DISCO's gamma (0 = the sampler's default per type)")
     p.add_argument("--keyframe-noise-cm", type=float, default=0.0,
                    help="move every trial's position keyframes by this much Gaussian noise (cm per axis; "
@@ -126,6 +134,10 @@ def add_sampler_arguments(p):
     p.add_argument("--top-k", type=int, default=0, help="trial only the k best-ranked of each batch (0 = all)")
     p.add_argument("--env", default="table", choices=("table", "free"),
                    help="trial environment: on the table (the cell) or free space (the paper's grasp-pose protocol)")
+    p.add_argument("--protocol", default="strict", choices=PROTOCOLS,
+                   help="trial protocol: strict (approach, gravity, lift and shake; ours) or se3dif "
+                        "(SE(3)-DiffusionFields' evaluator, the paper's: gravity off, hand placed at the grasp, "
+                        "close, pull up, object within 0.3 m; --env free only)")
     p.add_argument("--table-z", type=float, default=None,
                    help="give the sampler the table half-space (its OSQP rows), as the cell does: the table top z (m)")
     p.add_argument("--seed", type=int, default=0)

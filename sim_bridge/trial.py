@@ -29,6 +29,23 @@ Two environments (``GraspTrialRunner(..., free_space=...)``):
   hand at the grasp pose without an approach: a free-space trial whose approach moved the held
   object more than ``MAX_HOLD_PUSH`` is a failure (``pushed_held_object``).
 
+Two protocols (``GraspTrialRunner(..., protocol=...)``, :data:`PROTOCOLS`):
+
+- ``strict`` (default): the trial above: approach from the pre-grasp, the object under gravity
+  once the fingers close, lift and shake, the success rule above;
+- ``se3dif``: the grasp evaluator of SE(3)-DiffusionFields (robotgradient/grasp_diffusion,
+  ``isaac_evaluation/grasp_sim``), which the paper's grasp-pose table used, in free space: the
+  object's gravity is off for the whole trial (it floats where it is), the hand is placed at the
+  grasp pose (no approach, so nothing can be pushed on the way in), closes, holds, and pulls up by
+  ``SE3DIF_PULL``; success = the object is within ``SE3DIF_RADIUS`` (0.3 m) of the hand after the
+  pull (and MuJoCo raised no warning). The evaluator counts 700 control steps (300 squeeze, 100
+  hold, 300 lift towards z = 2 m from the object's 0.9 m); its physics step is set by its Isaac Gym
+  wrapper, not read here, so the seconds are not claimed equal: ours keeps its order of phases in
+  ~1.6 s of sim time (~800 steps of 2 ms: close 0.25 s, hold 0.12 s, a 1.1 m pull in 1.2 s, peak
+  acceleration ~4.4 m/s^2). An object that is not held is left behind by the 1.1 m pull, so it
+  ends > 0.3 m away whatever its offset from the hand. A grip too weak to hold against gravity
+  passes ``se3dif`` and fails ``strict`` (test_sim_trial).
+
 The hand is a 6-DoF chain (slide x, y, z; hinge x, y, z intrinsic) rooted at the TCP, so a grasp
 pose is reached exactly by joint targets; the hand bodies are gravity-compensated like an arm.
 """
@@ -53,6 +70,10 @@ LIFT = 0.10
 # free space: how far the approach may move the held object (m) before it counts as the hand
 # running into it (a clean grasp moves it < 2 mm: test_sim_trial)
 MAX_HOLD_PUSH = 0.005
+PROTOCOLS = ("strict", "se3dif")
+SE3DIF_PULL = 1.1          # m the hand rises (the evaluator pulls from z 0.9 m to 2 m)
+SE3DIF_RADIUS = 0.3        # m: success = object origin within this of the hand after the pull
+T_SE3DIF_PULL = 1.2        # s of the pull (smooth: peak acceleration 5.77 * 1.1 / 1.2^2 = 4.4 m/s^2)
 
 
 def approach_opening(width: float) -> float:
@@ -205,6 +226,19 @@ def hand_spec(objects: list, table_height: float | None = 0.0, timestep: float =
     return spec
 
 
+def _checked_pose(T_base_tcp, width: float) -> np.ndarray:
+    """T_base_tcp as a (4, 4) float array; ValueError naming the field if it or width is bad."""
+    T = np.asarray(T_base_tcp, float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ValueError("T_base_tcp: must be a finite (4,4) matrix")
+    R = T[:3, :3]
+    if np.abs(R.T @ R - np.eye(3)).max() > 1e-4 or np.linalg.det(R) < 0:
+        raise ValueError("T_base_tcp: rotation block is not a proper rotation")
+    if not np.isfinite(width) or width < 0:
+        raise ValueError(f"width: must be >= 0, got {width}")
+    return T
+
+
 def _rpy(r, p, y):
     cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
     Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
@@ -219,11 +253,14 @@ class GraspTrialRunner:
     objects: one ObjectInstance, or a list (the target plus obstacles); target_id picks the
     target (default: the first object). Object poses come from each obj.pose (resting pose).
     free_space: no table; the target is held at its pose until the fingers have closed, then
-    released under gravity (the paper's grasp-pose evaluator; see the module docstring).
+    released under gravity (see the module docstring).
+    protocol: "strict" (approach, gravity, lift, shake) or "se3dif" (SE(3)-DiffusionFields'
+    evaluator: gravity off, placed at the grasp, close, pull; free space only).
     """
 
     def __init__(self, objects, target_id: int | None = None, table_height: float = 0.0,
-                 timestep: float = DT, pregrasp_dist: float = PREGRASP_DIST, free_space: bool = False):
+                 timestep: float = DT, pregrasp_dist: float = PREGRASP_DIST, free_space: bool = False,
+                 protocol: str = "strict"):
         if isinstance(objects, ObjectInstance):
             objects = [objects]
         self.objects = list(objects)
@@ -232,6 +269,12 @@ class GraspTrialRunner:
         self.target = next((o for o in self.objects if o.id == target_id), None) if target_id is not None else self.objects[0]
         if self.target is None:
             raise ValueError(f"target_id: {target_id} is not among object ids {[o.id for o in self.objects]}")
+        if protocol not in PROTOCOLS:
+            raise ValueError(f"protocol: unknown {protocol!r}; choose from {PROTOCOLS}")
+        if protocol == "se3dif" and not free_space:
+            raise ValueError("protocol: se3dif is a free-space protocol (the evaluator's object floats); "
+                             "use free_space=True")
+        self.protocol = protocol
         self.table_height = table_height
         self.pregrasp_dist = pregrasp_dist
         self.free_space = bool(free_space)
@@ -299,74 +342,25 @@ class GraspTrialRunner:
         early_exit: skip the shake when the object did not rise 3 cm in the lift (it cannot end
         up held; final_height is then the lift height)."""
         t0 = time.perf_counter()
-        T = np.asarray(T_base_tcp, float)
-        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-            raise ValueError("T_base_tcp: must be a finite (4,4) matrix")
-        R = T[:3, :3]
-        if np.abs(R.T @ R - np.eye(3)).max() > 1e-4 or np.linalg.det(R) < 0:
-            raise ValueError("T_base_tcp: rotation block is not a proper rotation")
-        if not np.isfinite(width) or width < 0:
-            raise ValueError(f"width: must be >= 0, got {width}")
+        T = _checked_pose(T_base_tcp, width)
+        if self.protocol == "se3dif":
+            return self._run_se3dif(T, float(width), t0)
         rng = np.random.default_rng(seed)
         m, d = self.model, self.data
-        mujoco.mj_resetData(m, d)
-        for o in self.objects:
-            a = self.obj_qadr[o.id]
-            d.qpos[a:a + 3] = o.pose[:3, 3]
-            d.qpos[a + 3:a + 7] = build.mat2quat(o.pose[:3, :3])
+        R = T[:3, :3]
         eul = euler_xyz(R)
         z = R[:, 2]
         p_grasp = T[:3, 3]
         p_pre = p_grasp - self.pregrasp_dist * z
         open_w = approach_opening(width)
-        d.qpos[self.hand_q[:3]] = p_pre
-        d.qpos[self.hand_q[3:]] = eul
-        d.qpos[self.finger_q] = open_w / 2
-        self._set_hand(p_pre, eul)
-        d.ctrl[self.grip_act] = open_w
+        pre_contact, pre_pen = self._reset(p_pre, eul, open_w)
         self._hold(True)
-        mujoco.mj_forward(m, d)
-        g0 = d.contact.geom[:d.ncon]
-        hand_rows = self._is_hand[g0].any(axis=1) if d.ncon else np.zeros(0, bool)
-        pre_contact = bool(hand_rows.any())
-        pre_pen = float(max(0.0, -d.contact.dist[:d.ncon][hand_rows].min())) if pre_contact else 0.0
         z0 = float(d.xpos[self.target_body][2])
         p_obj0 = d.xpos[self.target_body].copy()
 
         collided = set()
         touched = {"left": set(), "right": set()}
-
-        is_hand, is_env, is_target = self._is_hand, self._is_env, self._is_target
-
-        def scan(track_parts, track_collision):
-            n = d.ncon
-            if n == 0:
-                return
-            g = d.contact.geom[:n]
-            hand = is_hand[g]
-            hrow = hand[:, 0] | hand[:, 1]
-            if not hrow.any():
-                return
-            if track_collision:
-                env = is_env[g]
-                hit = hrow & (env[:, 0] | env[:, 1])
-                for row in np.nonzero(hit)[0]:
-                    collided.add(self.geom_owner[g[row][env[row]][0]])
-            if track_parts:
-                tg = is_target[g]
-                for row in np.nonzero(hrow & (tg[:, 0] | tg[:, 1]))[0]:
-                    a, b = g[row]
-                    f, o = (a, b) if hand[row, 0] else (b, a)
-                    side = self._side[f]
-                    if side:
-                        touched[side].add(self.geom_part[o])
-
-        def run_phase(duration, ctrl_fn, parts=False, coll=False):
-            n = max(1, int(round(duration / (self.dt * self.chunk))))
-            for i in range(n):
-                ctrl_fn((i + 1) / n)
-                mujoco.mj_step(m, d, nstep=self.chunk)
-                scan(parts, coll)
+        run_phase = self._phase_runner(touched, collided)
 
         run_phase(T_SETTLE, lambda s: None, coll=True)
         run_phase(T_APPROACH, lambda s: self._set_hand(p_pre + _smooth(s) * (p_grasp - p_pre), eul), coll=True)
@@ -399,6 +393,90 @@ class GraspTrialRunner:
         drift = float(np.linalg.norm(self._rel() - rel0))
         held = final_h >= 0.07 and drift < 0.03
         return self._result(held, lift_h, final_h, touched, collided, (pre_contact, pre_pen), width_closed, t0, pushed)
+
+    def _reset(self, p_hand, eul, open_w: float) -> tuple:
+        """Objects at their poses, the hand at p_hand / eul with the fingers open to open_w;
+        returns (the open hand touches something, its deepest overlap in m)."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        for o in self.objects:
+            a = self.obj_qadr[o.id]
+            d.qpos[a:a + 3] = o.pose[:3, 3]
+            d.qpos[a + 3:a + 7] = build.mat2quat(o.pose[:3, :3])
+        d.qpos[self.hand_q[:3]] = p_hand
+        d.qpos[self.hand_q[3:]] = eul
+        d.qpos[self.finger_q] = open_w / 2
+        self._set_hand(p_hand, eul)
+        d.ctrl[self.grip_act] = open_w
+        mujoco.mj_forward(m, d)
+        g0 = d.contact.geom[:d.ncon]
+        hand_rows = self._is_hand[g0].any(axis=1) if d.ncon else np.zeros(0, bool)
+        pre_contact = bool(hand_rows.any())
+        pre_pen = float(max(0.0, -d.contact.dist[:d.ncon][hand_rows].min())) if pre_contact else 0.0
+        return pre_contact, pre_pen
+
+    def _phase_runner(self, touched: dict, collided: set):
+        """run_phase(duration, ctrl_fn, parts, coll): step the model for ``duration`` s, calling
+        ctrl_fn(progress in (0, 1]) every control period and recording, from the contacts, the
+        target's parts each finger touches (parts) and what else the hand hits (coll)."""
+        m, d = self.model, self.data
+        is_hand, is_env, is_target = self._is_hand, self._is_env, self._is_target
+
+        def scan(track_parts, track_collision):
+            n = d.ncon
+            if n == 0:
+                return
+            g = d.contact.geom[:n]
+            hand = is_hand[g]
+            hrow = hand[:, 0] | hand[:, 1]
+            if not hrow.any():
+                return
+            if track_collision:
+                env = is_env[g]
+                hit = hrow & (env[:, 0] | env[:, 1])
+                for row in np.nonzero(hit)[0]:
+                    collided.add(self.geom_owner[g[row][env[row]][0]])
+            if track_parts:
+                tg = is_target[g]
+                for row in np.nonzero(hrow & (tg[:, 0] | tg[:, 1]))[0]:
+                    a, b = g[row]
+                    f, o = (a, b) if hand[row, 0] else (b, a)
+                    side = self._side[f]
+                    if side:
+                        touched[side].add(self.geom_part[o])
+
+        def run_phase(duration, ctrl_fn, parts=False, coll=False):
+            n = max(1, int(round(duration / (self.dt * self.chunk))))
+            for i in range(n):
+                ctrl_fn((i + 1) / n)
+                mujoco.mj_step(m, d, nstep=self.chunk)
+                scan(parts, coll)
+
+        return run_phase
+
+    def _run_se3dif(self, T, width: float, t0: float) -> TrialResult:
+        """SE(3)-DiffusionFields' evaluator (module docstring): gravity off for the whole trial, the
+        hand placed at the grasp, close, hold, pull up SE3DIF_PULL; success = the object within
+        SE3DIF_RADIUS of the hand after the pull. lift/final_height: the object's rise."""
+        d = self.data
+        eul = euler_xyz(T[:3, :3])
+        p_grasp = T[:3, 3]
+        open_w = approach_opening(width)
+        pre = self._reset(p_grasp, eul, open_w)
+        self.data.eq_active[self.hold_eq] = 0                  # nothing holds it ...
+        self.model.body_gravcomp[self.target_body] = 1.0       # ... and nothing pulls it down
+        z0 = float(d.xpos[self.target_body][2])
+        touched, collided = {"left": set(), "right": set()}, set()
+        run_phase = self._phase_runner(touched, collided)
+        run_phase(T_SETTLE, lambda s: None, coll=True)
+        run_phase(T_CLOSE, lambda s: d.ctrl.__setitem__(self.grip_act, open_w * (1 - s)), parts=True)
+        run_phase(T_HOLD, lambda s: None, parts=True)
+        width_closed = float(d.qpos[self.finger_q].sum())
+        up = np.array([0.0, 0.0, 1.0])
+        run_phase(T_SE3DIF_PULL, lambda s: self._set_hand(p_grasp + _smooth(s) * SE3DIF_PULL * up, eul), parts=True)
+        rise = float(d.xpos[self.target_body][2]) - z0
+        held = float(np.linalg.norm(d.xpos[self.target_body] - d.xpos[self.hand_body])) < SE3DIF_RADIUS
+        return self._result(held, rise, rise, touched, collided, pre, width_closed, t0, 0.0)
 
     def _hold(self, on: bool) -> None:
         """Free space: hold (weld + gravity compensation) or release the target; no-op on a table."""

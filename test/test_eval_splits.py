@@ -58,7 +58,9 @@ def test_paper_and_sampler_evals_read_only_the_split_they_are_told(split):
     by_family = paper_cases(DATA[0], split)
     got = {c["rec"]["idx"] for v in by_family.values() for c in v}
     assert got == want and sorted(by_family) == sorted(FAMILIES)
-    assert all(c["runner"].free_space for v in by_family.values() for c in v)
+    assert all(c["runner"].free_space and c["runner"].protocol == "strict" for v in by_family.values() for c in v)
+    se3dif = paper_cases(DATA[0], split, per_family=1, protocol="se3dif")
+    assert {c["runner"].protocol for v in se3dif.values() for c in v} == {"se3dif"} and len(se3dif) == 4
     want_table = {r["idx"] for r in ds.split_records(ds.load_manifest(DATA[1]), split)}
     assert {r["idx"] for r, _, _ in split_cases(DATA[1], split)} == want_table
 

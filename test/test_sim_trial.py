@@ -216,3 +216,47 @@ def test_free_space_candidates_come_from_the_whole_sphere():
     T_free, _, _ = antipodal_candidates(obj.prims, obj.pose, 60, rng, table_z=None, top_bias=0.0)
     assert (T_table[:, 2, 2] < 0.2).all()                     # on a table: never from below
     assert (T_free[:, 2, 2] > 0.5).sum() >= 5                 # free space: some come from below
+
+
+# ------------------------------------------------------------------ protocols: strict and se3dif
+def _can_in_space(**physics):
+    obj = make_object("can", np.random.default_rng(3))
+    obj.pose[:3, 3] = (0.5, 0.0, 0.3)
+    return dataclasses.replace(obj, **physics)
+
+
+@pytest.mark.parametrize("protocol", ["strict", "se3dif"])
+def test_a_good_grasp_passes_and_a_grasp_in_empty_air_fails_under_both_protocols(protocol):
+    obj = _can_in_space(mass=0.5)
+    T, w = top_grasp(obj)
+    runner = GraspTrialRunner(obj, free_space=True, protocol=protocol)
+    good = _ok(runner.run(T, w, 0))
+    assert good.success and good.parts_touched["left"] == ["body"] and good.parts_touched["right"] == ["body"], good
+    air = T.copy()
+    air[:3, 3] += (0.0, 0.15, 0.0)           # 15 cm beside the object: the fingers close on nothing
+    miss = _ok(runner.run(air, w, 0))
+    assert not miss.success and not miss.parts_touched["left"] and not miss.parts_touched["right"], miss
+
+
+def test_a_grip_that_holds_only_without_gravity_passes_se3dif_and_fails_strict():
+    # 2 fingers x 70 N x mu 0.3 = 42 N: less than 6 kg x 9.81 = 59 N (strict: it slides out), more
+    # than 6 kg x the se3dif pull's 4.4 m/s^2 peak acceleration = 26 N (its gravity is off)
+    obj = _can_in_space(mass=6.0, friction=0.3)
+    T, w = top_grasp(obj)
+    strict = _ok(GraspTrialRunner(obj, free_space=True, protocol="strict").run(T, w, 0))
+    se3dif = _ok(GraspTrialRunner(obj, free_space=True, protocol="se3dif").run(T, w, 0))
+    assert not strict.success and not strict.held and strict.final_height < 0.0, strict
+    assert se3dif.success and se3dif.final_height > 1.0, se3dif     # came up with the 1.1 m pull
+    assert 1.4 < se3dif.sim_time < 1.8                               # ~800 steps of 2 ms
+
+
+def test_protocol_is_checked_and_the_cli_offers_the_same_ones():
+    from disco_cli.eval import PROTOCOLS as CLI_PROTOCOLS
+    from sim_bridge.trial import PROTOCOLS
+
+    assert CLI_PROTOCOLS == PROTOCOLS == ("strict", "se3dif")
+    obj = _can_in_space()
+    with pytest.raises(ValueError, match="protocol: unknown 'isaac'"):
+        GraspTrialRunner(obj, free_space=True, protocol="isaac")
+    with pytest.raises(ValueError, match="protocol: se3dif is a free-space protocol"):
+        GraspTrialRunner(obj, protocol="se3dif")

@@ -320,10 +320,11 @@ def plot(summary, methods, path):
 
 
 # ------------------------------------------------------------------------------------ main
-def paper_cases(data: str, split: str, per_family: int = 0, free_space: bool = True) -> dict:
+def paper_cases(data: str, split: str, per_family: int = 0, free_space: bool = True,
+                protocol: str = "strict") -> dict:
     """family -> [case]: the ``split`` instances of ``data`` (validation or test; at most
-    ``per_family`` of each family, 0 = all), each a dict(rec, z, runner) with a trial runner on
-    the instance's object. The only place the paper table reads instances."""
+    ``per_family`` of each family, 0 = all), each a dict(rec, z, runner) with a trial runner of
+    ``protocol`` (sim_bridge.trial.PROTOCOLS) on the instance's object. The only place the paper table reads instances."""
     import os
 
     from disco_core.grasps import dataset as ds
@@ -335,7 +336,7 @@ def paper_cases(data: str, split: str, per_family: int = 0, free_space: bool = T
         if per_family and len(by_family.get(r["family"], [])) >= per_family:
             continue
         z = ds.read_shard(os.path.join(data, r["file"]))
-        runner = GraspTrialRunner(shard_object(z), free_space=free_space)
+        runner = GraspTrialRunner(shard_object(z), free_space=free_space, protocol=protocol)
         by_family.setdefault(r["family"], []).append(dict(rec=r, z=z, runner=runner))
     return by_family
 
@@ -376,6 +377,9 @@ def run(args) -> int:
     if not (0.0 <= args.keyframe_noise_cm <= 50.0):   # NaN fails too
         print(f"error: --keyframe-noise-cm: {args.keyframe_noise_cm} is not in [0, 50] cm")
         return 1
+    if args.protocol == "se3dif" and args.env != "free":
+        print("error: --protocol se3dif: the se3dif evaluator is a free-space protocol; use --env free")
+        return 1
     if not 1 <= args.oversample <= 64:
         print(f"error: --oversample: {args.oversample} is not in 1..64")
         return 1
@@ -393,7 +397,7 @@ def run(args) -> int:
         if s.condition != want_cond[key]:
             print(f"error: {key}: the checkpoint's condition is {s.condition!r}, expected {want_cond[key]!r}")
             return 1
-    by_family = paper_cases(args.data, args.split, args.instances, args.env == "free")
+    by_family = paper_cases(args.data, args.split, args.instances, args.env == "free", args.protocol)
     if not by_family:
         print(f"error: --data: no {args.split} instances in {args.data}")
         return 1
@@ -425,17 +429,20 @@ def run(args) -> int:
         rates = {}
         for m in methods:
             acc = dict(dev=[], **dict.fromkeys(COUNTS, 0))
+            by_instance = []   # per instance: its trials and successes (the clusters of the errors)
             for k, c in enumerate(cases):
                 if per[k] == 0:
                     continue
                 r = run_method(m, samplers, task, c, per[k], args.seed + 1000 * ti + k, args.gamma, rng, embed,
                                noise=args.keyframe_noise_cm / 100.0, screen=screen, oversample=args.oversample)
-                for c in COUNTS:
-                    acc[c] += r[c]
+                for key in COUNTS:
+                    acc[key] += r[key]
                 acc["dev"].append(r["dkey_norm"])
+                by_instance.append(dict(idx=int(c["rec"]["idx"]), n=r["n"], ok=r["ok"]))
             dev = [d for d in acc["dev"] if np.isfinite(d)]
             rows.append(dict(task=task.name, family=task.family, split=task.split, clarity=task.clarity, method=m,
-                             **{c: acc[c] for c in COUNTS}, dkey_norm=float(np.mean(dev)) if dev else None))
+                             **{c: acc[c] for c in COUNTS}, dkey_norm=float(np.mean(dev)) if dev else None,
+                             instances=by_instance))
             rates[m] = acc["ok"] / max(acc["n"], 1)
             bar.update(1)
             bar.set_postfix(task=task.name, **{m: f"{rates[m]:.2f}"})
@@ -449,12 +456,12 @@ def run(args) -> int:
     screened = (f", hand screen ({args.oversample}x samples, the clear ones kept; "
                 f"{sum(r['unclear'] for r in rows)} of {sum(r['n'] for r in rows)} trials had to take an unclear one)"
                 if screen is not None else ", raw samples (no screen)")
-    header = (f"## Grasp-pose table ({args.env} space, {args.trials} trials per task and "
+    header = (f"## Grasp-pose table ({args.env} space, {args.protocol} protocol, {args.trials} trials per task and "
               f"method, {sum(len(v) for v in by_family.values())} {args.split} instances of {args.data}{noise}"
               f"{screened})\n\n`{cmd}`")
     md = markdown(summary, per_task, clarity, methods, header, rows)
     print("\n" + md)
-    res = dict(command=cmd, env=args.env, split=args.split,
+    res = dict(command=cmd, env=args.env, split=args.split, protocol=args.protocol,
                instances=sorted(c["rec"]["idx"] for v in by_family.values() for c in v), trials=args.trials, keyframe_noise_cm=args.keyframe_noise_cm,
                screen=args.screen, oversample=args.oversample if screen is not None else 1,
                methods=methods, rows=rows, per_task=per_task,

@@ -81,10 +81,12 @@ def _sweep_plot(res, fig_dir, paths):
     return paths
 
 
-def split_cases(data: str, split: str = "validation", instances: int = 0, free_space: bool = False) -> list:
+def split_cases(data: str, split: str = "validation", instances: int = 0, free_space: bool = False,
+                protocol: str = "strict") -> list:
     """[(manifest record, shard arrays, GraspTrialRunner)] of the ``split`` instances of ``data``
     (validation or test; the first ``instances``, 0 = all), each object exactly as its grasps were
-    labelled (pose included: its cloud was taken there); trials on the table or in free space.
+    labelled (pose included: its cloud was taken there); trials on the table or in free space,
+    under ``protocol`` (sim_bridge.trial.PROTOCOLS).
     Shared with ``disco eval approach`` and ``disco eval steps``."""
     import os
 
@@ -94,7 +96,7 @@ def split_cases(data: str, split: str = "validation", instances: int = 0, free_s
 
     held = ds.split_records(ds.load_manifest(data), split)
     held = held[:instances] if instances else held
-    return [(r, z, GraspTrialRunner(shard_object(z), free_space=free_space))
+    return [(r, z, GraspTrialRunner(shard_object(z), free_space=free_space, protocol=protocol))
             for r, z in ((r, ds.read_shard(os.path.join(data, r["file"]))) for r in held)]
 
 
@@ -126,7 +128,10 @@ def run(args) -> int:
     modes = args.modes.split(",")
     gammas = [float(x) for x in args.gammas.split(",")]
     t0 = time.time()
-    cases = split_cases(args.data, args.split, args.instances, free_space=args.env == "free")
+    if args.protocol == "se3dif" and args.env != "free":
+        print("error: --protocol se3dif: the se3dif evaluator is a free-space protocol; use --env free")
+        return 1
+    cases = split_cases(args.data, args.split, args.instances, free_space=args.env == "free", protocol=args.protocol)
     table = {} if args.table_z is None else dict(table_z=args.table_z)
     if not cases:
         print(f"error: no {args.split} instances in {args.data}")
@@ -139,7 +144,7 @@ def run(args) -> int:
         pm = [t[0] and part is not None and t[1] == part for t in tr]
         return float(np.mean(ok)), float(np.mean(pm)), float(np.mean(out.dkey[list(idx)]))
 
-    res = dict(model=args.model, env=args.env, split=args.split, instances=[r["idx"] for r, _, _ in cases],
+    res = dict(model=args.model, env=args.env, split=args.split, protocol=args.protocol, instances=[r["idx"] for r, _, _ in cases],
                heldout_instances=len(cases), command=_report.command_line("disco eval sampler", args))
     # 1. unconditional
     unc = []
