@@ -13,6 +13,7 @@ from disco_core.policy import DiffusionPolicy, Normalizer, PolicyConfig  # noqa:
 from disco_lab.envs import pusht as pt  # noqa: E402
 from disco_lab.policy import evaluate as ev  # noqa: E402
 from disco_lab.policy import SEED_RANGES, split_seeds  # noqa: E402
+from disco_lab.policy.bench import bench_policy  # noqa: E402
 from disco_lab.policy.data import generate_pusht, load_pusht  # noqa: E402
 from disco_lab.policy.evaluate import evaluate_pusht, run_trial  # noqa: E402
 from disco_lab.policy.train import pusht_features, train_pusht, windows  # noqa: E402
@@ -60,6 +61,9 @@ def test_tiny_data_train_eval(tmp_path):
     assert out["seeds"] == [100_000, 100_001]
     assert json.loads((tmp_path / "eval" / "pusht_eval.json").read_text())["trials"] == 2
     assert (tmp_path / "eval" / "pusht_rollouts.png").stat().st_size > 1000
+    bench = bench_policy(str(model / "policy.pt"), repeats=3)
+    assert set(bench) >= {"none", "vanilla", "disco"} and bench["none"]["ratio_to_none"] == 1.0
+    assert all(bench[m]["median_s"] > 0 for m in ("none", "vanilla", "disco"))
 
 
 def test_disco_keyframe_pulls_the_plan_toward_the_side_point(tmp_path):
