@@ -93,6 +93,9 @@ def add_paper_arguments(p):
     p.add_argument("--oversample", type=int, default=4, help="with --screen hand: samples drawn per trial kept")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--from-json", default="",
+                   help="only re-summarise an earlier run's JSON (its rows; its recorded command kept) and write "
+                        "--out-json / --out-md / --png")
     p.add_argument("--out-json", default="models/grasp_diffusion_free/eval_paper.json")
     p.add_argument("--out-md", default="docs/figures/eval_paper.md")
     p.add_argument("--png", default="docs/figures/eval_paper.png")

@@ -32,7 +32,8 @@ def command_line(prog: str, args, skip=()) -> str:
     store_true flags bare, unset ones ("", None, False) and ``skip`` left out."""
     parts = [prog]
     for k, v in vars(args).items():
-        if k in ("_module", "command", "subcommand", *skip) or v is None or v is False or v == "":
+        # "_..." are the command line's own attributes (the verb's Command), not options
+        if k.startswith("_") or k in ("command", "subcommand", *skip) or v is None or v is False or v == "":
             continue
         flag = "--" + k.replace("_", "-")
         parts.append(flag if v is True else f"{flag} {v}")

@@ -91,7 +91,10 @@ def held_parts(seed: int, spec: dict, gt, target_id: int, T_tcp, width: float) -
 
 
 def summarise(rows, scenes, splits, methods) -> dict:
-    import math
+    """Per method x scene kind x task split: success and its standard error clustered by object
+    instance (disco_lab.stats). Every goal is its own scene seed, so its own objects: a cluster
+    holds one goal, and the error is the binomial one with the small-sample factor."""
+    from disco_lab.stats import clustered_rate
 
     out = {}
     for sc in scenes:
@@ -99,8 +102,11 @@ def summarise(rows, scenes, splits, methods) -> dict:
             for m in methods:
                 rs = [r for r in rows if r["scene"] == sc and r["split"] == sp and r["method"] == m]
                 if rs:
-                    p = sum(r["ok"] for r in rs) / len(rs)
-                    out[f"{m}/{sc}/{sp}"] = dict(success=p, se=math.sqrt(max(p * (1 - p), 1e-12) / len(rs)), n=len(rs),
+                    counts = {}
+                    for r in rs:   # the same seed twice (a merged run) is one scene: one cluster
+                        ok, n = counts.get(r["seed"], (0, 0))
+                        counts[r["seed"]] = (ok + int(r["ok"]), n + 1)
+                    out[f"{m}/{sc}/{sp}"] = dict(clustered_rate(counts), se_kind="clustered",
                                                  lifted=sum(r["lifted_right"] for r in rs) / len(rs))
     return out
 
@@ -115,8 +121,8 @@ def markdown(summary, methods, header: str) -> str:
             d = summary.get(f"{m}/{sc}/{sp}")
             cells.append(("–" if d is None else f"{d['success']:.2f} ± {d['se']:.2f}") + f" ({PAPER[m][i]:.2f})")
         lines.append(f"| {LABELS[m]} | " + " | ".join(cells) + " |")
-    lines += ["", "Ours ± standard error (right object lifted and instruction satisfied); the paper's real-robot "
-              "figure in brackets."]
+    lines += ["", "Ours ± standard error clustered by object instance (one scene per goal; disco_lab.stats) (right "
+              "object lifted and instruction satisfied); the paper's real-robot figure in brackets."]
     return "\n".join(lines) + "\n"
 
 

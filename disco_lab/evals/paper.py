@@ -217,21 +217,29 @@ def run_method(method, samplers, task, case, n, seed, gamma, rng, embed, noise: 
 
 # ------------------------------------------------------------------------------------ tables
 def summarise(rows, tasks, methods):
-    """Per method x split x family: success (mean over the family's tasks of that split, pooled
-    trials) and its standard error."""
-    import math
-
+    """Per method x split x family: success (pooled trials of the family's tasks of that split)
+    and its standard error clustered by instance (disco_lab.stats; rows of runs before the
+    per-instance counts were kept get the binomial error, ``se_kind`` says which)."""
     out = {}
     for m in methods:
         for split in ("seen", "unseen"):
             for fam in FAMILIES:
                 rs = [r for r in rows if r["method"] == m and r["split"] == split and r["family"] == fam]
-                n = sum(r["n"] for r in rs)
-                if not n:
-                    continue
-                p = sum(r["ok"] for r in rs) / n
-                out[f"{m}/{split}/{fam}"] = dict(success=p, se=math.sqrt(max(p * (1 - p), 1e-12) / n), n=n)
+                if sum(r["n"] for r in rs):
+                    out[f"{m}/{split}/{fam}"] = rate_of(rs)
     return out
+
+
+def rate_of(rows) -> dict:
+    """dict(success, se, n, ...) of ``rows`` pooled, the error clustered by instance where the rows
+    carry per-instance counts (``instances``), else binomial."""
+    from disco_lab.stats import cluster_counts, clustered_rate
+
+    if all("instances" in r for r in rows):
+        return dict(clustered_rate(cluster_counts([i for r in rows for i in r["instances"]])), se_kind="clustered")
+    # a run from before the counts per instance: only the binomial error can be given
+    r = clustered_rate({"all": (sum(r["ok"] for r in rows), sum(r["n"] for r in rows))})
+    return dict(r, se=r["se_binomial"], clusters=None, se_kind="binomial")
 
 
 def clarity_table(rows, tasks):
@@ -261,7 +269,8 @@ def markdown(summary, per_task, clarity, methods, header: str, rows=()) -> str:
             paper = PAPER[split].get(m)
             cells = [fmt(o) + (f" ({paper[i]:.2f})" if paper else "") for i, o in enumerate(ours)]
             lines.append(f"| {split} | {LABELS[m]} | " + " | ".join(cells) + " |")
-    lines += ["", "Ours ± standard error, the paper's number in brackets.", "",
+    lines += ["", "Ours ± standard error clustered by object instance (disco_lab.stats), the paper's number in "
+              "brackets.", "",
               "| task | split | clarity | " + " | ".join(LABELS[m] for m in methods) + " |",
               "|---|---|---|" + "---|" * len(methods)]
     for t in per_task:
@@ -355,6 +364,8 @@ def run(args) -> int:
     from disco_core.grasps.tasks import TaskFileError, load_tasks
     from disco_core.reasoning.embedder import TextEmbedder
     from disco_core.reasoning.offline import OfflineReasoner
+    if args.from_json:
+        return report_from_json(args)
     torch.set_num_threads(args.threads)
     t0 = time.time()
     try:
@@ -452,23 +463,63 @@ def run(args) -> int:
     summary = summarise(rows, jobs, methods)
     clarity = clarity_table(rows, jobs)
     cmd = _report.command_line("disco eval paper", args)
-    noise = f", keyframe noise {args.keyframe_noise_cm:g} cm" if args.keyframe_noise_cm > 0 else ""
-    screened = (f", hand screen ({args.oversample}x samples, the clear ones kept; "
-                f"{sum(r['unclear'] for r in rows)} of {sum(r['n'] for r in rows)} trials had to take an unclear one)"
-                if screen is not None else ", raw samples (no screen)")
-    header = (f"## Grasp-pose table ({args.env} space, {args.protocol} protocol, {args.trials} trials per task and "
-              f"method, {sum(len(v) for v in by_family.values())} {args.split} instances of {args.data}{noise}"
-              f"{screened})\n\n`{cmd}`")
-    md = markdown(summary, per_task, clarity, methods, header, rows)
-    print("\n" + md)
-    res = dict(command=cmd, env=args.env, split=args.split, protocol=args.protocol,
+    res = dict(command=cmd, data=args.data, env=args.env, split=args.split, protocol=args.protocol,
                instances=sorted(c["rec"]["idx"] for v in by_family.values() for c in v), trials=args.trials, keyframe_noise_cm=args.keyframe_noise_cm,
                screen=args.screen, oversample=args.oversample if screen is not None else 1,
                methods=methods, rows=rows, per_task=per_task,
                summary=summary, clarity=clarity, paper=PAPER, paper_clarity=PAPER_CLARITY,
                seconds=round(time.time() - t0, 1))
-    _report.write_texts([(args.out_json, json.dumps(res, indent=1)), (args.out_md, md)])
-    if args.png:
-        print("wrote", plot(summary, methods, args.png))
+    write_report(res, args.out_json, args.out_md, args.png)
     print(f"{time.time() - t0:.0f} s")
+    return 0
+
+
+def table_header(res: dict) -> str:
+    """The markdown table's heading line and command, from a run's JSON."""
+    rows = res["rows"]
+    data = res.get("data") or _flag(res["command"], "--data")
+    noise = f", keyframe noise {res['keyframe_noise_cm']:g} cm" if res.get("keyframe_noise_cm", 0) > 0 else ""
+    screened = (f", hand screen ({res['oversample']}x samples, the clear ones kept; "
+                f"{sum(r['unclear'] for r in rows)} of {sum(r['n'] for r in rows)} trials had to take an unclear one)"
+                if res.get("screen") == "hand" else ", raw samples (no screen)")
+    return (f"## Grasp-pose table ({res['env']} space, {res.get('protocol', 'strict')} protocol, {res['trials']} trials "
+            f"per task and method, {len(res['instances']) if 'instances' in res else 'the'} "
+            f"{res.get('split', 'validation')} instances of "
+            f"{data}{noise}{screened})\n\n`{res['command']}`")
+
+
+def _flag(command: str, flag: str) -> str:
+    """The value of ``flag`` in a recorded command line ('' if absent)."""
+    words = command.split()
+    return words[words.index(flag) + 1] if flag in words[:-1] else ""
+
+
+def write_report(res: dict, out_json: str, out_md: str, png: str) -> None:
+    """Print and write a run's tables: JSON, markdown and (png non-empty) the plot."""
+    import json
+
+    md = markdown(res["summary"], res["per_task"], res["clarity"], res["methods"], table_header(res), res["rows"])
+    print("\n" + md)
+    _report.write_texts([(out_json, json.dumps(res, indent=1)), (out_md, md)])
+    if png:
+        print("wrote", plot(res["summary"], res["methods"], png))
+
+
+def report_from_json(args) -> int:
+    """--from-json: the tables of an earlier run, re-summarised from its rows (its command kept)."""
+    import json
+
+    from disco_core.grasps.tasks import TaskFileError, load_tasks
+
+    with open(args.from_json) as f:
+        res = json.load(f)
+    # runs before report.command_line skipped the CLI's own "_command" attribute recorded it last
+    res["command"] = res["command"].split(" ---command ")[0]
+    try:
+        tasks = [t for t in load_tasks(args.tasks) if t.name in {r["task"] for r in res["rows"]}]
+    except TaskFileError as e:
+        print(f"error: {e}")
+        return 1
+    res.update(summary=summarise(res["rows"], tasks, res["methods"]), clarity=clarity_table(res["rows"], tasks))
+    write_report(res, args.out_json, args.out_md, args.png)
     return 0

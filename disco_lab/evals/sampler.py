@@ -100,6 +100,17 @@ def split_cases(data: str, split: str = "validation", instances: int = 0, free_s
             for r, z in ((r, ds.read_shard(os.path.join(data, r["file"]))) for r in held)]
 
 
+def clustered_se(entries, key: str, n_trials: int) -> float:
+    """Standard error, clustered by instance (disco_lab.stats), of the mean of ``key`` over
+    ``entries`` (dicts with ``idx`` and ``key`` = a share of ``n_trials`` trials)."""
+    from disco_lab.stats import cluster_counts, clustered_rate
+
+    if not entries:
+        return float("nan")
+    recs = [dict(idx=e["idx"], ok=round(e[key] * n_trials), n=n_trials) for e in entries]
+    return clustered_rate(cluster_counts(recs))["se"]
+
+
 def trial_outcomes(runner, out, rng, idx=None) -> list:
     """Physics trials of the grasps ``out.T[idx]`` (a SampleResult): [(lifted, part held)]."""
     from disco_lab.data import part_label
@@ -156,6 +167,11 @@ def run(args) -> int:
     fams = sorted({r["family"] for r, _, _ in cases})
     res["unconditional"]["per_family"] = {f: float(np.mean([u["success"] for u in unc if u["family"] == f]))
                                           for f in fams if unc}
+    n_unc = min(args.top_k, args.uncond_samples) if args.top_k else args.uncond_samples
+    n_cond = min(args.top_k, args.samples) if args.top_k else args.samples
+    res["unconditional"]["se"] = clustered_se(unc, "success", n_unc)
+    res["unconditional"]["per_family_se"] = {f: clustered_se([u for u in unc if u["family"] == f], "success", n_unc)
+                                             for f in fams if unc}
 
     # 2. per-part keyframes, modes x noise
     cond = []
@@ -188,14 +204,18 @@ def run(args) -> int:
                     acc.append(trials(runner, out, part))
                     fb.append(out.fallback_steps / (args.samples * len(s.schedule.steps(s.default_steps))))
                 a = np.array(acc)
+                ents = [dict(idx=r["idx"], success=t[0], part_match=t[1]) for ((r, _, _), _), t in zip(jobs, acc)]
                 sweep.append(dict(bound=bound, gamma=gm, success=float(a[:, 0].mean()), part_match=float(a[:, 1].mean()),
+                                  success_se=clustered_se(ents, "success", n_cond),
+                                  part_match_se=clustered_se(ents, "part_match", n_cond),
                                   dkey_cm=float(100 * a[:, 2].mean()), frac_fallback_steps=float(np.mean(fb))))
     res["gamma_sweep"] = sweep
     res["seconds"] = round(time.time() - t0, 1)
 
     # table
     print(f"\n{args.split} instances: {len(cases)} ({', '.join(f'{f}' for f in fams)}); model {args.model}")
-    print(f"unconditional lift success: {res['unconditional']['success']:.1%}  per family: "
+    print(f"unconditional lift success: {res['unconditional']['success']:.1%} "
+          f"(± {res['unconditional']['se']:.1%} clustered by instance)  per family: "
           + ", ".join(f"{f} {v:.0%}" for f, v in res["unconditional"]["per_family"].items()))
     print(f"\n{'mode':8s} {'noise':>6s} {'success':>8s} {'part match':>11s} {'D_key cm':>9s}")
     summary = []
@@ -204,9 +224,11 @@ def run(args) -> int:
             rows = [c for c in cond if c["mode"] == m and c["noise_cm"] == nz]
             line = dict(mode=m, noise_cm=nz, success=float(np.mean([c["success"] for c in rows])),
                         part_match=float(np.mean([c["part_match"] for c in rows])),
-                        dkey_cm=float(np.mean([c["dkey_cm"] for c in rows])))
+                        dkey_cm=float(np.mean([c["dkey_cm"] for c in rows])),
+                        success_se=clustered_se(rows, "success", n_cond), part_match_se=clustered_se(rows, "part_match", n_cond))
             summary.append(line)
-            print(f"{m:8s} {nz:5.0f}  {line['success']:8.1%} {line['part_match']:11.1%} {line['dkey_cm']:9.2f}")
+            print(f"{m:8s} {nz:5.0f}  {line['success']:8.1%} {line['part_match']:11.1%} {line['dkey_cm']:9.2f}"
+                  f"   (± {line['success_se']:.1%} / {line['part_match_se']:.1%} clustered by instance)")
     res["summary"] = summary
     if sweep:
         print(f"\ngamma sweep (disco, keyframe noise {args.sweep_noise_cm:g} cm)")
