@@ -58,6 +58,14 @@ def fake_cell():
         res.message = f"no such object: '{req.instruction}'"
         return res
 
+    from geometry_msgs.msg import TransformStamped
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from tf2_msgs.msg import TFMessage
+
+    static = node.create_publisher(TFMessage, "/tf_static", QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    cam_tf = TransformStamped(child_frame_id="front_color_optical_frame")
+    cam_tf.header.frame_id, cam_tf.transform.rotation.w = "panda_link0", 1.0
+    static.publish(TFMessage(transforms=[cam_tf]))
     node.create_timer(0.1, tick)
     node.create_service(LanguageGrasp, "/disco/language_grasp", on_goal)
     node.create_service(Trigger, "/disco/stop", lambda req, res: Trigger.Response(success=True, message="held"))
@@ -216,3 +224,26 @@ def test_layout_shows_what_the_node_serves():
         {p["goal_service"], p["stop_service"]}
     referenced = json.dumps(layout["layout"])
     assert all(k in referenced for k in panels), [k for k in panels if k not in referenced]
+
+
+def test_a_client_joining_later_still_gets_the_latched_tf_static(console):
+    """/tf_static is published once (transient local); the node's subscription to it gets it once,
+    so a second Foxglove client is sent the kept copy when it subscribes."""
+    from rclpy.serialization import deserialize_message
+    from tf2_msgs.msg import TFMessage
+
+    port, _ = console
+    first, second = FoxgloveClient(port), FoxgloveClient(port)
+    try:
+        for c in (first, second):
+            assert wait_until(lambda: "/tf_static" in c.channels, 10)
+        got = lambda c: [d for t, d in c.messages if t == "/tf_static"]  # noqa: E731
+        first.subscribe("/tf_static", 1)
+        assert wait_until(lambda: got(first), 20), first.messages[:3]
+        second.subscribe("/tf_static", 1)
+        assert wait_until(lambda: got(second), 10), "the second client never got /tf_static"
+        tf = deserialize_message(got(second)[0], TFMessage)
+        assert tf.transforms[0].child_frame_id == "front_color_optical_frame"
+    finally:
+        first.close()
+        second.close()

@@ -79,6 +79,8 @@ class ConsoleNode(Node):
         self.viewer_count = 0
         self.fox_demand: dict = {}
         self.raw_subs: dict = {}
+        self.latched: list = []          # the /tf_static messages seen, for Foxglove clients that join later
+        self.resend_latched = False
         self.goal_client = ActionClient(self, LanguageGraspAction, p["goal_action"], callback_group=self.group)
         self.lg_client = self.create_client(LanguageGraspSrv, p["goal_service"], callback_group=self.group)
         self.stop_client = self.create_client(Trigger, p["stop_service"], callback_group=self.group)
@@ -157,6 +159,9 @@ class ConsoleNode(Node):
         self.state.set_overlays(out)
 
     def on_raw(self, topic, data):
+        if topic == self.p["tf_static_topic"]:
+            with self.lock:
+                self.latched = (self.latched + [bytes(data)])[-10:]
         if self.fox is not None:
             self.fox.forward(topic, data, time.time_ns())
         cam = self.image_topics.get(topic)
@@ -169,6 +174,9 @@ class ConsoleNode(Node):
     # ------------------------------------------------------------------ demand (timer: subscribe / unsubscribe)
     def on_fox_demand(self, topic, n):
         with self.lock:
+            # a client joining while the latched topic is subscribed already would never get it
+            if topic == self.p["tf_static_topic"] and n > self.fox_demand.get(topic, 0) and topic in self.raw_subs:
+                self.resend_latched = True
             self.fox_demand[topic] = n
 
     def viewers(self, delta):
@@ -192,6 +200,10 @@ class ConsoleNode(Node):
                                                             callback_group=self.group)
         for topic in set(self.raw_subs) - wanted:
             self.destroy_subscription(self.raw_subs.pop(topic))
+        with self.lock:
+            latched, self.resend_latched = (self.latched if self.resend_latched else []), False
+        for data in latched:
+            self.fox.forward(self.p["tf_static_topic"], data, time.time_ns())
         names = set(self.get_node_names())
         self.state.set_missing([n for n in self.p["expected_nodes"] if n and n not in names])
 
