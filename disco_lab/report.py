@@ -38,3 +38,15 @@ def command_line(prog: str, args, skip=()) -> str:
         flag = "--" + k.replace("_", "-")
         parts.append(flag if v is True else f"{flag} {v}")
     return " ".join(parts)
+
+
+def pick_by_name(items: list, only: str, name_of, what: str, source: str) -> tuple:
+    """(the items named in the comma list ``only``, or all when it is empty; an error line naming
+    the unknown ones, or "")."""
+    want = {s.strip() for s in only.split(",") if s.strip()}
+    if not want:
+        return list(items), ""
+    unknown = want - {name_of(i) for i in items}
+    if unknown:
+        return [], f"error: --only: unknown {what} {sorted(unknown)} in {source}"
+    return [i for i in items if name_of(i) in want], ""

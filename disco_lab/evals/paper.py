@@ -373,13 +373,10 @@ def run(args) -> int:
     except TaskFileError as e:
         print(f"error: {e}")
         return 1
-    if args.only:
-        want = {s.strip() for s in args.only.split(",") if s.strip()}
-        unknown = want - {t.name for t in tasks}
-        if unknown:
-            print(f"error: --only: unknown task(s) {sorted(unknown)} in {args.tasks}")
-            return 1
-        tasks = [t for t in tasks if t.name in want]
+    tasks, err = _report.pick_by_name(tasks, args.only, lambda t: t.name, "task(s)", args.tasks)
+    if err:
+        print(err)
+        return 1
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     bad = [m for m in methods if m not in METHODS]
     if bad:
