@@ -27,10 +27,10 @@ sim_bridge:
     # limits, URDF velocity x velocity_scale, Franka datasheet acceleration x acceleration_scale:
     # disco_core.kinematics.SafetyLimits.for_panda); the TCP every check_step s inside the box and
     # >= table_height + table_margin; every link and the hand (the executor's coal geometry) at
-    # least arm_clearance from the table and inside the box, swept by conservative advancement
+    # least arm_clearance from the table and inside the link box, swept by conservative advancement
     # (sim_bridge.controller.check_arm_clearance). A goal that fails is refused with INVALID_GOAL
     # and an error_string naming the point or time, the joint or link and the value or distance.
-    workspace_min: [-0.3, -0.85, -0.05]  # m, box in panda_link0 (encloses the executor's TCP box)
+    workspace_min: [-0.3, -0.85, -0.05]  # m, TCP box in panda_link0 (encloses the executor's)
     workspace_max: [1.0, 0.85, 1.2]
     table_height: 0.0           # m, table top z in panda_link0 (the sim table)
     table_margin: 0.0           # m, TCP must stay >= table_height + table_margin
@@ -38,4 +38,11 @@ sim_bridge:
     velocity_scale: 1.0         # (0, 1]: the controller allows the full limits; the executor plans at 0.3
     acceleration_scale: 1.0     # of them, and its 50 ms knots as interpolated here reach 0.30 of the
                                 # velocity and 0.36 of the acceleration limits (tools/bench_controller_check.py)
-    arm_clearance: 0.0          # m, least distance of any link / the hand to the table and the box
+    arm_clearance: 0.0          # m, least distance of any link / the hand to the table and the link box
+    # The box every link and the hand stay inside. Not the TCP box: the executor bounds only its
+    # TCP, and its plans swing the elbow behind the base (link3 at x -0.32 m in one). Every one of
+    # 10 106 random configurations with the TCP in the executor's box and the arm clear of the table
+    # keeps its links within x -0.405..0.949, |y| <= 0.854, z <= 1.16 m; this box leaves ~0.1 m
+    # beyond that (test_controller_whole_arm.py checks it on other configurations).
+    link_box_min: [-0.5, -0.95, -0.05]
+    link_box_max: [1.05, 0.95, 1.3]

@@ -15,7 +15,7 @@ interpolated before the arm moves: joint positions, velocities and accelerations
 Panda's URDF / datasheet limits x velocity_scale / acceleration_scale, SafetyLimits.for_panda),
 the TCP against the workspace box and table_height + table_margin, and every link and the hand
 (the executor's coal geometry, CollisionChecker.plane_clearance) swept by conservative advancement
-against the table and the box (sim_bridge.controller.check_path_limits). A goal that fails is
+against the table and the link box (sim_bridge.controller.check_path_limits). A goal that fails is
 accepted and at once aborted with FollowJointTrajectory.Result.INVALID_GOAL and an error_string
 naming the point or time, the joint or link and the value or distance, and logged; the
 trajectory running meanwhile is not disturbed. A cancelled trajectory
@@ -149,7 +149,9 @@ class SimBridge(Node):
         P("check_step", 0.01)          # s of trajectory time between interpolated TCP checks
         P("velocity_scale", 1.0)       # of the URDF joint velocity limits the controller allows
         P("acceleration_scale", 1.0)   # of the datasheet joint acceleration limits the controller allows
-        P("arm_clearance", 0.0)        # m every link and the hand keep from the table and the box
+        P("arm_clearance", 0.0)        # m every link and the hand keep from the table and the link box
+        P("link_box_min", [-0.5, -0.95, -0.05])   # m, box every link and the hand stay inside
+        P("link_box_max", [1.05, 0.95, 1.3])
         g = lambda n: self.get_parameter(n).value  # noqa: E731
         self.realtime, self.rate = bool(g("realtime")), float(g("rate"))
         self.cam_names = list(g("cameras"))
@@ -229,7 +231,8 @@ class SimBridge(Node):
             raise ValueError(f"parameters velocity_scale / acceleration_scale: {e}") from e
         self.check_step = float(g("check_step"))
         self.collision = CollisionChecker(self.kin, margin=0.0)
-        self.planes = workspace_planes(self.collision, float(g("table_height")), *box)
+        self.planes = workspace_planes(self.collision, float(g("table_height")), [float(x) for x in g("link_box_min")],
+                                       [float(x) for x in g("link_box_max")], box_name="the link box")
         self.reach = self.collision.joint_reach()
         self.arm_clearance = float(g("arm_clearance"))
 

@@ -12,7 +12,18 @@ from disco_core.kinematics import (PANDA_ACC_LIMITS, CollisionChecker, GraspPlan
 from disco_core.kinematics.collision import workspace_planes
 from sim_bridge.controller import ArmClearance, check_path_limits, validate_trajectory
 
-BOX = ((-0.3, -0.85, -0.05), (1.0, 0.85, 1.2))        # config/sim_bridge.yaml
+def _sim_params() -> dict:
+    from pathlib import Path
+
+    import yaml
+
+    path = Path(__file__).resolve().parents[1] / "config" / "sim_bridge.yaml"
+    return yaml.safe_load(path.read_text())["sim_bridge"]["ros__parameters"]
+
+
+PARAMS = _sim_params()
+BOX = (PARAMS["workspace_min"], PARAMS["workspace_max"])          # the TCP's
+LINK_BOX = (PARAMS["link_box_min"], PARAMS["link_box_max"])       # every link's and the hand's
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +38,7 @@ def cc():
 
 @pytest.fixture(scope="module")
 def planes(cc):
-    return workspace_planes(cc, 0.0, *BOX)
+    return workspace_planes(cc, 0.0, *LINK_BOX, box_name="the link box")
 
 
 @pytest.fixture(scope="module")
@@ -176,7 +187,7 @@ def _down(kin, z):
 def test_the_box_applies_to_every_link_not_only_the_tcp(kin, cc):
     """An upright arm under a box 0.9 m high: the TCP stays inside (z 0.83 m), links 5-7 do not."""
     box = (BOX[0], (1.0, 0.85, 0.9))
-    low_box = workspace_planes(cc, 0.0, *box)
+    low_box = workspace_planes(cc, 0.0, *box, box_name="the workspace box")
     lim = SafetyLimits.for_panda(kin, *box, table_height=0.0)
     q_up = np.array([0.0, 0.0, 0.0, -0.07, 0.0, 0.07, 0.785])
     assert kin.fk(q_up)[2, 3] < 0.85
@@ -184,3 +195,30 @@ def test_the_box_applies_to_every_link_not_only_the_tcp(kin, cc):
     assert msg == ""
     tr, msg = _check(kin, cc, low_box, lim, [6.0], [q_up])
     assert "reaches the workspace box (z <= 0.9 m)" in msg and "panda_link" in msg, msg
+
+
+def test_the_link_box_holds_every_arm_whose_tcp_is_in_the_executors_box(kin, cc):
+    """The executor bounds only its TCP (config/executor.yaml's box); the controller's link box
+    must hold every configuration such a plan may pass through. Random configurations with the
+    TCP in the executor's box and the arm clear of the table: every geometry inside the link box
+    (config/sim_bridge.yaml, sized from another 10 106 such configurations with ~0.1 m to spare)."""
+    import yaml
+    from pathlib import Path
+
+    ex = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "executor.yaml").read_text())
+    ex = ex["executor"]["ros__parameters"]
+    lo, hi = np.array(ex["workspace_min"]), np.array(ex["workspace_max"])
+    table = workspace_planes(cc, 0.0, (-9, -9, -9), (9, 9, 9))
+    box = workspace_planes(cc, None, *LINK_BOX, box_name="the link box")
+    rng = np.random.default_rng(2026)
+    n, closest = 0, np.inf
+    while n < 1500:
+        q = kin.random_q(rng, shrink=0.0)
+        p = kin.fk(q)[:3, 3]
+        if np.any(p < lo) or np.any(p > hi) or cc.plane_clearance(q, 0.08, table)[0] < 0:
+            continue
+        n += 1
+        d, geom, face = cc.plane_clearance(q, 0.08, box)
+        assert d > 0.0, (q.round(3).tolist(), geom, face, d)
+        closest = min(closest, d)
+    assert closest > 0.03, closest

@@ -33,7 +33,16 @@ from sim_bridge.build import FINGER_SPEED  # noqa: E402
 from sim_bridge.controller import (ArmClearance, check_path_limits, segment_speed_bounds,  # noqa: E402
                                    validate_trajectory)
 
-BOX = ((-0.3, -0.85, -0.05), (1.0, 0.85, 1.2))       # config/sim_bridge.yaml
+def _params() -> dict:
+    import yaml
+
+    text = (Path(__file__).resolve().parents[1] / "config" / "sim_bridge.yaml").read_text()
+    return yaml.safe_load(text)["sim_bridge"]["ros__parameters"]
+
+
+PARAMS = _params()
+BOX = (PARAMS["workspace_min"], PARAMS["workspace_max"])          # the TCP's box
+LINK_BOX = (PARAMS["link_box_min"], PARAMS["link_box_max"])       # every link's and the hand's
 GRASPS = [(0.5, 0.0, 0.02, 0.3), (0.6, -0.25, 0.03, -0.5), (0.4, 0.3, 0.1, 2.0), (0.45, 0.2, 0.05, 1.0),
           (0.55, 0.1, 0.015, 0.0)]                  # x, y, z (m), yaw (rad) of a top grasp
 
@@ -87,7 +96,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     kin = PandaKinematics()
     cc = CollisionChecker(PandaKinematics(), margin=0.0)
-    planes = workspace_planes(cc, 0.0, *BOX)
+    planes = workspace_planes(cc, 0.0, *LINK_BOX, box_name="the link box")
     limits = SafetyLimits.for_panda(kin, *BOX, table_height=0.0)
     trajs, plan_cpu = executor_trajectories(kin)
     durs = [tr.duration for tr, _ in trajs]

@@ -59,10 +59,11 @@ class Planes(NamedTuple):
     halfspaces: list        # P coal.Halfspace
 
 
-def workspace_planes(cc: "CollisionChecker", table_height: float | None, box_lo, box_hi) -> Planes:
+def workspace_planes(cc: "CollisionChecker", table_height: float | None, box_lo, box_hi,
+                     box_name: str = "the workspace box") -> Planes:
     """The table top (for the geometries the table check covers: link0 and link1 stand on it) and
-    the six faces of the workspace box (for every geometry): the outside of the box is
-    x <= lo_x, x >= hi_x, ... . box_lo, box_hi: (3,) m in the base frame."""
+    the six faces of a box (for every geometry): the outside of the box is x <= lo_x, x >= hi_x,
+    ... . box_lo, box_hi: (3,) m in the base frame; box_name names it in the messages."""
     G = len(cc.names)
     names, normals, offsets, applies = [], [], [], []
     if table_height is not None:
@@ -72,7 +73,7 @@ def workspace_planes(cc: "CollisionChecker", table_height: float | None, box_lo,
         applies.append(np.isin(np.arange(G), cc.table_check))
     for ax, axis in enumerate("xyz"):
         for sign, bound, op in ((1.0, box_lo, ">="), (-1.0, box_hi, "<=")):
-            names.append(f"the workspace box ({axis} {op} {float(bound[ax]):g} m)")
+            names.append(f"{box_name} ({axis} {op} {float(bound[ax]):g} m)")
             normals.append(sign * np.eye(3)[ax])
             offsets.append(sign * float(bound[ax]))
             applies.append(np.ones(G, bool))
