@@ -17,6 +17,7 @@ publish finger contacts. The paper's real-robot figures are printed beside ours.
 """
 from __future__ import annotations
 
+from disco_core.vocabulary import BENCHMARK_FAMILIES
 from disco_lab import report as _report
 
 
@@ -26,7 +27,7 @@ LABELS = {"goaldiff": "GoalDiff", "vanilla": "Vanilla inpt.", "disco": "DISCO"}
 # The paper's Table (real-robot experiments): method -> (single seen, single unseen, multi seen, multi unseen)
 PAPER = {"goaldiff": (0.10, 0.0, 0.05, 0.0), "vanilla": (0.55, 0.15, 0.30, 0.05), "disco": (0.85, 0.65, 0.65, 0.25)}
 # clutter as in the paper's multi-object scenes: other objects of the task families
-OTHER_FAMILIES = ("mug", "bottle", "hammer", "fork")
+OTHER_FAMILIES = BENCHMARK_FAMILIES
 
 
 def scene_spec(kind: str, family: str, rng) -> dict:

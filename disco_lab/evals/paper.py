@@ -35,13 +35,14 @@ D_key / object scale). Writes JSON, a markdown table and a PNG.
 """
 from __future__ import annotations
 
+from disco_core.vocabulary import BENCHMARK_FAMILIES
 from disco_lab import report as _report
 
 
 METHODS = ("none", "langdiff", "goaldiff", "vanilla", "disco", "disco_gt")
 LABELS = {"none": "No condition", "langdiff": "LangDiff", "goaldiff": "GoalDiff", "vanilla": "Vanilla inpt.",
           "disco": "DISCO", "disco_gt": "DISCO (GT keyframes)"}
-FAMILIES = ("mug", "bottle", "hammer", "fork")
+FAMILIES = BENCHMARK_FAMILIES   # the table's columns: the vocabulary's benchmark families
 # The paper's Table (Fig. "main exp results" (b)), grasp pose generation columns.
 PAPER = {
     "seen": {"none": (0.47, 0.31, 0.40, 0.48), "langdiff": (0.91, 0.84, 0.78, 0.96),

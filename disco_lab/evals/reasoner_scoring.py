@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from disco_core.vocabulary import ALL_FAMILIES
 from disco_lab.scenes import match_gt, sim_scene_input
 
 DEFAULT_SET = "config/eval/reasoner_instructions.yaml"
-OTHER_FAMILIES = ("mug", "bottle", "hammer", "fork", "box", "can")
+OTHER_FAMILIES = ALL_FAMILIES   # the vocabulary's benchmark and distractor families
 
 
 def load_eval_set(path: str = DEFAULT_SET) -> dict:
