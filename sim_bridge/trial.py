@@ -19,10 +19,11 @@ warning. Physical details are reported separately (held, lift_height, ...).
 Two environments (``GraspTrialRunner(..., free_space=...)``):
 
 - tabletop (default): the object rests on the table plane, as in the cell;
-- free space (``free_space=True``): the protocol of SE(3)-DiffusionFields' evaluator, which the
-  paper's grasp-pose table uses: there is no table, the object is held in space at its pose (a
-  weld to the world, gravity compensated) while the hand approaches and closes, then released
-  under gravity when the fingers have closed, lifted and shaken. Grasps from below exist there.
+- free space (``free_space=True``): as in SE(3)-DiffusionFields' evaluator, which the paper's
+  grasp-pose table uses, there is no table (grasps from below exist there); under the strict
+  protocol the object is held in space at its pose (a weld to the world, gravity compensated)
+  while the hand approaches and closes, then released under gravity when the fingers have closed,
+  lifted and shaken, which is stricter than that evaluator (see the protocols below).
   The hold is a soft constraint and the hand's servo pushes with up to 300 N, so a hand that runs
   into the object on its way in shoves it aside (by up to 9 cm) and may then close on it anyway.
   An object held in space would have stopped the hand there, and the paper's evaluator places the
