@@ -222,3 +222,14 @@ def test_the_far_round_still_runs_when_few_candidates_were_near_the_keyframe(cel
     stronger pull's samples land closer than any tried): a second round is sampled."""
     r, stages, orch = _near_case_goal(cell, (n_near, False, dev))
     assert len(stages.seeds) == 2, (stages.seeds, orch.output()[-2000:])
+
+
+def test_the_stage_times_name_every_stage_call_of_the_rounds(cell):
+    """One select per round (selection and its plan), one more for the candidates within the
+    tolerance planned alone, a sample per round; execute last."""
+    r, _, _ = _near_case_goal(cell, (8, True, 0.01))          # one round, the near ones planned after
+    assert [t.stage for t in r.stage_times] == ["capture", "reason", "sample", "select", "select", "execute"]
+    r, _, _ = _near_case_goal(cell, (2, False, 0.01))         # two rounds (max_sample_rounds 2)
+    assert [t.stage for t in r.stage_times] == ["capture", "reason", "sample", "select", "sample", "select",
+                                                "execute"]
+    assert all(t.seconds >= 0.0 for t in r.stage_times)

@@ -6,7 +6,9 @@ runs gets ErrorCode.BUSY. Every stage has its own timeout (parameters); a stage 
 in time ends the goal with ErrorCode.TIMEOUT naming the stage, and the next goal starts afresh.
 Publishes visualization_msgs/MarkerArray on ``/disco/markers`` (keyframes, candidate grasps as
 gripper outlines, the chosen one highlighted, the target's box) and disco_msgs/CellStatus on
-``/disco/status`` at every state change.
+``/disco/status`` at every state change. The sampling rounds (which gamma next, when to stop) are
+``disco_core.selection.resample_rounds``; a goal's ``GoalRun`` gives it the sample and plan calls
+and keeps the messages, the stage feedback and the stage times.
 
 Stop: cancelling the action goal, or calling ``/disco/stop`` (std_srvs/srv/Trigger, the
 operator's stop button, for service- and action-started goals alike), ends the goal at the next
@@ -332,7 +334,9 @@ class OrchestratorNode(Node):
                                f"[{res.error_code}] {log_safe(res.message, 400)}")
         return res
 
-    def _publish_markers(self, keyframes, grasps, chosen, width, target):
+    def publish_markers(self, keyframes, grasps, chosen, width, target):
+        """/disco/markers (build_markers) of disco_msgs/Keyframe list, (T, width) grasps, the chosen
+        pose or None; logged, never raised."""
         try:
             kf = marker_keyframes(keyframes)
             self.markers_pub.publish(build_markers(kf, grasps, chosen, width, target, self.p["base_frame"],
@@ -485,7 +489,7 @@ class GoalRun:
             if match:
                 self.cloud = match[0].cloud
                 self.res.target = match[0]
-        self.node._publish_markers(self.res.keyframes, [], None, 0.0, self.res.target)
+        self.node.publish_markers(self.res.keyframes, [], None, 0.0, self.res.target)
 
     # ------------------------------------------------------------------ the rounds' callables
     def sample(self, round_index: int, gamma: float) -> RoundCandidates:
@@ -509,7 +513,7 @@ class GoalRun:
         sel = select_candidates(T, W, np.array([c.score for c in grasps]),
                                 np.array([c.keyframe_deviation for c in grasps]), float(self.snap.table_height),
                                 selection_config(self.p), excluded=on_excluded)
-        self.node._publish_markers(res.keyframes, [(T[i], W[i]) for i in sel.order], None, 0.0, res.target)
+        self.node.publish_markers(res.keyframes, [(T[i], W[i]) for i in sel.order], None, 0.0, res.target)
         if not sel.order:
             self.done("select", self.select_t0)
         ranked = [grasps[i] for i in sel.order]
@@ -564,7 +568,7 @@ class GoalRun:
         if ex.chosen_index >= 0:
             res.chosen = ex.chosen
             Tc = convert.pose_to_matrix(ex.chosen.pose.pose)
-            self.node._publish_markers(res.keyframes, [(sampled.T[i], sampled.W[i]) for i in order], Tc,
+            self.node.publish_markers(res.keyframes, [(sampled.T[i], sampled.W[i]) for i in order], Tc,
                                        ex.chosen.width, res.target)
         if ex.error_code != ErrorCode.SUCCESS:
             raise GoalError(ex.error_code, f"{'execute' if req.execute else 'select'}: {ex.message}")
