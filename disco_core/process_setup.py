@@ -10,6 +10,7 @@ already set in the environment wins (``setdefault``), so ``MUJOCO_GL=osmesa disc
 from __future__ import annotations
 
 import os
+import sys
 
 # Headless rendering: EGL (GPU or Mesa's software EGL) needs no display; osmesa is the fallback a
 # user may choose. PyOpenGL must agree with MuJoCo, or their contexts do not mix.
@@ -24,9 +25,9 @@ def configure_process(threads: int | None = None, environ: dict | None = None) -
     """Set the rendering back-end, the offline flags and (when ``threads`` is given) the BLAS /
     OpenMP / torch thread counts, each only where the environment does not already say.
 
-    threads: None leaves thread counts alone; n >= 1 sets the *default* for the BLAS variables
-    and, if torch is already imported, ``torch.set_num_threads(n)`` (torch reads no variable
-    after its first use). environ: the mapping to write (``os.environ`` by default; tests pass a
+    threads: None leaves thread counts alone; n >= 1 sets the *default* for the BLAS / OpenMP
+    variables (torch reads OMP_NUM_THREADS when first imported) and, if torch is already
+    imported, ``torch.set_num_threads(n)``. environ: the mapping to write (``os.environ`` by default; tests pass a
     dict). Returns the variables this call set.
     """
     env = os.environ if environ is None else environ
@@ -43,10 +44,10 @@ def configure_process(threads: int | None = None, environ: dict | None = None) -
 
 
 def set_torch_threads(threads: int) -> None:
-    """``torch.set_num_threads`` where torch is installed (the grasp sampler and the lab need it;
-    a reasoner-only machine may not have it)."""
-    try:
-        import torch
-    except ImportError:  # pragma: no cover - depends on the install
-        return
-    torch.set_num_threads(max(1, int(threads)))
+    """``torch.set_num_threads`` if torch is already imported. If it is not, nothing is imported
+    here: torch sizes its pool from OMP_NUM_THREADS when it is first imported, which
+    ``configure_process`` has set, so a process that may never need torch does not pay its
+    import at start-up."""
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(max(1, int(threads)))

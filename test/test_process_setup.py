@@ -21,3 +21,19 @@ def test_a_value_the_user_set_wins():
 def test_zero_threads_is_refused_naming_the_argument():
     with pytest.raises(ValueError, match="threads"):
         configure_process(threads=0, environ={})
+
+
+def test_threads_reach_torch_through_the_environment_without_importing_it_early():
+    import subprocess
+    import sys
+
+    code = ("import os, sys\n"
+            "for v in ('OMP_NUM_THREADS', 'MKL_NUM_THREADS', 'OPENBLAS_NUM_THREADS'): os.environ.pop(v, None)\n"
+            "from disco_core.process_setup import configure_process\n"
+            "configure_process(threads=1)\n"
+            "assert 'torch' not in sys.modules, 'imported torch at set-up'\n"
+            "import torch\n"
+            "print(torch.get_num_threads())\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "1"

@@ -23,6 +23,7 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 
 from disco_core.perception.views import CalibratedView
+from disco_core.process_setup import configure_process
 from disco_core.reasoning.types import ReasonError, SceneInput, SceneObject
 from disco_core.text import log_safe
 from disco_ros import convert
@@ -235,6 +236,9 @@ def keyframe_msgs(keyframes, frame_id: str, stamp_ns: int) -> list:
 
 
 def main(args=None):
+    # One torch thread for the text embedder: one short sentence per goal gains nothing from more,
+    # and on a 2-core cell more would compete with the grasp sampler. Set before torch is imported.
+    configure_process(threads=1)
     rt.spin_node(KeyframeReasonerNode, args)
 
 
