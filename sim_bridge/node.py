@@ -237,8 +237,9 @@ class SimBridge(Node):
         self.arm_clearance = float(g("arm_clearance"))
 
     def _arm_check(self, finger_width: float) -> ArmClearance:
-        """The whole-arm sweep for a goal, with the fingers at their opening now; a finger moving
-        meanwhile (FINGER_SPEED) counts in the speed bound."""
+        """The whole-arm sweep for a goal, the fingers at their opening now. A gripper goal that
+        runs meanwhile is not part of the check; FINGER_SPEED in the speed bound is a margin for
+        fingers still settling, not a proof for them."""
         return ArmClearance(lambda q: self.collision.plane_clearance(q, finger_width, self.planes), self.reach,
                             min_clearance=self.arm_clearance, extra_speed=FINGER_SPEED)
 
