@@ -153,3 +153,20 @@ def test_viewer_stand_in_reads_events_and_fetches_each_new_frame(server):
     finally:
         v.stop()
     assert v.events >= 3
+
+
+def test_a_busy_port_is_a_clear_error_naming_the_parameter():
+    import socket
+
+    taken = socket.socket()
+    taken.bind(("127.0.0.1", 0))
+    taken.listen(1)
+    port = taken.getsockname()[1]
+    try:
+        node = NodeProcess([PY, "-m", "disco_ros.nodes.console"],
+                           ["-p", f"http_port:={port}", "-p", "foxglove_enabled:=false"], name="console")
+        node.proc.wait(30)
+        assert node.proc.returncode != 0
+        assert f"http_host:http_port 127.0.0.1:{port} cannot be served" in node.output(), node.output()[-2000:]
+    finally:
+        taken.close()

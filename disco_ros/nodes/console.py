@@ -73,6 +73,8 @@ class ConsoleNode(Node):
         self.cams = {c: {"image": p["color_topic"].format(camera=c), "K": None, "frame": "", "size": (0, 0),
                          "raw": None, "seq": 0, "jpeg": (0, None)} for c in p["cameras"]}
         self.image_topics = {v["image"]: c for c, v in self.cams.items()}
+        for c in self.cams:             # the page shows the cameras in this order
+            self.state.set_camera(c, 0, 0, 0)
         self.tf = views.StaticFrames()
         self.scene = None
         self.lock = threading.Lock()
@@ -104,8 +106,12 @@ class ConsoleNode(Node):
         specs = parse_forward_specs([s for s in p["foxglove_topics"] if s], p["cameras"])
         services = [ServiceSpec(p["goal_service"], "disco_msgs/srv/LanguageGrasp", self.fox_language_grasp),
                     ServiceSpec(p["stop_service"], "std_srvs/srv/Trigger", self.fox_stop)]
-        fox = FoxgloveBridge(p["foxglove_host"], p["foxglove_port"], specs, services, p["foxglove_backlog"],
-                             p["foxglove_max_bytes"], on_demand=self.on_fox_demand)
+        try:
+            fox = FoxgloveBridge(p["foxglove_host"], p["foxglove_port"], specs, services, p["foxglove_backlog"],
+                                 p["foxglove_max_bytes"], on_demand=self.on_fox_demand)
+        except RuntimeError as e:
+            raise RuntimeError(f"foxglove_host:foxglove_port {p['foxglove_host']}:{p['foxglove_port']} cannot be "
+                               f"served: {e} (foxglove_port 0 = any free port)") from None
         self.get_logger().info(f"Foxglove WebSocket server on ws://{p['foxglove_host']}:{fox.port} "
                                f"({len(specs)} channels, layout config/foxglove/cell.json)")
         return fox
@@ -113,8 +119,12 @@ class ConsoleNode(Node):
     def _start_http(self):
         p = self.p
         policy = access.AccessPolicy(p["http_host"], access.load_token(p["token_env"], p["token_file"]))
-        srv = ConsoleHTTPServer(p["http_host"], p["http_port"], self, policy, p["max_event_hz"],
-                                p["max_instruction_chars"], log=lambda t: self.get_logger().warning(t))
+        try:
+            srv = ConsoleHTTPServer(p["http_host"], p["http_port"], self, policy, p["max_event_hz"],
+                                    p["max_instruction_chars"], log=lambda t: self.get_logger().warning(t))
+        except OSError as e:
+            raise RuntimeError(f"http_host:http_port {p['http_host']}:{p['http_port']} cannot be served: {e} "
+                               f"(another console or program listens there? http_port 0 = any free port)") from None
         srv.start()
         log = self.get_logger().error if policy.refuse_all else self.get_logger().info
         log(f"console on http://{p['http_host']}:{srv.server_address[1]}/ {policy.describe()}")
