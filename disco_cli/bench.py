@@ -2,6 +2,7 @@
 
 - ``disco bench capture``: time per capture sub-step (fuse the cameras, table removal, segmentation).
 - ``disco bench cell``: time per stage of a language goal on the simulated cell, the cost curve.
+- ``disco bench controller``: what the sim bridge controller's checks cost per trajectory goal.
 - ``disco bench sampler``: grasp sampling latency per mode and inpainting solve time vs CVXPY.
 - ``disco bench select``: the executor's selection (IK + collision checks of ranked candidates)
 - ``disco bench transport``: rclpy + Fast DDS latency between two processes, per Fast DDS profile.
@@ -47,6 +48,14 @@ def add_cell_arguments(p) -> None:
     p.add_argument("--png", default="", help="write a per-stage, per-family plot to this PNG")
     p.add_argument("--cpu", type=float, default=0.0, metavar="S",
                    help="report each node's CPU (cores) over S s of the idle cell and over the goals")
+
+
+HELP_CONTROLLER = "CPU per goal of the sim bridge controller's checks (joint limits, TCP, whole-arm sweep) on executor plans"
+
+
+def add_controller_arguments(p):
+    p.add_argument("--repeats", type=int, default=20, help="checks timed per trajectory")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
 
 
 HELP_SAMPLER = ("median latency for 64 grasps per mode; inpainting solve time vs a CVXPY-per-sample reference; "
@@ -116,6 +125,7 @@ def add_trial_arguments(p):
 COMMANDS = (
     Command("capture", HELP_CAPTURE, add_capture_arguments, "disco_lab.bench.capture:run"),
     Command("cell", HELP_CELL, add_cell_arguments, "disco_lab.bench.cell:run"),
+    Command("controller", HELP_CONTROLLER, add_controller_arguments, "disco_lab.bench.controller:run"),
     Command("sampler", HELP_SAMPLER, add_sampler_arguments, "disco_lab.bench.sampler:run"),
     Command("select", HELP_SELECT, add_select_arguments, "disco_lab.bench.select:run"),
     Command("transport", HELP_TRANSPORT, add_transport_arguments, "disco_lab.bench.transport:run"),
