@@ -26,14 +26,14 @@ figures:
     quick: {--trials: 1, --instances: 1, --only: mug_rim, --methods: none}
   - id: grasp_table_test_screened
     what: "DISCO + screening (not the paper's protocol: 4x samples, the ones whose open hand clears the observed cloud kept in denoising-score order), test split, strict protocol"
-    command: "disco eval paper --tasks config/eval/paper_tasks.yaml --data data/grasps_free --split test --model models/grasp_diffusion_free --langdiff models/grasp_langdiff --goaldiff models/grasp_goaldiff --methods disco --trials 100 --instances 0 --env free --protocol strict --gamma 1.0 --keyframe-noise-cm 0.0 --screen hand --oversample 4 --seed 0 --threads 1 --out-json models/grasp_diffusion_free/eval_paper_test_screened.json --out-md docs/figures/eval_paper_test_screened.md --png docs/figures/eval_paper_test_screened.png"
+    command: "disco eval paper --tasks config/eval/paper_tasks.yaml --data data/grasps_free --split test --model models/grasp_diffusion_free --langdiff models/grasp_langdiff --goaldiff models/grasp_goaldiff --methods disco --trials 50 --instances 0 --env free --protocol strict --gamma 1.0 --keyframe-noise-cm 0.0 --screen hand --oversample 4 --seed 0 --threads 1 --out-json models/grasp_diffusion_free/eval_paper_test_screened.json --out-md docs/figures/eval_paper_test_screened.md --png docs/figures/eval_paper_test_screened.png"
     json: models/grasp_diffusion_free/eval_paper_test_screened.json
     render: paper_table
     methods: [disco]
     quick: {--trials: 1, --instances: 1, --only: mug_rim, --oversample: 2}
   - id: grasp_noise2_test
     what: "the grasp table's keyframe methods with 2 cm Gaussian noise on every position keyframe (a VLM's imprecision), test split, raw samples, strict protocol"
-    command: "disco eval paper --tasks config/eval/paper_tasks.yaml --data data/grasps_free --split test --model models/grasp_diffusion_free --langdiff models/grasp_langdiff --goaldiff models/grasp_goaldiff --methods goaldiff,vanilla,disco --trials 50 --instances 0 --env free --protocol strict --gamma 1.0 --keyframe-noise-cm 2.0 --screen none --oversample 4 --seed 0 --threads 1 --out-json models/grasp_diffusion_free/eval_paper_test_noise2.json --out-md docs/figures/eval_paper_test_noise2.md --png docs/figures/eval_paper_test_noise2.png"
+    command: "disco eval paper --tasks config/eval/paper_tasks.yaml --data data/grasps_free --split test --model models/grasp_diffusion_free --langdiff models/grasp_langdiff --goaldiff models/grasp_goaldiff --methods goaldiff,vanilla,disco --trials 30 --instances 0 --env free --protocol strict --gamma 1.0 --keyframe-noise-cm 2.0 --screen none --oversample 4 --seed 0 --threads 1 --out-json models/grasp_diffusion_free/eval_paper_test_noise2.json --out-md docs/figures/eval_paper_test_noise2.md --png docs/figures/eval_paper_test_noise2.png"
     json: models/grasp_diffusion_free/eval_paper_test_noise2.json
     render: paper_table
     methods: [disco, vanilla, goaldiff]
