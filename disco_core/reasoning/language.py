@@ -69,6 +69,20 @@ NEGATION_TRIGGERS = ["without", "not", "never", "neither", "avoid", "avoiding", 
                      "other than", "away from", "no", "nor", "excluding", "apart from", "keep off", "stay off",
                      "keep clear of", "stay clear of", "anything but", "everything but", "all but",
                      "any but", "something other than", "besides", "except for"]
+# Negations that choose among objects: "anything except the mug" still asks for an object.
+SELECTING_TRIGGERS = {"except", "except for", "instead of", "rather than", "other than", "excluding", "apart from",
+                      "anything but", "everything but", "all but", "any but", "something other than", "besides"}
+# Negations that are verbs of keeping away themselves: "avoid the mug" forbids touching it.
+AVOIDING_TRIGGERS = {"avoid", "avoiding", "keep off", "stay off", "keep clear of", "stay clear of", "away from"}
+# Words between a negation and the verb it negates: "do not even try to touch", "is not to be moved"
+NEGATION_FILLERS = {"even", "ever", "please", "kindly", "you", "to", "try", "attempt", "go", "again"}
+# A negated "be" / "get" is passive: "the mug must not be moved" forbids what comes before it.
+PASSIVE_VERBS = {"be", "been", "being", "get", "gets", "got"}
+# Auxiliaries before "not" that belong to the forbidding clause's wording ("do not", "must not")
+NEGATED_AUXILIARIES = {"do", "does", "did", "must", "should", "shall", "will", "would", "can", "could", "may",
+                       "might", "is", "are"}
+# Words that ask for an object whatever else is negated: "pick one, not the mug", "grab it"
+REQUEST_WORDS = GENERIC_OBJECT_WORDS - {"that", "this"}   # relative pronoun / determiner, not a request
 # "non-red", "non red": a prefix that negates only the one word after it
 NEGATING_PREFIXES = ("non-", "non")
 # a clause whose subject is the receiver names the part the RECEIVER will hold ("so I can take the
@@ -113,6 +127,7 @@ class ParsedInstruction:
     negated_mentions: list = field(default_factory=list)  # (family | None, colour | None) per excluded phrase
     reference: references.Reference = field(default_factory=references.Reference)
     notes: list = field(default_factory=list)  # why each candidate object was kept or dropped (reasoner)
+    prohibition: str | None = None     # the forbidding clause of an instruction that only forbids
 
     def summary(self) -> str:
         bits = [f"intent={self.intent} ({self.intent_source})"]
@@ -249,6 +264,102 @@ def _negated_mentions(toks, negated, consumed):
     return out
 
 
+@dataclass
+class NegationScopes:
+    """Per token of an instruction: inside a negation scope or not, and what the negations are."""
+
+    negated: list                      # (n,) bool: inside a negation (or receiver) scope
+    trigger_words: set                 # positions of the negation / receiver phrases themselves
+    receiver_scope: set                # positions the receiver clause covers ("so I can take the handle")
+    forbidding: list = field(default_factory=list)  # (start, end) token spans of clauses that forbid an action
+    selecting: bool = False            # a negation that chooses among objects ("anything except")
+
+
+def _starts_noun_phrase(toks, k) -> bool:
+    """Whether toks[k] opens a noun phrase (determiner, object / colour / part / side word, number)."""
+    t = toks[k]
+    if t in DETERMINERS or t in GENERIC_OBJECT_WORDS or t.isdigit() or t == "'s":
+        return True
+    return any(_match_at(toks, k, idx)[0] for idx in (_OBJ_IDX, _COL_IDX, _PART_IDX, _SIDE_IDX))
+
+
+def _negated_word(toks, j):
+    """Position of the first word after a negation ending at j, past the fillers; None at a clause end."""
+    while j < len(toks) and toks[j] in NEGATION_FILLERS:
+        j += 1
+    return j if j < len(toks) and toks[j] not in SCOPE_ENDERS else None
+
+
+def _clause_start(toks, i) -> int:
+    while i > 0 and toks[i - 1] not in SCOPE_ENDERS:
+        i -= 1
+    return i
+
+
+def _forbids_action(toks, hit, j) -> bool:
+    """A negation forbids an action when it is a verb of keeping away ("avoid the mug") or when
+    what it negates is a verb, whichever verb ("do not wobble the mug"), not a noun phrase ("not
+    the mug": an exclusion) or an attribute ("that is not red")."""
+    if " ".join(hit) in AVOIDING_TRIGGERS:
+        return True
+    k = _negated_word(toks, j)
+    return k is not None and not _starts_noun_phrase(toks, k)
+
+
+def _negation_scopes(toks, negated_words) -> NegationScopes:
+    """Mark each negation's scope: up to 7 words, or the whole clause for one that forbids an
+    action (a long "do not under any circumstances pick up the mug" must not leave the mug
+    unnegated), and back to the clause's start for a passive one ("the mug must not be moved")."""
+    n = len(toks)
+    sc = NegationScopes([k in negated_words for k in range(n)], set(), set())
+    i = 0
+    while i < n:
+        hit = next((ph for ph in _NEG_IDX if tuple(toks[i:i + len(ph)]) == ph), None)
+        if hit == ("let", "me") and i + 2 < n and toks[i + 2] == "have":
+            hit = None  # "let me have the mug" is a request, not a receiver clause
+        if not hit:
+            i += 1
+            continue
+        j = i + len(hit)
+        while hit != ("no",) and j < n and toks[j] == ",":   # "never, ever touch it"; "no, the mug" is a reply
+            j += 1
+        sc.trigger_words.update(range(i, j))
+        forbids = hit not in _RECEIVER and _forbids_action(toks, hit, j)
+        if hit in _RECEIVER:
+            sc.receiver_scope.update(range(j, min(n, j + 7)))
+        sc.selecting |= " ".join(hit) in SELECTING_TRIGGERS
+        start = i - 1 if i and toks[i - 1] in NEGATED_AUXILIARIES else i
+        k = _negated_word(toks, j)
+        if forbids and k is not None and toks[k] in PASSIVE_VERBS:
+            start = _clause_start(toks, i)
+            for b in range(start, i):
+                sc.negated[b] = True
+        limit = n if forbids else i + len(hit) + 7
+        while j < n and j < limit and toks[j] not in SCOPE_ENDERS:
+            sc.negated[j] = True
+            j += 1
+        if forbids:
+            sc.forbidding.append((start, j))
+        i = j
+    return sc
+
+
+def _only_forbids(P: ParsedInstruction, sc: NegationScopes) -> str | None:
+    """The forbidding clause(s) when the instruction forbids an action and asks for no object at
+    all: nothing it names outside a negation (object, colour, part, side, relation, ranking,
+    "one" / "it" / "anything"), no selecting negation ("except"). None otherwise."""
+    if not sc.forbidding or sc.selecting:
+        return None
+    r = P.reference
+    if (P.family or P.color or P.part_concepts or P.unknown_object or P.side or r.relation or r.rank
+            or r.other or r.plural):
+        return None
+    toks = P.tokens
+    if any(t in REQUEST_WORDS and not sc.negated[k] and k not in sc.trigger_words for k, t in enumerate(toks)):
+        return None
+    return "; ".join(" ".join(toks[a:b]).replace(" ,", ",") for a, b in sc.forbidding)
+
+
 def parse(text: str, embedder=None) -> ParsedInstruction:
     """Parse an instruction. Never raises on odd wording; unknown pieces stay None.
 
@@ -273,25 +384,8 @@ def parse(text: str, embedder=None) -> ParsedInstruction:
     P = ParsedInstruction(text=text, tokens=toks)
     n = len(toks)
     # --- mark negation scopes -----------------------------------------------------------------
-    negated = [i in negated_words for i in range(n)]
-    trigger_words: set = set()     # positions of the negation / receiver phrases themselves
-    receiver_scope: set = set()
-    i = 0
-    while i < n:
-        hit = next((ph for ph in _NEG_IDX if tuple(toks[i:i + len(ph)]) == ph), None)
-        if hit == ("let", "me") and i + 2 < n and toks[i + 2] == "have":
-            hit = None  # "let me have the mug" is a request, not a receiver clause
-        if hit:
-            j = i + len(hit)
-            trigger_words.update(range(i, j))
-            if hit in _RECEIVER:
-                receiver_scope.update(range(j, min(n, j + 7)))
-            while j < n and j < i + len(hit) + 7 and toks[j] not in SCOPE_ENDERS:
-                negated[j] = True
-                j += 1
-            i = j
-        else:
-            i += 1
+    sc = _negation_scopes(toks, negated_words)
+    negated, trigger_words, receiver_scope = sc.negated, sc.trigger_words, sc.receiver_scope
     used = [False] * n
     # --- composed references first: their anchors and spatial words are not the target's ----------
     object_at, color_at = _nouns(toks)
@@ -380,6 +474,7 @@ def parse(text: str, embedder=None) -> ParsedInstruction:
             else:
                 P.unknown_object = noun
     P.negated_mentions = _negated_mentions(toks, negated, P.reference.consumed)
+    P.prohibition = _only_forbids(P, sc)
     # --- intent: rules, then meaning (intents.py) ----------------------------------------------
     joined = " " + " ".join(t for k, t in enumerate(toks) if not negated[k] and k not in receiver_scope) + " "
     joined = re.sub(r"\b(left|right)-hand\b", r"\1", joined)
@@ -409,6 +504,8 @@ def vocabulary() -> list[str]:
         for v in d.values():
             out.extend(v)
     out.extend(NEGATION_TRIGGERS)
+    for words in (SELECTING_TRIGGERS, AVOIDING_TRIGGERS, NEGATION_FILLERS, PASSIVE_VERBS, NEGATED_AUXILIARIES):
+        out.extend(sorted(words))
     out.extend(RECEIVER_TRIGGERS)
     out.extend(STOPWORDS)
     return out

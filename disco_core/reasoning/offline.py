@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..vocabulary import ALL_FAMILIES
-from . import categories, language, parts, references, resolve
+from . import categories, guards, language, parts, references, resolve
 from .approach import approach_from_instruction, approach_keyframe
 from .embedder import TextEmbedder
 from .types import (AMBIGUOUS_OBJECT, NO_OBJECTS, NO_SUCH_OBJECT, SUCCESS, TYPE_APPROACH, UNSUPPORTED_INSTRUCTION,
@@ -47,31 +47,50 @@ WHY = {
 }
 
 
+def prohibition_message(P: language.ParsedInstruction) -> str:
+    """What UNSUPPORTED_INSTRUCTION says to an instruction that only forbids ("do not touch the mug")."""
+    what = next((f"{col} {fam or 'one'}" if col else fam for fam, col in P.negated_mentions), "")
+    example = f", e.g. 'pick up anything except the {what}'" if what else ""
+    return (f"the instruction only forbids ('{P.prohibition}') and names no object to grasp; say which object "
+            f"to pick up{example}")
+
+
 class OfflineReasoner:
     name = "offline"
 
-    def __init__(self, use_embedder: bool = True, robot_xy=(0.0, 0.0), embedder: TextEmbedder | None = None):
+    def __init__(self, use_embedder: bool = True, robot_xy=(0.0, 0.0), embedder: TextEmbedder | None = None,
+                 workspace=None):
         """use_embedder: read unknown nouns and purposes with a text embedder of this reasoner's own
         (loaded on first need), or by the rules alone; embedder: one to share instead (the lab
-        passes the one it embeds instructions with), which implies use_embedder."""
+        passes the one it embeds instructions with), which implies use_embedder; workspace:
+        ((3,), (3,)) the TCP box objects and keyframes must lie in, default the executor's
+        (``guards.executor_workspace``)."""
         if embedder is None and use_embedder:
             embedder = TextEmbedder()
         self.embedder = embedder
         self.robot_xy = robot_xy
+        self.workspace = workspace
 
     # ---------------------------------------------------------------- step 0: labels
     @staticmethod
     def label_objects(scene: SceneInput) -> None:
+        """Name each unlabelled object's category from its cloud; ReasonError(INVALID_ARGUMENT)
+        for a non-finite table height or points (``guards.check_finite``)."""
+        guards.check_finite(scene)
         for o in scene.objects:
             if not o.label:
                 fam, score, sc = categories.recognise(o.points, scene.table_height)
                 o.label, o.label_scores = fam, sc
 
     def reason(self, instruction: str, scene: SceneInput, object_hint: str = "") -> ReasonResult:
+        """The target and its keyframes, or an error result; never a SUCCESS with a non-finite
+        number or a keyframe outside the workspace (``guards``)."""
         try:
-            return self._reason(instruction, scene, object_hint)
+            guards.check_scene(scene, self.workspace)
+            result = self._reason(instruction, scene, object_hint)
         except ReasonError as e:
             return ReasonResult(e.code, e.message, backend=self.name, excluded=getattr(e, "excluded", {}))
+        return guards.check_answer(result, self.workspace)
 
     # ---------------------------------------------------------------- step 1: target + part
     def resolve_target(self, P: language.ParsedInstruction, scene: SceneInput, hint: str = ""):
@@ -83,6 +102,8 @@ class OfflineReasoner:
         if not objs:
             raise ReasonError(NO_OBJECTS, "snapshot.objects is empty: nothing segmented on the table")
         seen = ", ".join(o.describe() for o in objs)
+        if P.prohibition:
+            raise ReasonError(UNSUPPORTED_INSTRUCTION, prohibition_message(P))
         ref = P.reference
         if ref.plural:
             raise ReasonError(UNSUPPORTED_INSTRUCTION, f"the cell grasps one object at a time and {ref.plural}; "

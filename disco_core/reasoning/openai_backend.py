@@ -44,9 +44,9 @@ import numpy as np
 from ..perception.views import PaperFrame, triangulate
 from ..text import log_safe
 from ..vocabulary import COLOR_WORDS
-from . import language
+from . import guards, language
 from .approach import approach_keyframe
-from .offline import OfflineReasoner
+from .offline import OfflineReasoner, prohibition_message
 from .types import (INVALID_KEYFRAME, NO_SUCH_OBJECT, REASONER_BACKEND_FAILURE, SUCCESS, TIMEOUT,
                     UNSUPPORTED_INSTRUCTION, KeyframeOut, ReasonError, ReasonResult, SceneInput)
 
@@ -453,15 +453,20 @@ class OpenAIReasoner:
         d = float(self.cfg.deadline)
         self._call_deadline = time.monotonic() + d if d > 0 else None
         try:
-            return self._reason(instruction, scene, object_hint)
+            guards.check_scene(scene)   # nonsense in is refused before any call (issue #25)
+            return guards.check_answer(self._reason(instruction, scene, object_hint))
         except ReasonError as e:
-            return ReasonResult(e.code, e.message, backend=self.name)
+            return ReasonResult(e.code, e.message, backend=self.name, excluded=getattr(e, "excluded", {}))
         finally:
             self._call_deadline = None
 
     def _reason(self, instruction, scene, object_hint) -> ReasonResult:
         # the word rules catch what the cell cannot do and what the task excludes, whatever the VLM says
         P = language.parse(instruction, embedder=None)
+        if P.prohibition:   # "do not touch the mug" names nothing to grasp, whatever a model would mark
+            e = ReasonError(UNSUPPORTED_INSTRUCTION, prohibition_message(P))
+            e.excluded = OfflineReasoner.excluded_objects(P, scene.objects)
+            raise e
         if P.reference.plural:
             raise ReasonError(UNSUPPORTED_INSTRUCTION, f"the cell grasps one object at a time and "
                               f"{P.reference.plural}; ask for one of them")
