@@ -1,4 +1,8 @@
-"""disco data generate: physics-labelled grasp dataset from the simulated cell (resumable)."""
+"""disco data generate: physics-labelled grasp dataset from the simulated cell (resumable).
+
+Instances 0 .. --instances-1 are the train and validation set (disco_core.grasps.dataset.split_of);
+--test-instances N adds N test instances (new objects: indices from TEST_IDX_BASE, scene seeds
+from TEST_SEED_BASE) to the same set, recorded in the manifest's config["test"]."""
 from __future__ import annotations
 
 
