@@ -69,7 +69,9 @@ class OfflineReasoner:
             embedder = TextEmbedder()
         self.embedder = embedder
         self.robot_xy = robot_xy
-        self.workspace = workspace
+        # resolved now: the executor's box costs an import of disco_core.kinematics (~0.8 s of CPU)
+        # that a node should pay at start, not in its first goal
+        self.workspace = workspace if workspace is not None else guards.executor_workspace()
 
     # ---------------------------------------------------------------- step 0: labels
     @staticmethod
