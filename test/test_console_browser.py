@@ -4,7 +4,9 @@ whole simulated cell under `disco up`, with the console node started beside it:
 - "hand me the mug", typed and executed: every stage's progress shows, the chosen grasp is drawn on
   a camera view, and the simulator's ground truth has the mug lifted;
 - a goal naming a missing object shows NO_SUCH_OBJECT in words;
-- a second goal stopped with the keyboard's STOP: the arm is still within 1 s (from /joint_states).
+- a second goal stopped with the keyboard's STOP: the arm is still within 1 s (from /joint_states);
+- a plan-only goal leaves the arm where it is and skips the execute stage, while a second console
+  (expecting a node the cell lacks) shows the missing-node and the cell-busy banners.
 
 Screenshots go to docs/console/ (committed; docs/console.md shows them).
 """
@@ -155,3 +157,28 @@ def test_stop_from_the_keyboard_holds_the_arm_within_a_second(cell, page):
     print(f"STOP pressed -> arm still after {max(0.0, still_from - t_stop):.2f} s (/joint_states)")
     assert still_from - t_stop < 1.0, f"arm still moving {still_from - t_stop:.2f} s after STOP"
     shot(page, "stopped.png")
+
+
+@pytest.mark.skipif(not HAS_MODEL, reason="models/grasp_diffusion checkpoint not committed yet")
+def test_plan_only_and_the_banners_of_a_second_console(cell, page):
+    port = free_port()
+    cell.start("console_2", [sys.executable, "-m", "disco_ros.nodes.console", "--ros-args", "-r", "__node:=console_2",
+                             "-p", f"http_port:={port}", "-p", "foxglove_enabled:=false",
+                             "-p", "expected_nodes:=[orchestrator, ghost_node]"])
+    assert wait_for(lambda: "console on http://" in cell.log("console_2"), 60), cell.log("console_2")
+    other = page.context.browser.new_page(viewport={"width": 1400, "height": 900})
+    other.goto(f"http://127.0.0.1:{port}/")
+    until(other, "document.getElementById('banners').textContent.includes('node missing: ghost_node')", 30)
+    cell.client.reset_scene(seed=9, families=["mug"])
+    q0 = wait_for(lambda: cell.client.arm_q(), 20)
+    n = send(page, "grasp the mug", button="#plan")
+    busy = "document.getElementById('banners').textContent.includes('cell busy: a goal is running')"
+    until(other, busy, 60)
+    shot(other, "banners.png")      # the busy banner may be gone by the time it is taken: the goal is short
+    code, text = wait_result(page, n)
+    assert code == "SUCCESS" and "planned" in text, text
+    states = page.eval_on_selector_all("#stages li", "els => els.map(e => e.dataset.state)")
+    assert states == ["done"] * 4 + ["skipped"], states
+    q1 = wait_for(lambda: cell.client.arm_q(), 10)
+    assert float(np.max(np.abs(q1 - q0))) < 1e-3, "a plan-only goal moved the arm"
+    other.close()

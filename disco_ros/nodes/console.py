@@ -46,29 +46,26 @@ FOXGLOVE_TOPICS = ("/{camera}/color/image_raw sensor_msgs/msg/Image 2.0", "/capt
                    "/tf tf2_msgs/msg/TFMessage 10.0", "/tf_static tf2_msgs/msg/TFMessage 0",
                    "/joint_states sensor_msgs/msg/JointState 10.0", "/disco/markers visualization_msgs/msg/MarkerArray 5.0",
                    "/disco/status disco_msgs/msg/CellStatus 0")
-# (name, default), all read once at start (config/console.yaml says what each does)
-PARAMETERS = (("http_enabled", True), ("http_host", "127.0.0.1"), ("http_port", 8080),
-    ("token_env", "DISCO_CONSOLE_TOKEN"), ("token_file", ""), ("max_event_hz", 5.0),
-    ("jpeg_quality", 75), ("foxglove_enabled", True), ("foxglove_host", "127.0.0.1"),
-    ("foxglove_allow_remote", False), ("foxglove_port", 8765), ("foxglove_backlog", 32),
-    ("foxglove_max_bytes", 4_000_000), ("foxglove_topics", list(FOXGLOVE_TOPICS)),
-    ("cameras", ["front", "left", "top"]), ("color_topic", "/{camera}/color/image_raw"),
-    ("info_topic", "/{camera}/color/camera_info"), ("goal_action", "/disco/language_grasp"),
-    ("goal_service", "/disco/language_grasp"), ("stop_service", "/disco/stop"),
-    ("goal_timeout", 300.0), ("goal_seed", -1), ("markers_topic", "/disco/markers"),
-    ("status_topic", "/disco/status"), ("tf_static_topic", "/tf_static"),
-    ("base_frame", "panda_link0"), ("expected_nodes", ["capture", "keyframe_reasoner", "grasp_sampler", "executor", "orchestrator"]), ("history_size", 10),
-    ("max_instruction_chars", 1000))
+# all read once at start (config/console.yaml says what each does)
+PARAMETERS = {
+    "http_enabled": True, "http_host": "127.0.0.1", "http_port": 8080, "token_env": "DISCO_CONSOLE_TOKEN",
+    "token_file": "", "max_event_hz": 5.0, "jpeg_quality": 75,
+    "foxglove_enabled": True, "foxglove_host": "127.0.0.1", "foxglove_allow_remote": False, "foxglove_port": 8765,
+    "foxglove_backlog": 32, "foxglove_max_bytes": 4_000_000, "foxglove_topics": list(FOXGLOVE_TOPICS),
+    "cameras": ["front", "left", "top"], "color_topic": "/{camera}/color/image_raw",
+    "info_topic": "/{camera}/color/camera_info", "goal_action": "/disco/language_grasp",
+    "goal_service": "/disco/language_grasp", "stop_service": "/disco/stop", "goal_timeout": 300.0, "goal_seed": -1,
+    "markers_topic": "/disco/markers", "status_topic": "/disco/status", "tf_static_topic": "/tf_static",
+    "base_frame": "panda_link0", "expected_nodes": ["capture", "keyframe_reasoner", "grasp_sampler", "executor",
+                                                    "orchestrator"],
+    "history_size": 10, "max_instruction_chars": 1000}
 
 
 class ConsoleNode(Node):
     def __init__(self):
         super().__init__("console")
         self.group = ReentrantCallbackGroup()
-        ro = lambda name, value: rt.declare_read_only(self, name, value)  # noqa: E731
-        for name, value in PARAMETERS:
-            ro(name, value)
-        p = self.p = {n: self.get_parameter(n).value for n, _ in PARAMETERS}
+        p = self.p = rt.declare_parameters(self, PARAMETERS, read_only=True)
         self.state = ConsoleState(error_name=error_name, history_size=p["history_size"])
         self.cams = {c: {"image": p["color_topic"].format(camera=c), "K": None, "frame": "", "size": (0, 0),
                          "raw": None, "seq": 0, "jpeg": (0, None)} for c in p["cameras"]}
