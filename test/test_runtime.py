@@ -443,6 +443,76 @@ def test_declare_parameters_from_one_dict_keeps_types_overrides_and_read_only(no
         target.destroy_node()
 
 
+def test_non_finite_fields_are_named_and_a_nan_success_becomes_an_error():
+    from disco_msgs.msg import ErrorCode, GraspCandidate, Keyframe
+    from disco_msgs.srv import ExecuteGrasp, ReasonKeyframes
+    from trajectory_msgs.msg import JointTrajectoryPoint
+
+    from disco_ros import runtime as rt
+
+    res = ExecuteGrasp.Response(error_code=ErrorCode.SUCCESS, chosen=GraspCandidate(width=0.04))
+    res.trajectory.points = [JointTrajectoryPoint(positions=[0.0] * 7), JointTrajectoryPoint(positions=[0.0] * 7)]
+    assert rt.non_finite_fields(res) == []
+    res.chosen.pose.pose.position.x = float("nan")
+    res.trajectory.points[1].velocities = [0.0, float("inf")]
+    assert rt.non_finite_fields(res) == ["chosen.pose.pose.position.x", "trajectory.points[1].velocities[1]"]
+    rt.guard_success(res, ErrorCode.INTERNAL_ERROR, "execute_grasp")
+    assert res.error_code == ErrorCode.INTERNAL_ERROR and "chosen.pose.pose.position.x" in res.message
+    kf = Keyframe()
+    kf.position.z = float("-inf")
+    answer = ReasonKeyframes.Response(error_code=ErrorCode.NO_SUCH_OBJECT, keyframes=[kf], message="none")
+    assert rt.guard_success(answer, ErrorCode.INVALID_KEYFRAME).error_code == ErrorCode.NO_SUCH_OBJECT   # errors pass
+
+
+def test_parameter_ranges_are_enforced_by_rclpy_for_any_setter(node):
+    """A range given to rt.declare_parameters is rclpy's own: a stranger's set_parameters outside
+    it (or NaN) is refused with a reason, one inside applies; an override outside it at start-up
+    stops the node; a range on a non-number or around a default outside it is a ValueError."""
+    import rclpy.node
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.exceptions import InvalidParameterValueException
+    from rclpy.parameter import Parameter
+
+    from disco_ros import runtime as rt
+
+    ranges = {"timeout": (0.5, 60.0), "samples": (1, 1024), "not_here": (0, 1)}
+    target = rclpy.node.Node("rt_ranges")
+    rt.declare_parameters(target, {"timeout": 15.0, "samples": 32}, ranges=ranges)
+    rt.background_spin(target)
+
+    def dbl(name, v):
+        return ParameterMsg(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v))
+
+    def integer(name, v):
+        return ParameterMsg(name=name, value=ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=v))
+
+    try:
+        d = target.describe_parameters(["timeout", "samples"])
+        assert (d[0].floating_point_range[0].from_value, d[0].floating_point_range[0].to_value) == (0.5, 60.0)
+        assert (d[1].integer_range[0].from_value, d[1].integer_range[0].to_value) == (1, 1024)
+        cli = node.create_client(SetParameters, "/rt_ranges/set_parameters")
+        req = SetParameters.Request(parameters=[dbl("timeout", 0.001), integer("samples", 100000),
+                                                dbl("timeout", float("nan")), integer("samples", 64)])
+        res = rt.call_service(cli, req, timeout_sec=20)
+        assert [r.successful for r in res.results] == [False, False, False, True]
+        assert "out of range" in res.results[0].reason and "out of range" in res.results[1].reason
+        assert rt.parameter_values(target, ["timeout", "samples"]) == {"timeout": 15.0, "samples": 64}
+    finally:
+        target.destroy_node()
+    bad = rclpy.node.Node("rt_ranges_bad", parameter_overrides=[Parameter("timeout", value=0.001)])
+    try:
+        with pytest.raises(InvalidParameterValueException):
+            rt.declare_parameters(bad, {"timeout": 15.0}, ranges=ranges)
+        with pytest.raises(ValueError, match="samples: default 0 is outside"):
+            rt.declare_parameters(bad, {"samples": 0}, ranges=ranges)
+        with pytest.raises(ValueError, match="flag: a range needs an int or float"):
+            rt.declare_parameters(bad, {"flag": True}, ranges={"flag": (0, 1)})
+    finally:
+        bad.destroy_node()
+
+
 @pytest.mark.parametrize("preset", [None, "osmesa"], ids=["unset", "user-set"])
 def test_a_node_process_is_set_up_by_configure_process(ros_domain, preset):
     """init_node_process sets the rendering back-end and the offline flags before the node is

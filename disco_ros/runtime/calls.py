@@ -11,6 +11,7 @@ callback group for the client when called from inside a callback).
 """
 from __future__ import annotations
 
+import os
 import threading
 import time
 from typing import Any, Callable
@@ -56,6 +57,54 @@ def service_servers(node: Any, client: Any) -> frozenset:
     return frozenset(bytes(i.endpoint_gid) for i in info)
 
 
+FASTDDS_VENDOR = b"\x01\x0f"
+
+
+def _host_and_pid(gid: bytes) -> tuple:
+    """(host id (2 bytes), low 16 bits of the process id) of a Fast DDS endpoint gid, else (None, None).
+
+    A Fast DDS 2.x GUID prefix is vendor (2 bytes) | host id (2) | process id, low 16 bits, little
+    endian (2) | random (2) | participant id (4); rmw_fastrtps gives it as the endpoint gid."""
+    gid = bytes(gid)
+    if len(gid) < 8 or gid[:2] != FASTDDS_VENDOR:
+        return None, None
+    return gid[2:4], int.from_bytes(gid[4:6], "little")
+
+
+def own_host_id(node: Any) -> bytes | None:
+    """This process's Fast DDS host id, from `node`'s own /rosout writer (None when not found)."""
+    for info in node.get_publishers_info_by_topic("/rosout"):
+        if info.node_name == node.get_name() and info.node_namespace == node.get_namespace():
+            return _host_and_pid(info.endpoint_gid)[0]
+    return None
+
+
+def _pids16() -> set:
+    """Low 16 bits of the pid of every process this one can see (/proc)."""
+    try:
+        return {int(d) & 0xFFFF for d in os.listdir("/proc") if d.isdigit()}
+    except OSError:
+        return set()
+
+
+def endpoint_process_gone(gid: bytes, host_id: bytes | None, pids16: set | None = None) -> bool:
+    """True when the endpoint `gid` belongs to a process on this host (`host_id`, own_host_id)
+    that has ended: no process has its pid. DDS keeps a killed process's endpoints in the graph
+    until its participant's lease ends (20 s); on the same host the process table says at once.
+    Only ever true for a process that is gone (a pid that merely shares the low 16 bits counts as
+    alive, and then the lease decides); false for another host or another middleware."""
+    host, pid16 = _host_and_pid(gid)
+    if host is None or host_id is None or host != host_id:
+        return False
+    return pid16 not in (_pids16() if pids16 is None else pids16)
+
+
+def live_endpoints(gids, host_id: bytes | None) -> frozenset:
+    """The gids of `gids` whose process is not known to be gone (endpoint_process_gone)."""
+    pids16 = _pids16() if host_id is not None else set()
+    return frozenset(g for g in gids if not endpoint_process_gone(g, host_id, pids16))
+
+
 def reached_server_alive(node: Any, client: Any) -> Callable[[], bool]:
     """A liveness test for a call about to be sent: true while one of the servers in the graph
     *now* (the ones the request goes to) is still there.
@@ -65,11 +114,16 @@ def reached_server_alive(node: Any, client: Any) -> Callable[[], bool]:
     request sent then reaches only the dead one (requests are volatile: a reader matched later
     never gets it), and the new server keeps ``service_is_ready()`` true, so the call would wait
     out its whole timeout. Tracking the endpoints it was sent to, the call ends as soon as those
-    have all left, and the caller can send it again to the new server."""
-    sent_to = service_servers(node, client)
-    if not sent_to:        # graph not readable this way (another rmw): the plain readiness test
+    have all left, and the caller can send it again to the new server.
+
+    A server process on this host that has ended counts as gone at once, before DDS drops it
+    (endpoint_process_gone): a ``kill -9`` is noticed within GONE_GRACE_S, not the 20 s lease."""
+    host_id = own_host_id(node)
+    in_graph = service_servers(node, client)
+    if not in_graph:       # graph not readable this way (another rmw): the plain readiness test
         return client.service_is_ready
-    return lambda: bool(sent_to & service_servers(node, client))
+    sent_to = live_endpoints(in_graph, host_id)
+    return lambda: bool(live_endpoints(sent_to & service_servers(node, client), host_id))
 
 
 class _ServerGone(Exception):
