@@ -68,6 +68,7 @@ class SceneResult:
     table_normal: np.ndarray
     objects: list = field(default_factory=list)
     num_fused: int = 0
+    num_robot: int = 0            # points above the table dropped as the robot's own (body_filter)
 
 
 class PerceptionError(ValueError):
@@ -178,8 +179,12 @@ def _fit_table(pts: np.ndarray, P: SceneParams, cache: PlaneCache | None, poses)
 
 def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | None = None,
                   timings: dict | None = None, plane_cache: PlaneCache | None = None,
-                  camera_poses=None) -> SceneResult:
+                  camera_poses=None, body_filter=None) -> SceneResult:
     """Fused cloud (N, 3) + colours (N, 3) in the base frame -> SceneResult.
+
+    body_filter: None or a callable (M, 3) points -> (M,) bool, False for the robot's own points
+    (``self_filter.RobotSelfFilter.keep_mask`` at the current joint state); applied to the points
+    above the table, before clustering, so the arm and hand are never objects nor obstacles.
 
     timings: filled with seconds per step (crop, voxel, plane, outliers, cluster, fuse_parts,
     describe). plane_cache + camera_poses (C, 4, 4): reuse the table plane while the cameras
@@ -251,9 +256,15 @@ def segment_scene(points: np.ndarray, colors: np.ndarray, params: SceneParams | 
     table_height = float(-d / n[2])
     above = height > P.table_clearance
     obj_pts, obj_cols, obj_h = pts[above], cols[above], height[above]
+    num_robot = 0
+    if body_filter is not None:
+        off_robot = np.asarray(body_filter(obj_pts), bool)
+        num_robot = int(len(obj_pts) - off_robot.sum())
+        obj_pts, obj_cols, obj_h = obj_pts[off_robot], obj_cols[off_robot], obj_h[off_robot]
+        lap("self_filter")
     if not P.table_first:
         lap("plane")
-    res = SceneResult(obj_pts, obj_cols, table_height, n, [], n_fused)
+    res = SceneResult(obj_pts, obj_cols, table_height, n, [], n_fused, num_robot)
     if len(obj_pts) < P.min_object_points:
         return res
     opc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(obj_pts))

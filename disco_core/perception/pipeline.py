@@ -41,12 +41,14 @@ def make_views(frames: list, view_box=VIEW_BOX) -> dict:
 
 
 def capture(frames: list, params: SceneParams | None = None, stride: int = 2, view_box=VIEW_BOX,
-            timings: dict | None = None, plane_cache: PlaneCache | None = None) -> tuple[SceneResult, dict]:
+            timings: dict | None = None, plane_cache: PlaneCache | None = None,
+            body_filter=None) -> tuple[SceneResult, dict]:
     """Frames -> (SceneResult, views dict). Raises PerceptionError on empty/NaN clouds.
 
     timings: filled with seconds per step ("backproject" here, the rest in ``segment_scene``).
     plane_cache: the table plane of the previous capture, reused while no camera pose moved
     (the capture node keeps one across captures).
+    body_filter: drops the robot's own points before segmentation (``segment_scene``).
     """
     import time
 
@@ -60,5 +62,5 @@ def capture(frames: list, params: SceneParams | None = None, stride: int = 2, vi
     if timings is not None:
         timings["backproject"] = timings.get("backproject", 0.0) + time.perf_counter() - t0
     poses = np.stack([np.asarray(f.T_base_optical, float) for f in frames]) if frames else None
-    res = segment_scene(pts, cols, params, timings, plane_cache, poses)
+    res = segment_scene(pts, cols, params, timings, plane_cache, poses, body_filter)
     return res, make_views(frames, view_box)

@@ -16,6 +16,10 @@ Freshness (docs/faults.md): the buffers heal themselves instead of serving stale
   ``now`` is dropped and counted (``dropped_future``); it never enters a buffer.
 - ``reset(since)`` (a scene reset) empties the buffers of frames stamped before ``since`` and
   refuses such frames afterwards (``dropped_before_reset``), until the next clock jump.
+- With ``max_reset_lead > 0``, a frame stamped more than ``max_reset_lead`` before the reset's
+  ``since`` shows that reset to be on no timeline of the cameras (a spoof stamped ahead, a clock
+  the cameras do not share): the floor is dropped and the frame accepted, so no one reset message
+  can hold every later frame back (``floors_dropped``).
 """
 from __future__ import annotations
 
@@ -39,7 +43,7 @@ class SyncedSet:
 
 class ApproximateSync:
     def __init__(self, streams, slop: float = 0.05, queue_size: int = 10, jump_threshold: float = 1.0,
-                 max_future: float = 0.0):
+                 max_future: float = 0.0, max_reset_lead: float = 0.0):
         if not slop >= 0:
             raise ValueError("slop must be >= 0")
         if not jump_threshold > 0:
@@ -52,6 +56,10 @@ class ApproximateSync:
         self.slop = float(slop)
         self.jump_threshold = float(jump_threshold)
         self.max_future = float(max_future)
+        if not (max_reset_lead >= 0 and math.isfinite(max_reset_lead)):
+            raise ValueError("max_reset_lead must be finite and >= 0 (0: no check)")
+        self.max_reset_lead = float(max_reset_lead)
+        self.floors_dropped = 0
         self.queues = {s: deque(maxlen=int(queue_size)) for s in self.streams}
         self.floor = -math.inf            # stamps below this are refused (set by reset(since))
         self._newest: dict[str, float] = {}
@@ -116,6 +124,12 @@ class ApproximateSync:
         if newest is not None and stamp < newest - self.jump_threshold:
             self.clear(f"{stream} stamps jumped back from {newest:.3f} s to {stamp:.3f} s")
             newest = None
+        if self.max_reset_lead > 0 and stamp < self.floor - self.max_reset_lead:
+            self.floors_dropped += 1
+            self.resets += 1
+            self.last_reset = (f"reset stamped {self.floor:.3f} s dropped: {stream} is at {stamp:.3f} s, more than "
+                               f"{self.max_reset_lead:g} s behind it")
+            self.floor = -math.inf
         if stamp < self.floor:
             self.dropped_before_reset += 1
             return DROPPED_BEFORE_RESET
