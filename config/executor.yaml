@@ -37,3 +37,5 @@ executor:
     goal_tolerance: 0.005          # rad per joint at each trajectory's end (0: controller default)
     goal_time_tolerance: 2.0       # s to settle after the end (0: controller default)
     seed: 0
+    supervisor_node: /orchestrator  # an execution this node requested stops (arm held, gripper as it is) when its
+                                    # process ends or it leaves the graph mid-motion (docs/cell.md); "": not watched

@@ -5,6 +5,9 @@ orchestrator:
     reason_service: /keyframe_reasoner/reason
     sample_service: /grasp_sampler/sample_grasps
     execute_service: /executor/execute_grasp
+    # every number here has a range the node declares (PARAMETER_RANGES): rclpy refuses a value outside
+    # it, here at start-up and from `disco param set` later; max_num_samples and max_instruction_chars
+    # are read-only (set them here)
     capture_timeout: 15.0       # s per stage; a stage past its timeout ends the goal with TIMEOUT
     reason_timeout: 60.0        # the first call may load the text embedder
     sample_timeout: 30.0

@@ -368,7 +368,11 @@ def _sample(node, keyframes=(), cloud=None, **kw):
     req = SampleGrasps.Request(object_cloud=convert.cloud_to_msg(_cloud() if cloud is None else cloud,
                                                                  frame_id="panda_link0"),
                                keyframes=list(keyframes), **kw)
-    return node.on_sample(req, SampleGrasps.Response())
+    res = node.on_sample(req, SampleGrasps.Response())
+    from disco_ros import runtime as rt
+
+    assert not (res.error_code == 0 and rt.non_finite_fields(res)), rt.non_finite_fields(res)   # no NaN says SUCCESS
+    return res
 
 
 @pytest.mark.parametrize("seed", [2**63 - 1, 2**63 - 2, 2**62 + 12345, 0, -1, -2**63])
@@ -409,19 +413,16 @@ def test_sampler_non_finite_keyframe_is_invalid_keyframe(sampler, pos):
 
 
 def test_sampler_num_samples_default_must_be_positive(sampler):
+    """default_num_samples 0 or -3 never gets in: its range (1..) refuses the set (issue #25)."""
     from rclpy.parameter import Parameter
 
     from disco_msgs.msg import ErrorCode
 
-    sampler.set_parameters([Parameter("default_num_samples", Parameter.Type.INTEGER, 0)])
-    try:
-        res = _sample(sampler, [], num_samples=0, mode="none", seed=1)
-        assert res.error_code == ErrorCode.INVALID_ARGUMENT and "num_samples" in res.message, res.message
-        sampler.set_parameters([Parameter("default_num_samples", Parameter.Type.INTEGER, -3)])
-        res = _sample(sampler, [], num_samples=0, mode="none", seed=1)
-        assert res.error_code == ErrorCode.INVALID_ARGUMENT and "num_samples" in res.message, res.message
-    finally:
-        sampler.set_parameters([Parameter("default_num_samples", Parameter.Type.INTEGER, 64)])
+    before = sampler.get_parameter("default_num_samples").value
+    for bad in (0, -3):
+        r = sampler.set_parameters([Parameter("default_num_samples", Parameter.Type.INTEGER, bad)])[0]
+        assert not r.successful and "out of range" in r.reason, r.reason
+    assert sampler.get_parameter("default_num_samples").value == before
     res = _sample(sampler, [], num_samples=2**32 - 1, mode="none", seed=1)
     assert res.error_code == ErrorCode.INVALID_ARGUMENT and "num_samples" in res.message
 

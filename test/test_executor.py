@@ -71,7 +71,9 @@ def request(cell, grasps, plan_only=False, cloud=None, table_height=0.0, frame=N
             g.pose.header.frame_id = frame
     if cloud is not None:
         req.scene_cloud = convert.cloud_to_msg(np.asarray(cloud, np.float32))
-    return cell.rt.call_service(cell.cli, req, timeout_sec=120)
+    r = cell.rt.call_service(cell.cli, req, timeout_sec=120)
+    assert not (r.error_code == 0 and cell.rt.non_finite_fields(r)), cell.rt.non_finite_fields(r)  # no NaN says SUCCESS
+    return r
 
 
 def codes(cell):
@@ -120,6 +122,55 @@ def test_unreachable_and_collision_mean_no_motion(cell):
     shelf = np.c_[xs.ravel(), ys.ravel(), np.full(xs.size, 0.12)]       # a plate above the object
     r = request(cell, [top_grasp(0.5, 0.0, 0.05)], cloud=shelf)
     assert r.error_code == E.IN_COLLISION, r.message
+    assert fake_goals(cell) == []
+
+
+def _bottle_cloud(x=0.5, y=0.0, radius=0.035, height=0.2, n=4000, seed=0):
+    """(N, 3) points on a bottle's side and top (a cylinder standing on the table at x, y)."""
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(0, 2 * np.pi, n)
+    side = np.c_[x + radius * np.cos(a), y + radius * np.sin(a), rng.uniform(0, height, n)]
+    r = radius * np.sqrt(rng.uniform(0, 1, n // 4))
+    b = rng.uniform(0, 2 * np.pi, n // 4)
+    top = np.c_[x + r * np.cos(b), y + r * np.sin(b), np.full(n // 4, height)]
+    return np.r_[side, top]
+
+
+def test_an_all_nan_scene_cloud_is_refused_naming_the_field(cell):
+    """Before (issue #25): the NaN points were dropped, the scene was empty, and a grasp 5 cm
+    inside the bottle was planned."""
+    E = codes(cell)
+    cloud = np.full((5000, 3), np.nan)
+    for plan_only in (True, False):
+        r = request(cell, [top_grasp(0.5, 0.0, 0.15)], plan_only=plan_only, cloud=cloud)
+        assert r.error_code == E.INVALID_ARGUMENT and "scene_cloud" in r.message and "non-finite" in r.message, \
+            r.message
+        assert r.chosen_index == -1
+    assert fake_goals(cell) == []
+
+
+def test_a_candidate_inside_the_observed_cloud_is_refused(cell):
+    """A top grasp whose TCP is 5 cm inside the observed bottle: the hand would close inside it."""
+    E = codes(cell)
+    cloud = _bottle_cloud()
+    for plan_only in (True, False):
+        r = request(cell, [top_grasp(0.5, 0.0, 0.15)], plan_only=plan_only, cloud=cloud)
+        assert r.error_code == E.IN_COLLISION and r.chosen_index == -1, r.message
+    assert fake_goals(cell) == []
+
+
+def test_a_table_fit_a_millimetre_low_gives_no_clamp_note(cell):
+    """Capture's table fit lands ~2 mm either side of the table: every normal goal's message used to
+    carry "[clamped: table_height -0.0017 m is below the limit 0 m: using 0 m]" (issue #25). Within
+    CLAMP_NOTE_TOLERANCE the executor's own table is used without a note; farther, the note stays."""
+    from disco_ros.nodes.executor import CLAMP_NOTE_TOLERANCE
+
+    E = codes(cell)
+    for th in (-0.0017, -0.9 * CLAMP_NOTE_TOLERANCE):
+        r = request(cell, [top_grasp(0.5, 0.1, 0.05)], plan_only=True, table_height=th)
+        assert r.error_code == E.SUCCESS and "clamped" not in r.message, r.message
+    r = request(cell, [top_grasp(0.5, 0.1, 0.05)], plan_only=True, table_height=-2 * CLAMP_NOTE_TOLERANCE)
+    assert r.error_code == E.SUCCESS and "clamped" in r.message, r.message
     assert fake_goals(cell) == []
 
 

@@ -22,26 +22,35 @@ NODES = {"orchestrator": "OrchestratorNode", "capture": "CaptureNode", "keyframe
 OVERRIDES = ["--ros-args", "-p", "use_embedder:=false", "-p", "model_path:=/nonexistent"]
 
 
-def declared_parameters() -> dict:
-    """{node: {name: [ParameterType, value, read_only]}} of every node, built in this process."""
+def each_node(nodes: dict = NODES):
+    """Yield (module, node) for each of `nodes` ({module: class name}), built in this process
+    with OVERRIDES on an initialised rclpy, destroyed after its turn (test_parameter_ranges too)."""
     import importlib
 
     from disco_ros import runtime as rt
 
     rt.init(args=OVERRIDES)
-    out = {}
     try:
-        for module, cls in NODES.items():
+        for module, cls in nodes.items():
             node = getattr(importlib.import_module(f"disco_ros.nodes.{module}"), cls)()
             try:
-                names = [n for n in node._parameters if n != "use_sim_time"]
-                out[module] = {d.name: [d.type, node.get_parameter(d.name).value, d.read_only]
-                               for d in node.describe_parameters(names)}
+                yield module, node
             finally:
                 node.destroy_node()
     finally:
         rt.shutdown()
-    return out
+
+
+def node_parameter_names(node) -> list:
+    """The node's declared parameters but rclpy's own use_sim_time."""
+    return [n for n in node._parameters if n != "use_sim_time"]
+
+
+def declared_parameters() -> dict:
+    """{node: {name: [ParameterType, value, read_only]}} of every node, built in this process."""
+    return {module: {d.name: [d.type, node.get_parameter(d.name).value, d.read_only]
+                     for d in node.describe_parameters(node_parameter_names(node))}
+            for module, node in each_node()}
 
 
 def test_every_nodes_parameters_equal_the_snapshot(tmp_path, ros_domain):

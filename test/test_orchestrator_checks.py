@@ -57,6 +57,7 @@ class Stages(rclpy.node.Node):
         # the keyframe that the executor finds infeasible, and one 8 cm away that it finds feasible,
         # ranked first when far_first (then the near ones are planned in a request of their own)
         self.near_case = None
+        self.nan_keyframe = False      # the reasoner answers SUCCESS with a NaN keyframe height
         objs = _objects()
 
         def capture(req, res):
@@ -73,6 +74,8 @@ class Stages(rclpy.node.Node):
             kf.position = objs[self.reason_target].centroid
             res.keyframes = [kf]
             res.excluded_ids, res.excluded_reasons = [MUG], ["the instruction excludes the mug"]
+            if self.nan_keyframe:
+                kf.position = type(kf.position)(x=kf.position.x, y=kf.position.y, z=float("nan"))   # a copy
             return res
 
         def grasp(xyz, dev=0.0, score=1.0):
@@ -133,8 +136,10 @@ def cell(ros_domain):
     assert client.wait_for_service(timeout_sec=60), orch.output()
 
     def goal(instruction="anything but the mug", seed=0):
-        return rt.call_service(client, LanguageGrasp.Request(instruction=instruction, execute=True, seed=seed),
-                               timeout_sec=60)
+        r = rt.call_service(client, LanguageGrasp.Request(instruction=instruction, execute=True, seed=seed),
+                            timeout_sec=60)
+        assert not (r.success and rt.non_finite_fields(r)), rt.non_finite_fields(r)   # no NaN says SUCCESS
+        return r
 
     yield stages, goal, orch
     stages.destroy_node()
@@ -165,6 +170,23 @@ def test_grasps_on_an_excluded_object_never_reach_the_executor(cell):
     stages.grasp_on = BOTTLE                              # the same goal, grasping the bottle: executed
     r = goal()
     assert r.success and stages.executed, r.message
+
+
+def test_a_stage_success_with_a_nan_in_it_ends_the_goal_naming_the_field(cell):
+    """A reasoner that says SUCCESS with a NaN keyframe (issue #25: table height NaN) never
+    reaches sampling: INVALID_KEYFRAME naming keyframes[0].position.z."""
+    from disco_msgs.msg import ErrorCode
+
+    stages, goal, _ = cell
+    stages.reason_target, stages.grasp_on = BOTTLE, BOTTLE
+    stages.nan_keyframe = True
+    stages.executed.clear()
+    try:
+        r = goal("pick up the bottle")
+    finally:
+        stages.nan_keyframe = False
+    assert r.error_code == ErrorCode.INVALID_KEYFRAME and "keyframes[0].position.z" in r.message, r.message
+    assert stages.executed == []
 
 
 def test_an_over_long_instruction_is_invalid_argument_naming_the_field(cell):

@@ -20,7 +20,9 @@ ros2_control cell plugs in by configuration (config/executor.yaml).
 Safety geometry is the executor's own: the table (``table_height``, ``table_margin``), the TCP
 workspace box and the joint, velocity and acceleration limits come from its read-only parameters.
 A request's ``table_height`` can only tighten them: the effective table is max(parameter,
-request); a lower request is clamped and the response message says so.
+request); a request more than CLAMP_NOTE_TOLERANCE lower is clamped and the response message says
+so. A scene cloud whose points are all non-finite is INVALID_ARGUMENT (no scene is no obstacle),
+and no SUCCESS answer carries a non-finite number (rt.guard_success).
 
 The joint state is read on demand (`JointStateReader`): the /joint_states subscription is never
 run by the executor (50 Hz of Python callbacks cost ~0.1-0.2 of a core on the cores that plan),
@@ -31,7 +33,8 @@ joints. Its age is the time since DDS received it, so a state older than
 ``~/stop`` (std_srvs/srv/Trigger): stop now. Planning ends before the next candidate, the
 FollowJointTrajectory / GripperCommand goals in flight are cancelled on the controllers (which hold
 the arm where it is), nothing else is commanded (the gripper is not opened), and the running
-``~/execute_grasp`` answers ErrorCode.CANCELLED.
+``~/execute_grasp`` answers ErrorCode.CANCELLED. The same stop happens when the supervisor
+(``supervisor_node``) that requested an execution disappears mid-motion (watch_supervisor).
 """
 from __future__ import annotations
 
@@ -191,6 +194,34 @@ PARAMETERS = {
     "goal_tolerance": 0.005,            # rad per joint at the end of each trajectory (0: controller default)
     "goal_time_tolerance": 2.0,         # s allowed after the end to settle (0: controller default)
     "seed": 0,
+    "supervisor_node": "/orchestrator",  # an execution it requested stops when this node's process ends ("": off)
+}
+# m: a request's table_height this little below the executor's own is its own table (no note)
+CLAMP_NOTE_TOLERANCE = 0.005
+# every numeric parameter's range (rclpy refuses a value outside it, at start-up too: docs/runtime.md)
+PARAMETER_RANGES = {
+    "pregrasp_distance": (0.0, 0.3),
+    "lift_height": (0.0, 0.3),
+    "velocity_scale": (0.01, 1.0),
+    "acceleration_scale": (0.01, 1.0),
+    "trajectory_dt": (0.001, 0.5),
+    "plan_reuse_tolerance": (0.0, 0.1),
+    "collision_margin": (0.0, 0.1),
+    "cloud_resolution": (0.001, 0.1),
+    "table_height": (-1.0, 2.0),
+    "table_margin": (0.0, 0.2),
+    "max_candidates": (1, 1024),
+    "ik_restarts": (0, 1000),
+    "gripper_max_effort": (0.0, 140.0),      # the Franka Hand: 70 N continuous, 140 N peak
+    "gripper_position_per_width": (0.1, 2.0),
+    "empty_width": (0.0, 0.08),
+    "server_timeout": (0.1, 120.0),
+    "motion_timeout_margin": (0.0, 120.0),
+    "gripper_timeout": (0.1, 120.0),
+    "joint_state_timeout": (0.05, 60.0),
+    "goal_tolerance": (0.0, 0.5),
+    "goal_time_tolerance": (0.0, 60.0),
+    "seed": (-2**63, 2**63 - 1),
 }
 
 
@@ -217,7 +248,7 @@ class ExecutorNode(Node):
         # one reentrant group: callbacks may block on nested calls, and the
         # MultiThreadedExecutor of rt.spin runs the responses meanwhile
         self.group = ReentrantCallbackGroup()
-        self.p = rt.declare_parameters(self, PARAMETERS, read_only=True)
+        self.p = rt.declare_parameters(self, PARAMETERS, read_only=True, ranges=PARAMETER_RANGES)
         self._build_planner(self.p)
         self._last_plan = None                 # (key, q_start, GraspPlan) of the last plan_only success
         self._lock = threading.Lock()          # one execution at a time
@@ -229,6 +260,7 @@ class ExecutorNode(Node):
         self.arm = ActionClient(self, FJT, self.p["arm_action"], callback_group=self.group)
         self.gripper = ActionClient(self, GripperCommand, self.p["gripper_action"], callback_group=self.group)
         self.create_service(ExecuteGrasp, "~/execute_grasp", self.on_execute, callback_group=self.group)
+        self.execute_name = self.resolve_service_name("~/execute_grasp")
         self.create_service(Trigger, "~/stop", self.on_stop, callback_group=self.group)
         self.get_logger().info(f"ready: arm '{self.p['arm_action']}', gripper '{self.p['gripper_action']}'")
 
@@ -265,6 +297,15 @@ class ExecutorNode(Node):
     # ------------------------------------------------------------------------------ service
     def on_stop(self, req, res):
         """Cancel the controller goals in flight and make the running execute_grasp end CANCELLED."""
+        res.success = True
+        res.message = self.halt()
+        self.get_logger().warning(f"stop: {res.message}")
+        return res
+
+    def halt(self) -> str:
+        """Stop now (~/stop, or the supervisor gone): the running execute_grasp ends CANCELLED, the
+        controller goals in flight are cancelled (the arm holds), the gripper is left as it is.
+        Returns what was cancelled."""
         self._stop.set()
         with self._active_lock:
             active = dict(self._active)
@@ -278,14 +319,34 @@ class ExecutorNode(Node):
         while futs and not all(f.done() for f in futs.values()) and time.monotonic() - t0 < 2.0:
             time.sleep(0.01)
         busy = self._lock.locked()
-        res.success = True
         if futs:
-            res.message = "cancelled " + ", ".join(
+            return "cancelled " + ", ".join(
                 f"{w} goal ({'acknowledged' if f.done() else 'no answer within 2 s'})" for w, f in futs.items())
-        else:
-            res.message = "no controller goal in flight" + ("; planning stops" if busy else "; executor idle")
-        self.get_logger().warning(f"stop: {res.message}")
-        return res
+        return "no controller goal in flight" + ("; planning stops" if busy else "; executor idle")
+
+    def supervisor_clients(self) -> frozenset:
+        """Gids of the supervisor node's (``supervisor_node``) clients of ~/execute_grasp in the graph."""
+        want = str(self.p["supervisor_node"])
+        if not want:
+            return frozenset()
+        ns, _, name = want.rpartition("/")
+        infos = self.get_publishers_info_by_topic(f"rq{self.execute_name}Request", no_mangle=True)
+        return frozenset(bytes(i.endpoint_gid) for i in infos
+                         if i.node_name == name and (i.node_namespace.rstrip("/") == ns.rstrip("/")))
+
+    def watch_supervisor(self, done: threading.Event) -> None:
+        """While an execution runs (until `done`): when every client of the supervisor that was
+        there at its start has left the graph, or its process on this host has ended (a kill -9 is
+        seen at once, before the DDS lease), halt: the arm stops where it is, the gripper stays."""
+        host = rt.own_host_id(self)
+        clients = self.supervisor_clients()
+        if not clients:
+            return                         # not started by the supervisor (a test, a tool): nothing to watch
+        while not done.wait(0.05):
+            if not rt.live_endpoints(clients & self.supervisor_clients(), host):
+                self.get_logger().error(f"supervisor {self.p['supervisor_node']} is gone mid-execution: stopping "
+                                        f"the arm ({self.halt()})")
+                return
 
     def on_execute(self, req, res):
         res.chosen_index = -1
@@ -294,7 +355,7 @@ class ExecutorNode(Node):
             return res
         self._stop.clear()
         try:
-            return self._execute(req, res)
+            return rt.guard_success(self._execute(req, res), ErrorCode.INTERNAL_ERROR, "execute_grasp")
         except Stopped as e:
             res.error_code, res.message = ErrorCode.CANCELLED, f"stopped: {e}"
             self.get_logger().warning(res.message)
@@ -329,14 +390,27 @@ class ExecutorNode(Node):
                 cloud = convert.msg_to_cloud(req.scene_cloud)
             except convert.ConversionError as e:
                 raise ValueError(f"scene_cloud: {e}") from e
-            cloud = cloud[np.all(np.isfinite(cloud), axis=1)]
+            finite = np.all(np.isfinite(cloud), axis=1)
+            if len(cloud) and not finite.any():   # no obstacle known at all: planning would see an empty scene
+                raise ValueError(f"scene_cloud: all {len(cloud)} points are non-finite (NaN/inf): no scene to plan in")
+            cloud = cloud[finite]
         if not np.isfinite(req.table_height):
             raise ValueError("table_height is not finite")
         from disco_core.kinematics import tighten_limits
-        eff, notes = tighten_limits(self.limits, table_height=float(req.table_height))   # only tightens
+        eff, notes = tighten_limits(self.limits, table_height=self._table_request(float(req.table_height)))
         if not np.isfinite(req.lift_height) or req.lift_height < 0 or req.lift_height > 0.3:
             raise ValueError(f"lift_height {req.lift_height} outside 0..0.3 m")
         return cands, poses, widths, cloud, eff, notes
+
+    def _table_request(self, table_height: float) -> float:
+        """The request's table height, raised to the executor's own when it is below it by no more
+        than CLAMP_NOTE_TOLERANCE: capture's table fit lands a millimetre or two either side of
+        the table, and a note on every goal would teach operators to ignore the notes. Farther
+        below, tighten_limits clamps it and the response says so."""
+        own = self.limits.table_height
+        if own is not None and own - CLAMP_NOTE_TOLERANCE <= table_height < own:
+            return float(own)
+        return table_height
 
     def _execute(self, req, res):
         try:
@@ -516,6 +590,15 @@ class ExecutorNode(Node):
             res.error_code = ErrorCode.EXECUTION_FAILED
             res.message = "the robot moved since planning (start state differs by > 0.05 rad); not executing"
             return res
+        done = threading.Event()
+        threading.Thread(target=self.watch_supervisor, args=(done,), daemon=True).start()
+        try:
+            return self._move(plan, res, eff)
+        finally:
+            done.set()
+
+    def _move(self, plan, res, eff):
+        """Open, approach, close, lift; the answer in `res` (Stopped raised through)."""
         effort = float(self.p["gripper_max_effort"])
         moved = False
         try:

@@ -41,14 +41,17 @@ START_PARAMETERS = {
     "torch_threads": 1,
     "min_points": 32,                # object clouds with fewer points are BAD_OBJECT_CLOUD
 }
+# a request's bounds, also read once at start-up: no process on the domain may loosen them
+BOUND_PARAMETERS = {
+    "max_num_samples": 512,
+    "max_gamma": 1e6,                # request gamma above this is INVALID_ARGUMENT
+    "max_cloud_points": 1_000_000,   # object_cloud width*height above this is BAD_OBJECT_CLOUD
+}
 # read per request: `ros2 param set` applies to the next one
 REQUEST_PARAMETERS = {
     "base_frame": "panda_link0",
     "default_mode": "disco",
     "default_num_samples": 32,
-    "max_num_samples": 512,
-    "max_gamma": 1e6,                # request gamma above this is INVALID_ARGUMENT
-    "max_cloud_points": 1_000_000,   # object_cloud width*height above this is BAD_OBJECT_CLOUD
     "bound": "excess",               # excess | nll
     "center": "sample",              # sample | mean (excess only)
     "gamma_position": ip.GAMMA_DEFAULTS["position"],
@@ -62,6 +65,22 @@ REQUEST_PARAMETERS = {
     "use_table_constraint": True,
     "workspace": [0.25, 0.80, -0.40, 0.40, 0.0, 0.50],   # xmin xmax ymin ymax zmin zmax
     "use_workspace_constraint": False,
+}
+# every numeric parameter's range (rclpy refuses a set outside it: docs/runtime.md)
+PARAMETER_RANGES = {
+    "torch_threads": (1, 256),
+    "min_points": (1, 1_000_000),
+    "max_num_samples": (1, 4096),
+    "max_gamma": (0.0, 1e12),
+    "max_cloud_points": (1, 100_000_000),
+    "default_num_samples": (1, 4096),
+    "gamma_position": (0.0, 1e6),
+    "gamma_velocity": (0.0, 1e6),
+    "gamma_joint": (0.0, 1e6),
+    "gamma_approach": (0.0, 1e6),
+    "sample_steps": (0, 100_000),
+    "table_height": (-1.0, 2.0),
+    "table_clearance": (0.0, 0.2),
 }
 
 
@@ -92,8 +111,9 @@ class GraspSamplerNode(Node):
         # one reentrant group: callbacks may block on nested calls, and the
         # MultiThreadedExecutor of rt.spin runs the responses meanwhile
         self.group = ReentrantCallbackGroup()
-        start = rt.declare_parameters(self, START_PARAMETERS, read_only=True)
-        rt.declare_parameters(self, REQUEST_PARAMETERS)
+        start = rt.declare_parameters(self, START_PARAMETERS, read_only=True, ranges=PARAMETER_RANGES)
+        self.bounds = rt.declare_parameters(self, BOUND_PARAMETERS, read_only=True, ranges=PARAMETER_RANGES)
+        rt.declare_parameters(self, REQUEST_PARAMETERS, ranges=PARAMETER_RANGES)
         from disco_core.grasps import sampler as gs   # torch: imported by the node, not its module
 
         self.gs = gs
@@ -161,6 +181,7 @@ class GraspSamplerNode(Node):
         try:
             with self.lock:
                 self._sample(req, res)
+            rt.guard_success(res, ErrorCode.MODEL_FAILURE, "sample_grasps")
         except Exception as e:  # never let a request crash the node
             res.error_code, res.message = ErrorCode.MODEL_FAILURE, f"sampling failed: {log_safe(repr(e), 300)}"
             self.get_logger().error(res.message, throttle_duration_sec=1.0)
@@ -211,7 +232,7 @@ class GraspSamplerNode(Node):
             raise self.gs.SamplerInputError("BAD_OBJECT_CLOUD", f"object_cloud: {log_safe(e, 300)}") from None
 
     def _sample(self, req, res):
-        p = rt.parameter_values(self, REQUEST_PARAMETERS)
+        p = {**rt.parameter_values(self, REQUEST_PARAMETERS), **self.bounds}
         base = str(p["base_frame"])
         res.grasps = GraspArray()
         res.grasps.header.frame_id = base

@@ -126,6 +126,19 @@ PARAMETERS = {
     "openai.structured": "json_schema",
     "openai.near_object_tol": 0.06,
 }
+# every numeric parameter's range (rclpy refuses a value outside it, at start-up too: docs/runtime.md)
+PARAMETER_RANGES = {
+    "max_instruction_chars": (1, 100_000),
+    "max_object_hint_chars": (0, 10_000),
+    "max_image_pixels": (1, 2**28),
+    "openai.timeout": (0.1, 600.0),
+    "openai.connect_timeout": (0.1, 120.0),
+    "openai.deadline": (-1.0, 600.0),        # <= 0: no bound on one reason call
+    "openai.max_reply_bytes": (1, 2**30),
+    "openai.max_retries": (0, 20),
+    "openai.backoff": (0.0, 60.0),
+    "openai.near_object_tol": (0.0, 1.0),
+}
 
 
 def openai_config(p: dict):
@@ -146,7 +159,7 @@ class KeyframeReasonerNode(Node):
         # one reentrant group: callbacks may block on nested calls, and the
         # MultiThreadedExecutor of rt.spin runs the responses meanwhile
         self.group = ReentrantCallbackGroup()
-        p = rt.declare_parameters(self, PARAMETERS, read_only=True)
+        p = rt.declare_parameters(self, PARAMETERS, read_only=True, ranges=PARAMETER_RANGES)
         self.base_frame = p["base_frame"]
         self.box = (list(p["box_min"]), list(p["box_max"]))
         self.max_instruction_chars = int(p["max_instruction_chars"])

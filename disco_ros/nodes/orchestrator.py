@@ -3,7 +3,8 @@
 Serves ``/disco/language_grasp`` as a service (disco_msgs/srv/LanguageGrasp) and as an action
 (disco_msgs/action/LanguageGrasp, feedback per stage). One goal at a time: a second one while a goal
 runs gets ErrorCode.BUSY. Every stage has its own timeout (parameters); a stage that does not answer
-in time ends the goal with ErrorCode.TIMEOUT naming the stage, and the next goal starts afresh.
+in time ends the goal with ErrorCode.TIMEOUT naming the stage, one whose server dies mid-call
+with SERVICE_UNAVAILABLE about a second later (ServerWatch), and the next goal starts afresh.
 Publishes visualization_msgs/MarkerArray on ``/disco/markers`` (keyframes, candidate grasps as
 gripper outlines, the chosen one highlighted, the target's box) and disco_msgs/CellStatus on
 ``/disco/status`` at every state change. The sampling rounds (which gamma next, when to stop) are
@@ -43,6 +44,7 @@ from disco_core.selection import (ResamplePolicy, RoundCandidates, RoundPlan, Se
 from disco_core.text import log_safe
 from disco_ros import convert
 from disco_ros import runtime as rt
+from disco_ros.runtime.calls import GONE_GRACE_S
 
 
 STAGES = ("capture", "reason", "sample", "select", "execute")
@@ -129,6 +131,11 @@ START_PARAMETERS = {
     "execute_service": "/executor/execute_grasp",
     "executor_stop_service": "/executor/stop",
 }
+# the goal's operational bounds, also read once at start-up: no process on the domain may loosen them
+BOUND_PARAMETERS = {
+    "max_num_samples": 1024,
+    "max_instruction_chars": 1000,
+}
 # re-read at every goal, so `ros2 param set /orchestrator ...` applies to the next one
 GOAL_PARAMETERS = {
     "capture_timeout": 15.0,
@@ -138,8 +145,6 @@ GOAL_PARAMETERS = {
     "stop_timeout": 5.0,
     "default_mode": "disco",
     "default_num_samples": 32,
-    "max_num_samples": 1024,
-    "max_instruction_chars": 1000,
     "include_images": True,
     "capture_max_age": 5.0,
     "lift_height": 0.0,
@@ -154,7 +159,46 @@ GOAL_PARAMETERS = {
     "far_round_near_radius": 0.02,
     "base_frame": "panda_link0",
 }
+# every numeric parameter's range (rclpy refuses a set outside it: docs/runtime.md)
+PARAMETER_RANGES = {
+    "max_num_samples": (1, 4096),
+    "max_instruction_chars": (1, 100_000),
+    "capture_timeout": (0.5, 600.0),
+    "reason_timeout": (0.5, 600.0),
+    "sample_timeout": (0.5, 600.0),
+    "execute_timeout": (5.0, 600.0),      # a grasp and lift takes ~10 s; less would abandon every one
+    "stop_timeout": (0.5, 60.0),
+    "default_num_samples": (1, 4096),
+    "capture_max_age": (0.0, 60.0),
+    "lift_height": (0.0, 0.3),            # the executor's own bound on a request's lift
+    "max_candidates": (1, 1024),
+    "selection_w_dkey": (0.0, 100.0),
+    "selection_w_approach": (0.0, 100.0),
+    "keyframe_tolerance": (0.0, 1.0),
+    "max_sample_rounds": (1, 20),
+    "far_round_min_near_infeasible": (0, 1000),
+    "far_round_near_radius": (0.0, 1.0),
+}
+# a stage's SUCCESS answer with a NaN/inf in it is this error instead (rt.guard_success); capture's
+# snapshot is parsed where it is used
+FINITE_ANSWER_CODES = {"reason": ErrorCode.INVALID_KEYFRAME, "sample": ErrorCode.MODEL_FAILURE,
+                       "execute": ErrorCode.INTERNAL_ERROR}
 STAGE_SERVICES = {"capture": Capture, "reason": ReasonKeyframes, "sample": SampleGrasps, "execute": ExecuteGrasp}
+
+
+class ServerWatch:
+    """Whether the server a stage request went to is gone: `alive()` (rt.reached_server_alive)
+    false for longer than rt GONE_GRACE_S, polled at most every `period` s (it reads the graph)."""
+
+    def __init__(self, alive, period: float = 0.1):
+        self.alive, self.period = alive, period
+        self.last, self.gone_since = -math.inf, None
+
+    def gone(self, now: float) -> bool:
+        if now - self.last >= self.period:
+            self.last = now
+            self.gone_since = None if self.alive() else (self.gone_since or now)
+        return self.gone_since is not None and now - self.gone_since > GONE_GRACE_S
 
 
 class OrchestratorNode(Node):
@@ -164,7 +208,8 @@ class OrchestratorNode(Node):
         # MultiThreadedExecutor of rt.spin runs the responses meanwhile
         self.group = ReentrantCallbackGroup()
         start = rt.declare_parameters(self, START_PARAMETERS, read_only=True)
-        rt.declare_parameters(self, GOAL_PARAMETERS)
+        self.bounds = rt.declare_parameters(self, BOUND_PARAMETERS, read_only=True, ranges=PARAMETER_RANGES)
+        rt.declare_parameters(self, GOAL_PARAMETERS, ranges=PARAMETER_RANGES)
         self._read_parameters()
         self.names = {stage: start[f"{stage}_service"] for stage in STAGE_SERVICES}
         self.stage_clients = {stage: self.create_client(srv, self.names[stage], callback_group=self.group)
@@ -200,8 +245,9 @@ class OrchestratorNode(Node):
             return False, f"{self.stop_client.srv_name} not answered: {e}"
 
     def call(self, stage: str, request, cancelled=None):
-        """One stage's service call within its timeout. No server at all -> SERVICE_UNAVAILABLE; a
-        server that does not answer in time, or goes away mid-call (killed, crashed) -> TIMEOUT.
+        """One stage's service call within its timeout. No server at all, or the server the request
+        went to leaves mid-call (killed, crashed: ServerWatch, within ~1 s) -> SERVICE_UNAVAILABLE;
+        a server that does not answer in time -> TIMEOUT.
 
         cancelled() (polled every 10 ms) true -> CANCELLED: a capture/reason/sample call is
         abandoned at once; the executor (select plans, execute moves) is told to stop and its
@@ -216,6 +262,7 @@ class OrchestratorNode(Node):
             if time.monotonic() - t0 >= timeout:
                 raise GoalError(ErrorCode.SERVICE_UNAVAILABLE, f"stage '{stage}': {name} not available "
                                 f"(waited {timeout:.1f} s): is its node running?")
+        watch = ServerWatch(rt.reached_server_alive(self, client))
         fut = client.call_async(request)
         t_cancel, t_stop, stop_msg = None, None, ""
 
@@ -243,11 +290,18 @@ class OrchestratorNode(Node):
             elif now - t0 > timeout:
                 drop()
                 raise GoalError(ErrorCode.TIMEOUT, f"stage '{stage}' timed out after {timeout:.1f} s ({name}): "
-                                f"no answer (the server is busy, or went away during the call)")
+                                f"no answer (the server is busy)")
+            elif watch.gone(now) and not fut.done():
+                drop()
+                raise GoalError(ErrorCode.SERVICE_UNAVAILABLE, f"stage '{stage}': {name} went away during the "
+                                f"call after {now - t0:.1f} s (its process ended or left the graph): no answer "
+                                "will come")
             time.sleep(0.01)
         if fut.exception() is not None:
             raise GoalError(ErrorCode.INTERNAL_ERROR, f"stage '{stage}' failed ({name}): {fut.exception()!r}")
         resp = fut.result()
+        if stage in FINITE_ANSWER_CODES:
+            rt.guard_success(resp, FINITE_ANSWER_CODES[stage], f"{name}'s answer")
         if cancelled():
             detail = f": {resp.message}" if getattr(resp, "error_code", 0) == ErrorCode.CANCELLED else ""
             raise GoalError(ErrorCode.CANCELLED, f"cancelled in stage '{stage}'{detail}")
@@ -280,7 +334,7 @@ class OrchestratorNode(Node):
     def _read_parameters(self) -> None:
         """Re-read at every goal, so `ros2 param set /orchestrator ...` applies to the next one
         (the service names are fixed when the node starts)."""
-        self.p = rt.parameter_values(self, GOAL_PARAMETERS)
+        self.p = {**rt.parameter_values(self, GOAL_PARAMETERS), **self.bounds}
 
     def on_stop(self, req, res):
         """/disco/stop: stop the running goal (service- or action-started) at its next safe point
@@ -319,6 +373,7 @@ class OrchestratorNode(Node):
 
         try:
             GoalRun(self, req, res, feedback, goal_cancelled, state).run()
+            rt.guard_success(res, ErrorCode.INTERNAL_ERROR, "the goal's result")
             res.success = res.error_code == ErrorCode.SUCCESS
         except GoalError as e:
             res.success, res.error_code, res.message = False, e.code, e.message
