@@ -12,6 +12,17 @@ capture:
     clock_jump_threshold: 1.0  # s: node clock or a stream's stamps this far back (sim restart, bag loop) empties the buffers
     max_future_stamp: 1.0    # s: frames stamped further ahead of the node clock are dropped and counted (0: off, e.g. unsynced camera clocks)
     scene_reset_topic: /sim_bridge/scene_reset  # std_msgs/Header: frames stamped before it are stale ("" = none)
+    scene_reset_window: 5.0  # s: a reset stamped further ahead of the node clock is ignored and logged (a spoof
+                             # stamped in the future would otherwise hold every frame back as stale)
+    # The cameras' extrinsics: the cell's calibration (docs/perception.md "Trust"), loaded at start-up; a
+    # /tf_static that disagrees beyond the tolerances is ignored and logged once per publisher and frame.
+    # A calibration change is a restart with a new file or `~/reload_calibration` (std_srvs/Trigger).
+    calibration_file: config/calibration/sim.yaml   # a real cell: its own hand-eye calibration; "" = trust /tf_static
+    calibration_tolerance: 0.005            # m
+    calibration_rotation_tolerance: 0.01    # rad
+    self_filter: true        # drop the points on the robot (URDF collision geometry at /joint_states) before segmentation
+    self_filter_padding: 0.01  # m around every link, the hand and the fingers
+    joint_states_topic: /joint_states
     depth_scale: 0.001       # m per depth unit (16UC1 mm)
     stride: 2                # back-project every 2nd pixel (the voxel grid is coarser anyway)
     voxel_size: 0.004

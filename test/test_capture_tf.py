@@ -17,8 +17,8 @@ def _tf(parent, child, xyz, quat=(0.0, 0.0, 0.0, 1.0)):
 
 def test_a_dynamic_transform_of_a_static_camera_frame_is_refused():
     buf = TransformBuffer()
-    assert buf.add(_tf("panda_link0", "front_color_optical_frame", (1.0, 0.0, 0.5)), static=True) == ([], [])
-    refused, _ = buf.add(_tf("panda_link0", "front_color_optical_frame", (1.0, 0.3, 0.5)))
+    assert buf.add(_tf("panda_link0", "front_color_optical_frame", (1.0, 0.0, 0.5)), static=True) == ([], [], [])
+    refused, _, _ = buf.add(_tf("panda_link0", "front_color_optical_frame", (1.0, 0.3, 0.5)))
     assert refused == ["front_color_optical_frame"]
     assert np.allclose(buf.lookup("panda_link0", "front_color_optical_frame")[:3, 3], [1.0, 0.0, 0.5])
     # a dynamic frame keeps following /tf
@@ -29,7 +29,7 @@ def test_a_dynamic_transform_of_a_static_camera_frame_is_refused():
 
 def test_a_malformed_transform_is_dropped_not_raised():
     buf = TransformBuffer()
-    _, bad = buf.add(_tf("panda_link0", "left_color_optical_frame", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0)))
+    _, bad, _ = buf.add(_tf("panda_link0", "left_color_optical_frame", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0)))
     assert bad == ["left_color_optical_frame"] and buf.lookup("panda_link0", "left_color_optical_frame") is None
-    _, bad = buf.add(_tf("panda_link0", "x", (float("nan"), 0.0, 0.0)))
+    _, bad, _ = buf.add(_tf("panda_link0", "x", (float("nan"), 0.0, 0.0)))
     assert bad == ["x"]

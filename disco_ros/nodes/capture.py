@@ -21,11 +21,21 @@ so a Capture sent right after ResetScene answered never serves the previous scen
 
 The table plane is fitted once and reused while no camera pose changes (``PlaneCache``);
 over-segmented parts of one object are fused before naming (``fuse_parts``, issue #13).
+
+Trust (issue #25, docs/perception.md "Trust"): the cameras' extrinsics come from the cell's
+calibration file (``calibration_file``), loaded at start-up; a /tf_static that disagrees with it is
+ignored and logged once per source and frame pair; ``~/reload_calibration`` (std_srvs/Trigger)
+re-reads the file and logs what changed. A scene reset stamped more than ``scene_reset_window``
+ahead of the clock is ignored, and one far ahead of the frames' own stamps cannot hold them back.
+The robot's own points (URDF collision geometry at /joint_states, padded) are removed before
+segmentation (``disco_core.perception.self_filter``). Every numeric parameter has an rclpy range.
 """
 from __future__ import annotations
 
 import threading
 import time
+from collections import deque
+from pathlib import Path
 
 import numpy as np
 
@@ -35,10 +45,12 @@ from geometry_msgs.msg import PoseStamped, Vector3
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from sensor_msgs.msg import CameraInfo, Image, PointCloud2, RegionOfInterest
+from sensor_msgs.msg import CameraInfo, Image, JointState, PointCloud2, RegionOfInterest
 from std_msgs.msg import Header
+from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 
+from disco_core.perception.calibration import CalibrationError, describe_changes, disagreement, load_calibration
 from disco_core.perception.fusion import PerceptionError, PlaneCache, SceneParams
 from disco_core.perception.pipeline import VIEW_BOX, Frame, capture
 from disco_core.perception.sync import ACCEPTED, DROPPED_FUTURE, ApproximateSync
@@ -59,20 +71,39 @@ class TransformBuffer:
     A frame first received as static (/tf_static) stays static: a /tf message for it is refused,
     as tf2 treats a frame as static or dynamic, never both, so a stray or spoofed /tf cannot move
     a camera (and with it the whole cloud). Transforms that do not convert (zero quaternion, NaN)
-    are dropped. Both are counted for the node's rate-limited warnings."""
+    are dropped. Both are counted for the node's rate-limited warnings.
 
-    def __init__(self):
+    Calibrated frames (``set_calibration``: the cell's calibration file) are static from the start
+    and only the calibration moves them: a /tf_static for one that disagrees with it beyond
+    tol_m / tol_rad (``disco_core.perception.calibration.disagreement``) is refused; one that agrees
+    changes nothing (the calibration stays the value used)."""
+
+    def __init__(self, tol_m: float = 0.005, tol_rad: float = 0.01):
         self._lock = threading.Lock()
         self._parent: dict[str, tuple[str, np.ndarray]] = {}
         self._static: set[str] = set()
+        self.calibration: dict = {}
+        self.tol_m, self.tol_rad = float(tol_m), float(tol_rad)
 
-    def add(self, msg, static: bool = False) -> tuple[list[str], list[str]]:
+    def set_calibration(self, calibration: dict) -> None:
+        """{child frame: CameraExtrinsics}: these frames come from the calibration only."""
+        with self._lock:
+            for child in self.calibration:
+                self._parent.pop(child, None)
+                self._static.discard(child)
+            self.calibration = dict(calibration)
+            for child, e in self.calibration.items():
+                self._parent[child] = (e.parent, e.T.copy())
+                self._static.add(child)
+
+    def add(self, msg, static: bool = False) -> tuple[list[str], list[str], list[tuple[str, str, str]]]:
         """Store msg's transforms; returns (refused frames: dynamic updates of static frames,
-        malformed frames)."""
-        refused, malformed = [], []
+        malformed frames, [(parent, child, why)] of /tf_static transforms that disagree with the
+        calibration)."""
+        refused, malformed, disagree = [], [], []
         with self._lock:
             for t in msg.transforms:
-                child = t.child_frame_id.lstrip("/")
+                child, parent = t.child_frame_id.lstrip("/"), t.header.frame_id.lstrip("/")
                 if not static and child in self._static:
                     refused.append(child)
                     continue
@@ -84,10 +115,15 @@ class TransformBuffer:
                 if not np.all(np.isfinite(T)):
                     malformed.append(child)
                     continue
-                self._parent[child] = (t.header.frame_id.lstrip("/"), T)
+                if child in self.calibration:
+                    why = disagreement(self.calibration[child], parent, T, self.tol_m, self.tol_rad)
+                    if why:
+                        disagree.append((parent, child, why))
+                    continue
+                self._parent[child] = (parent, T)
                 if static:
                     self._static.add(child)
-        return refused, malformed
+        return refused, malformed, disagree
 
     def lookup(self, base: str, frame: str) -> np.ndarray | None:
         """T_base_frame or None if the chain does not reach ``base``."""
@@ -119,6 +155,13 @@ PARAMETERS = {
     "clock_jump_threshold": 1.0,      # s: a clock or stamp this far back empties the buffers
     "max_future_stamp": 1.0,          # s: frames stamped further ahead of the node clock are dropped (0: off)
     "scene_reset_topic": "/sim_bridge/scene_reset",   # std_msgs/Header; "" = none
+    "scene_reset_window": 5.0,        # s: a reset stamped further ahead of the node clock is ignored
+    "calibration_file": "",           # the cell's camera extrinsics (YAML); "" = trust /tf_static
+    "calibration_tolerance": 0.005,   # m: a /tf_static this far from the calibration is ignored
+    "calibration_rotation_tolerance": 0.01,   # rad: likewise for its rotation
+    "self_filter": True,              # drop the points on the robot (/joint_states + URDF geometry)
+    "self_filter_padding": 0.01,      # m around every link and the hand
+    "joint_states_topic": "/joint_states",
     "depth_scale": 0.001,
     "stride": 2,
     "voxel_size": _SCENE.voxel_size,
@@ -138,6 +181,27 @@ PARAMETERS = {
     "support_gap": _SCENE.support_gap,
     "label_objects": True,
 }
+# rclpy refuses a value outside these (params file, -p, any set) with a reason naming the parameter;
+# the arrays (box_min ...) can have no range in rclpy and are checked by SceneParams' users
+RANGES = {
+    "sync_slop": (0.0, 1.0), "max_age": (0.0, 3600.0), "clock_jump_threshold": (0.001, 3600.0),
+    "max_future_stamp": (0.0, 3600.0), "scene_reset_window": (0.0, 60.0),
+    "calibration_tolerance": (0.0001, 0.1), "calibration_rotation_tolerance": (0.0001, 0.2),
+    "self_filter_padding": (0.0, 0.05), "depth_scale": (1e-6, 1.0), "stride": (1, 16),
+    "voxel_size": (0.0005, 0.05), "outlier_neighbors": (0, 256), "outlier_std": (0.1, 10.0),
+    "plane_distance": (0.0005, 0.05), "table_clearance": (0.0, 0.05), "cluster_eps": (0.001, 0.1),
+    "min_object_points": (1, 100000), "plane_sample": (0, 1000000), "fuse_gap": (0.0, 0.2),
+    "support_gap": (0.0, 0.2),
+}
+
+
+def resolve_path(path: str) -> Path:
+    """A parameter's file path: absolute, or relative to the working directory, else to the
+    source tree's root (where config/ lives)."""
+    p = Path(path)
+    if p.is_absolute() or p.exists():
+        return p
+    return Path(__file__).resolve().parents[2] / p
 
 
 def scene_params(p: dict) -> SceneParams:
@@ -156,7 +220,7 @@ class CaptureNode(Node):
         # one reentrant group: callbacks may block on nested calls, and the
         # MultiThreadedExecutor of rt.spin runs the responses meanwhile
         self.group = ReentrantCallbackGroup()
-        p = rt.declare_parameters(self, PARAMETERS, read_only=True)
+        p = rt.declare_parameters(self, PARAMETERS, read_only=True, ranges=RANGES)
         self.cameras = [str(c) for c in p["cameras"]]
         if not self.cameras:
             raise ValueError("parameter cameras: empty list")
@@ -175,16 +239,39 @@ class CaptureNode(Node):
         streams = [f"{c}/{k}" for c in self.cameras for k in ("color", "depth", "info")]
         self.sync = ApproximateSync(streams, slop=float(p["sync_slop"]), queue_size=5,
                                     jump_threshold=float(p["clock_jump_threshold"]),
-                                    max_future=float(p["max_future_stamp"]))
+                                    max_future=float(p["max_future_stamp"]),
+                                    max_reset_lead=float(p["scene_reset_window"]))
         self._lock = threading.Lock()
         self._seen: set[str] = set()     # streams that delivered at least once (NO_CAMERA_DATA vs STALE)
         self._resets_logged = 0
-        self.tf = TransformBuffer()
+        self._setup_trust(p)
         self._subscribe(p)
         self.pub_cloud = self.create_publisher(PointCloud2, "~/scene_cloud", 1)
         self.pub_objects = self.create_publisher(ObjectArray, "~/objects", 1)
         self.create_service(Capture, "~/capture", self.on_capture, callback_group=self.group)
-        self.get_logger().info(f"capture ready: cameras {self.cameras}, base {self.base_frame}")
+        self.create_service(Trigger, "~/reload_calibration", self.on_reload_calibration, callback_group=self.group)
+        cal = f"calibration {self.calibration_file} ({len(self.tf.calibration)} frames)" if self.calibration_file \
+            else "no calibration file: camera poses from /tf_static"
+        self.get_logger().info(f"capture ready: cameras {self.cameras}, base {self.base_frame}, {cal}, "
+                               f"self-filter {'on' if self.self_filter else 'off'}")
+
+    def _setup_trust(self, p: dict) -> None:
+        """What capture believes (docs/perception.md "Trust"): the calibration file for the
+        cameras, the reset window, the robot self-filter."""
+        self.reset_window = float(p["scene_reset_window"])
+        self.tf = TransformBuffer(float(p["calibration_tolerance"]), float(p["calibration_rotation_tolerance"]))
+        self.calibration_file = str(p["calibration_file"])
+        self._spoofs_logged: set = set()   # (source, parent, child, why) already warned about
+        if self.calibration_file:
+            self.tf.set_calibration(load_calibration(resolve_path(self.calibration_file)))
+        # recent /joint_states as (stamp s, {name: position}), newest last: the self-filter takes
+        # the one nearest the frames' stamp (the arm may have moved since they were taken)
+        self._joints: deque = deque(maxlen=256)
+        self.self_filter = None
+        if p["self_filter"]:
+            from disco_core.perception.self_filter import RobotSelfFilter
+
+            self.self_filter = RobotSelfFilter(padding=float(p["self_filter_padding"]))
 
     def _subscribe(self, p: dict) -> None:
         """The camera streams (sensor-data QoS), /tf_static + /tf, and the scene reset topic."""
@@ -195,8 +282,11 @@ class CaptureNode(Node):
                                          qos_profile_sensor_data, callback_group=self.group)
         tf_static_qos = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                                    reliability=ReliabilityPolicy.RELIABLE)
-        self.create_subscription(TFMessage, "/tf_static", lambda m: self._on_tf(m, True), tf_static_qos,
+        self.create_subscription(TFMessage, "/tf_static", lambda m, info: self._on_tf(m, True, info), tf_static_qos,
                                  callback_group=self.group)
+        if p["self_filter"]:
+            self.create_subscription(JointState, str(p["joint_states_topic"]), self._on_joint_states,
+                                     qos_profile_sensor_data, callback_group=self.group)
         self.create_subscription(TFMessage, "/tf", lambda m: self._on_tf(m, False), 100, callback_group=self.group)
         reset_topic = str(p["scene_reset_topic"])
         self._reset_sub = None
@@ -241,8 +331,29 @@ class CaptureNode(Node):
                                        throttle_duration_sec=2.0)
         return cb
 
-    def _on_tf(self, msg, static: bool) -> None:
-        refused, malformed = self.tf.add(msg, static)
+    def _on_joint_states(self, msg) -> None:
+        if len(msg.name) != len(msg.position):
+            return
+        try:
+            stamp = convert.ns_from_stamp(msg.header.stamp) * 1e-9
+        except Exception:
+            return
+        with self._lock:
+            last = self._joints[-1][1] if self._joints else {}
+            # arm and gripper may come in separate messages: each adds to the previous state
+            self._joints.append((stamp, {**last, **dict(zip(msg.name, msg.position))}))
+
+    def _joints_at(self, stamp: float) -> dict | None:
+        """The joint state stamped nearest `stamp` (s), or None before any."""
+        with self._lock:
+            if not self._joints:
+                return None
+            return min(self._joints, key=lambda e: abs(e[0] - stamp))[1]
+
+    def _on_tf(self, msg, static: bool, info=None) -> None:
+        refused, malformed, disagree = self.tf.add(msg, static)
+        if disagree:
+            self._log_spoofs(disagree, info)
         if refused:
             self.get_logger().warning(f"/tf: ignored transforms of static frame(s) "
                                       f"{log_safe(', '.join(sorted(set(refused))), 200)} (they come from "
@@ -251,10 +362,68 @@ class CaptureNode(Node):
             self.get_logger().warning(f"{'/tf_static' if static else '/tf'}: dropped malformed transform(s) of "
                                       f"{log_safe(', '.join(sorted(set(malformed))), 200)}", throttle_duration_sec=5.0)
 
+    def _tf_static_sources(self, info) -> str:
+        """Who published: the writer's gid where rmw gives it, else the nodes publishing /tf_static
+        (rclpy's message info has no publisher id on Fast DDS)."""
+        gid = info.get("publisher_gid") if isinstance(info, dict) else None
+        if gid is not None:
+            return "publisher " + bytes(gid["data"] if isinstance(gid, dict) else gid).hex()[:24]
+        try:
+            names = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                            for i in self.get_publishers_info_by_topic("/tf_static")})
+        except Exception:  # graph query failed (shutdown): say so rather than guess
+            names = []
+        return "one of the publishers " + (log_safe(", ".join(names), 300) if names else "(unknown)")
+
+    def _log_spoofs(self, disagree: list, info) -> None:
+        """One warning per source, frame pair and disagreement: a /tf_static that disagrees with
+        the calibration (a repeat of the same latched message is not logged again)."""
+        source = self._tf_static_sources(info)
+        for parent, child, why in disagree:
+            key = (source, parent, child, why)
+            if key in self._spoofs_logged:
+                continue
+            if len(self._spoofs_logged) > 1000:   # a storm of distinct spoofs: bounded memory, logs resume
+                self._spoofs_logged.clear()
+            self._spoofs_logged.add(key)
+            self.get_logger().warning(f"/tf_static: ignored {log_safe(parent, 100)} -> {log_safe(child, 100)} from "
+                                      f"{source}: {why} (the cell's calibration "
+                                      f"{log_safe(self.calibration_file, 200)} is kept; a calibration change is a "
+                                      f"restart or ~/reload_calibration)")
+
+    def on_reload_calibration(self, req, res):
+        """std_srvs/Trigger: read calibration_file again; the answer and a log line say what changed."""
+        if not self.calibration_file:
+            res.success, res.message = False, "no calibration_file: camera poses come from /tf_static"
+            return res
+        try:
+            new = load_calibration(resolve_path(self.calibration_file))
+        except CalibrationError as e:
+            res.success, res.message = False, f"calibration not reloaded (the old one is kept): {e}"
+            self.get_logger().error(res.message)
+            return res
+        changes = describe_changes(self.tf.calibration, new)
+        self.tf.set_calibration(new)
+        self.plane_cache = PlaneCache()
+        self._spoofs_logged.clear()
+        res.success = True
+        res.message = f"calibration {self.calibration_file} reloaded: " + ("; ".join(changes) or "no change")
+        self.get_logger().warning(res.message)
+        return res
+
     def _on_scene_reset(self, msg) -> None:
         try:
             since = convert.ns_from_stamp(msg.stamp) * 1e-9
         except Exception:
+            since = 0.0
+        now = self._now()
+        if since > 0 and now is not None and since > now + self.reset_window:
+            self.get_logger().warning(f"scene reset stamped {since:.3f} s ignored: more than {self.reset_window:g} s "
+                                      f"ahead of the clock ({now:.3f} s)", throttle_duration_sec=2.0)
+            return
+        if since > 0 and now is None:
+            # no clock yet to judge the stamp by: empty the buffers without a floor, so a stamp
+            # far in the future cannot hold every later frame back
             since = 0.0
         with self._lock:
             self.sync.reset(since if since > 0 else None,
@@ -360,8 +529,11 @@ class CaptureNode(Node):
                 raise CaptureError("INVALID_ARGUMENT", "max_age is not finite")
             self._take_pending_resets()
             frames, msgs, synced, summary = self.frames(max_age)
+            body_filter, robot_note = self._body_filter(synced.stamp)
+            summary = "; ".join(x for x in (summary, robot_note) if x)
             try:
-                scene, views = capture(frames, self.params, self.stride, self.view_box, plane_cache=self.plane_cache)
+                scene, views = capture(frames, self.params, self.stride, self.view_box, plane_cache=self.plane_cache,
+                                       body_filter=body_filter)
             except PerceptionError as e:
                 raise CaptureError(e.code, str(e)) from None
             snap = self.snapshot(scene, views, msgs, synced, bool(req.include_images))
@@ -385,6 +557,20 @@ class CaptureNode(Node):
             res.message += f" [{summary}]"
         res.snapshot = snap
         return res
+
+    def _body_filter(self, stamp: float):
+        """(the robot self-filter at the joint state of the frames' `stamp` or None, a note when
+        it cannot run)."""
+        if self.self_filter is None:
+            return None, ""
+        joints = self._joints_at(stamp)
+        if joints is None:
+            return None, "no /joint_states yet: the robot's own points are not filtered"
+        try:
+            self.self_filter.configuration(joints)
+        except (KeyError, ValueError) as e:
+            return None, f"robot not filtered: {log_safe(e, 200)}"
+        return (lambda pts: self.self_filter.keep_mask(pts, joints)), ""
 
     def snapshot(self, scene, views, msgs, synced, include_images: bool):
         from disco_core.reasoning.categories import recognise
