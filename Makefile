@@ -8,9 +8,10 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 # cmake + g++ build the interface packages; iproute2 gives `ip netns` to the multi-host test;
-# openssl verifies the SROS2 keystore's signatures in the tests, the way Fast DDS reads them.
+# openssl verifies the SROS2 keystore's signatures in the tests, the way Fast DDS reads them;
+# chromium is the browser the console's test drives (playwright, pointed at /usr/bin/chromium).
 APT_PACKAGES := libusb-1.0-0 libgl1 libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 libgomp1 \
-                cmake g++ iproute2 openssl
+                cmake g++ iproute2 openssl chromium
 # rosidl interface packages built with plain CMake into .venv (tools/build_interfaces.py): ours and
 # the subsets of control_msgs / tf2_msgs that are not published on PyPI.
 INTERFACES := interfaces/tf2_msgs interfaces/control_msgs disco_msgs

@@ -14,6 +14,7 @@ NODES = {
     "grasp_sampler": "disco_ros.nodes.grasp_sampler:main",
     "executor": "disco_ros.nodes.executor:main",
     "orchestrator": "disco_ros.nodes.orchestrator:main",
+    "console": "disco_ros.nodes.console:main",
     "sim_bridge": "sim_bridge.node:main",
 }
 

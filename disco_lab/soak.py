@@ -15,8 +15,8 @@ otherwise (a failed goal is a figure, not a failure of the soak).
 from __future__ import annotations
 
 from disco_core.vocabulary import BENCHMARK_FAMILIES
+from disco_ros.cell import sim_node_names
 
-NODES = ("sim_bridge", "capture", "keyframe_reasoner", "grasp_sampler", "executor", "orchestrator")
 # task wordings per family ({f} = family); parts are the family's own (disco_core.vocabulary)
 TASKS = {
     "mug": ("pick up the {f}", "grasp the {f} by the handle", "grasp the {f} rim", "hand me the {f}"),
@@ -51,7 +51,7 @@ def node_pids(domain_id: str | None = None) -> dict[str, int]:
         for a in args:
             if a.startswith(b"__node:="):
                 name = a[len(b"__node:="):].decode(errors="replace")
-                if name in NODES:
+                if name in sim_node_names():
                     found[name] = max(found.get(name, 0), int(d))
     return found
 
@@ -82,7 +82,7 @@ def growth_after_warmup(samples: list[dict], warmup: int, key: str = "rss") -> d
     order; key: which figure ("rss" = VmRSS, "anon" = RssAnon). A node restarted in between (its
     pid changed) is measured from its first sample under the new pid."""
     out: dict[str, float] = {}
-    for node in NODES:
+    for node in sim_node_names():
         series = [(s["goal"], s.get(key, {}).get(node), s["pid"].get(node)) for s in samples]
         series = [(g, r, p) for g, r, p in series if r is not None]
         if not series:
@@ -204,7 +204,7 @@ def _plot(path, samples, goals) -> None:
     import matplotlib.pyplot as plt
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
-    for node in NODES:
+    for node in sim_node_names():
         pts = [(s["goal"], s["rss"][node]) for s in samples if s["rss"].get(node) is not None]
         if pts:
             a.plot([p[0] for p in pts], [p[1] for p in pts], "-o", ms=3, label=node)

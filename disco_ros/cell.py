@@ -41,6 +41,7 @@ Note: remaps apply to topics and services. ROS 2 Jazzy's rcl does not remap acti
 """
 from __future__ import annotations
 
+import functools
 import os
 import re
 from dataclasses import dataclass, field
@@ -203,6 +204,13 @@ def load_cell(name_or_path: str | os.PathLike, *, check_files: bool = True) -> C
         nodes.append(node)
     return Cell(name=name, path=path, base_dir=base_dir, description=description,
                 pythonpath=pythonpath, env=env, nodes=tuple(nodes), warnings=tuple(warnings))
+
+
+@functools.cache
+def sim_node_names() -> tuple[str, ...]:
+    """The node names of the simulated cell (config/cells/sim.yaml), in its order: what the lab's
+    soak and benchmarks watch (pids, RSS, CPU)."""
+    return tuple(n.name for n in load_cell("sim", check_files=False).nodes)
 
 
 def _load_node(raw: dict, defaults: dict, base_dir: Path, ctx: str, check_files: bool,

@@ -11,6 +11,8 @@ from __future__ import annotations
 import json
 import time
 
+from disco_core.process_setup import configure_process
+
 
 class CellClient:
     def __init__(self, name: str = "disco_cell_client", init: bool = True, joint_states: bool = True):
@@ -213,9 +215,7 @@ class RunningCell:
             os.environ["ROS_DOMAIN_ID"] = str(100 + os.getpid() % 100)
             os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.domain_id = int(os.environ["ROS_DOMAIN_ID"])
-        os.environ.setdefault("MUJOCO_GL", "egl")
-        os.environ.setdefault("OMP_NUM_THREADS", "1")
-        os.environ.setdefault("HF_HUB_OFFLINE", "1")
+        configure_process(threads=1)   # the cell's processes inherit it: one BLAS thread each, headless, offline
         self.log_path = self.out / "cell.log"
         self._log = open(self.log_path, "w")
         desc = derived_cell(self.out / "sim_cell.yaml", parameters={"use_sim_time": True},

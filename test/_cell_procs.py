@@ -105,7 +105,9 @@ def start_sim_cell(tmp: Path, client_name: str, orchestrator: dict | None = None
     c = Cell(tmp)
     os.environ["ROS_DOMAIN_ID"] = c.env["ROS_DOMAIN_ID"]
     desc = derived_cell(Path(tmp) / "sim.yaml", parameters={"use_sim_time": True},
-                        node_parameters={"orchestrator": dict(orchestrator or {})}, respawn=True)
+                        node_parameters={"orchestrator": dict(orchestrator or {}),
+                                         # any free ports: a cell already running here keeps 8080 / 8765
+                                         "console": {"http_port": 0, "foxglove_port": 0}}, respawn=True)
     c.start("up", [PY, "-m", "disco_ros", "up", desc, "--no-color"])
     c.client = CellClient(client_name)
     assert c.client.wait_ready(240), c.log("up")[-3000:]

@@ -206,7 +206,7 @@ def test_soak_reports_success_latency_and_rss_of_every_node(cell, tmp_path):
     assert rep["goals"] == 2 and 0.0 <= rep["success_rate"] <= 1.0
     assert len(rep["rss_samples"]) == 3
     assert set(rep["rss_samples"][-1]["rss"]) == {"sim_bridge", "capture", "keyframe_reasoner", "grasp_sampler",
-                                                  "executor", "orchestrator"}
+                                                  "executor", "orchestrator", "console"}
     assert all(v > 10 for v in rep["rss_samples"][-1]["rss"].values())   # MB: real processes, not zeros
     assert rep["latency_first_decile_s"] > 0 and (tmp_path / "soak.png").stat().st_size > 1000
 

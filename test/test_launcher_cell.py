@@ -10,7 +10,7 @@ import yaml
 from disco_ros.cell import CellError, format_param_value, load_cell, ros_arguments
 
 ROOT = Path(__file__).resolve().parents[1]
-NODE_FILES = ["sim_bridge", "capture", "keyframe_reasoner", "grasp_sampler", "executor", "orchestrator"]
+NODE_FILES = ["sim_bridge", "capture", "keyframe_reasoner", "grasp_sampler", "executor", "orchestrator", "console"]
 
 
 def _cell(tmp_path: Path, doc, params: dict[str, str] | None = None) -> Path:

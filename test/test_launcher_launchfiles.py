@@ -97,7 +97,7 @@ def test_cell_launch_defaults_to_the_real_cell_with_realsense_remaps(fake_launch
     default, nodes, _ = _run_launch_file(fake_launch, "cell.launch.py", str(cell))
     assert default == "real"
     by_name = {n.kwargs["name"]: n.kwargs for n in nodes}
-    assert set(by_name) == {"capture", "keyframe_reasoner", "grasp_sampler", "executor", "orchestrator"}
+    assert set(by_name) == {"capture", "keyframe_reasoner", "grasp_sampler", "executor", "orchestrator", "console"}
     remaps = dict(by_name["capture"]["remappings"])
     for cam in ("front", "left", "top"):
         assert remaps[f"/{cam}/color/image_raw"] == f"/camera/{cam}/color/image_raw"

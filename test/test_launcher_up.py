@@ -306,7 +306,7 @@ def test_dry_run_of_the_sim_cell_names_every_node_entry_point():
     assert entries["capture"] == "disco_ros.nodes.capture:main"
     assert entries["sim_bridge"] == "sim_bridge.node:main"
     assert set(entries) == {"sim_bridge", "capture", "keyframe_reasoner", "grasp_sampler",
-                            "executor", "orchestrator"}
+                            "executor", "orchestrator", "console"}
 
 
 def test_runtime_node_gets_name_params_and_remaps_from_disco_up(tmp_path):

@@ -230,7 +230,7 @@ class _SplitCell:
                             node_parameters={"orchestrator": {"sample_timeout": SAMPLE_TIMEOUT,
                                                               "capture_max_age": 10.0},
                                              "capture": {"max_age": 10.0}},
-                            drop_nodes=["grasp_sampler"], respawn=False)
+                            drop_nodes=["grasp_sampler", "console"], respawn=False)
         procs.start("up_a", self.ns_a, [PY, "-m", "disco_ros", "up", desc, "--no-color"], self.env_a)
         sampler = procs.procs["sampler_b"]
         assert wait_for(lambda: "ready" in procs.log("sampler_b") or sampler.poll() is not None, 150, 0.5) \

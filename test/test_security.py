@@ -278,7 +278,7 @@ def test_domain_ids_are_configurable(tmp_path):
 def test_the_enclaves_are_the_cell_descriptions_nodes(tmp_path, monkeypatch):
     described = _described_enclaves()
     assert described == {"/disco/sim_bridge", "/disco/capture", "/disco/keyframe_reasoner",
-                         "/disco/grasp_sampler", "/disco/executor", "/disco/orchestrator"}
+                         "/disco/grasp_sampler", "/disco/executor", "/disco/orchestrator", "/disco/console"}
     assert cell_enclaves() == sorted(described)
     assert cell_enclaves(["real"]) == sorted(described - {"/disco/sim_bridge"})
     # a node added to a description gets its enclave; a namespace is part of it

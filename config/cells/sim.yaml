@@ -40,3 +40,7 @@ nodes:
   - name: orchestrator
     executable: orchestrator
     params: [config/orchestrator.yaml]
+
+  - name: console          # operator console (browser, :8080) and Foxglove live view (:8765), docs/console.md
+    executable: console
+    params: [config/console.yaml]

@@ -16,11 +16,11 @@ goal calls alone (from /proc/<pid>/stat).
 from __future__ import annotations
 
 from disco_core.vocabulary import BENCHMARK_FAMILIES
+from disco_ros.cell import sim_node_names
 
 STAGES = ("capture", "reason", "sample", "select", "to_first_motion")
 
 
-NODES = ("sim_bridge", "capture", "keyframe_reasoner", "grasp_sampler", "executor", "orchestrator")
 
 
 def cpu_seconds(pids: dict) -> dict:
@@ -145,7 +145,7 @@ def run(args) -> int:
             client.language_grasp(args.instruction.format(family=args.families[0]), execute=False, seed=0)
             pids = {}
             if args.cpu > 0 and not args.use_running:
-                pids = {n: p for n in NODES if (p := ctx.pid(n)) is not None}
+                pids = {n: p for n in sim_node_names() if (p := ctx.pid(n)) is not None}
                 c0, t0 = cpu_seconds(pids), time.perf_counter()
                 time.sleep(args.cpu)
                 cpu["idle"] = cpu_cores(c0, cpu_seconds(pids), time.perf_counter() - t0)
