@@ -197,11 +197,21 @@ RANGES = {
 
 def resolve_path(path: str) -> Path:
     """A parameter's file path: absolute, or relative to the working directory, else to the
-    source tree's root (where config/ lives)."""
+    source tree's root (where config/ lives), else to the installed share directory (a colcon
+    install); the source-tree path when none has it (the load error then names it)."""
     p = Path(path)
     if p.is_absolute() or p.exists():
         return p
-    return Path(__file__).resolve().parents[2] / p
+    source = Path(__file__).resolve().parents[2] / p
+    if source.exists():
+        return source
+    try:  # a colcon install on a ROS 2 machine
+        from ament_index_python.packages import get_package_share_directory
+
+        shared = Path(get_package_share_directory("disco_ros")) / p
+        return shared if shared.exists() else source
+    except Exception:  # noqa: BLE001 - ament_index missing or package not installed
+        return source
 
 
 def scene_params(p: dict) -> SceneParams:
