@@ -48,6 +48,9 @@ def add_cell_arguments(p) -> None:
     p.add_argument("--png", default="", help="write a per-stage, per-family plot to this PNG")
     p.add_argument("--cpu", type=float, default=0.0, metavar="S",
                    help="report each node's CPU (cores) over S s of the idle cell and over the goals")
+    p.add_argument("--compare-console", action="store_true",
+                   help="run the goals twice in one run: on the cell without its console node, then with the "
+                        "console and one connected browser (the console's cost on the cell)")
 
 
 HELP_CONTROLLER = "CPU per goal of the sim bridge controller's checks (joint limits, TCP, whole-arm sweep) on executor plans"

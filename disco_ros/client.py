@@ -203,7 +203,7 @@ class RunningCell:
     the log) with localhost-only discovery, so a demo never talks to another cell on the network.
     """
 
-    def __init__(self, out_dir, node_parameters: dict | None = None, quiet: bool = True):
+    def __init__(self, out_dir, node_parameters: dict | None = None, quiet: bool = True, drop_nodes=()):
         import os
         import subprocess
         import sys
@@ -219,7 +219,7 @@ class RunningCell:
         self.log_path = self.out / "cell.log"
         self._log = open(self.log_path, "w")
         desc = derived_cell(self.out / "sim_cell.yaml", parameters={"use_sim_time": True},
-                            node_parameters=node_parameters)
+                            node_parameters=node_parameters, drop_nodes=drop_nodes)
         self.up = subprocess.Popen([sys.executable, "-m", "disco_ros", "up", desc, "--no-color"],
                                    stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
 

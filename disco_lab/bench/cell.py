@@ -12,6 +12,9 @@ idle cell after the warm-up goal, over the whole goal loop (scene resets include
 goal calls alone (from /proc/<pid>/stat).
 
     disco bench cell --runs 20 --cpu 20 --json --png docs/figures/bench_cell.png
+
+--compare-console runs the same goals on two cells in one run: without the console node, and with
+it and one connected browser stand-in (the console's cost on the cell, issue #27).
 """
 from __future__ import annotations
 
@@ -19,8 +22,6 @@ from disco_core.vocabulary import BENCHMARK_FAMILIES
 from disco_ros.cell import sim_node_names
 
 STAGES = ("capture", "reason", "sample", "select", "to_first_motion")
-
-
 
 
 def cpu_seconds(pids: dict) -> dict:
@@ -118,82 +119,157 @@ def plot(path: str, rows: list, families) -> None:
     plt.close(fig)
 
 
-def run(args) -> int:
-    import contextlib
-    import json
+def bench_goals(client, plan, args, pids: dict) -> tuple:
+    """(rows, errors, cpu) of the goals of ``plan`` on a ready cell: one row of stage seconds per
+    goal; cpu {phase: {node: cores}} over the idle cell (--cpu S) and over the goals, for ``pids``."""
     import time
 
     from tqdm import tqdm
 
-    from disco_ros.client import CellClient, RunningCell, error_name
+    from disco_ros.client import error_name
+
+    rows, errors, cpu = [], [], {}
+    if pids:
+        c0, t0 = cpu_seconds(pids), time.perf_counter()
+        time.sleep(args.cpu)   # the measured idle window itself
+        cpu["idle"] = cpu_cores(c0, cpu_seconds(pids), time.perf_counter() - t0)
+    in_goals, t_goals = dict.fromkeys(pids, 0.0), 0.0     # CPU s and wall s inside the goal calls
+    c_all, t_all = cpu_seconds(pids), time.perf_counter()
+    for k, (seed, fam, scene) in enumerate(tqdm(plan, desc="bench cell", disable=args.json)):
+        client.reset_scene(seed=seed, families=scene, num_objects=len(scene))
+        c0, t0 = cpu_seconds(pids), time.perf_counter()
+        res = client.language_grasp(args.instruction.format(family=fam), execute=args.execute, seed=k)
+        t1, c1 = time.perf_counter(), cpu_seconds(pids)
+        st = stage_seconds(res)
+        st["wall"] = t1 - t0
+        t_goals += t1 - t0
+        for n in in_goals:
+            in_goals[n] += c1.get(n, 0.0) - c0.get(n, 0.0)
+        st.update(family=fam, objects=len(scene), seed=seed, ok=bool(res.success))
+        if not res.success:
+            errors.append(f"goal {k} ({fam}, seed {seed}): [{error_name(res.error_code)}] {res.message}")
+        rows.append(st)
+    if pids:
+        cpu["goals_and_resets"] = cpu_cores(c_all, cpu_seconds(pids), time.perf_counter() - t_all)
+        cpu["in_goals"] = cpu_cores(dict.fromkeys(in_goals, 0.0), in_goals, t_goals)
+    return rows, errors, cpu
+
+
+def bench_cell_once(args, plan, out_dir: str, console: str = "on") -> tuple:
+    """(rows, errors, cpu) of one cell: started here unless --use-running. console: "on" (the
+    cell as described), "off" (the cell without its console node) or "browser" (with the console
+    and one connected browser stand-in reading its event stream and every camera frame)."""
+    import contextlib
+
+    from disco_ros.client import CellClient, RunningCell
+
+    if args.use_running:
+        ctx = contextlib.nullcontext()
+    else:
+        port = free_port() if console == "browser" else 0
+        ctx = RunningCell(out_dir, node_parameters={"console": {"http_port": port, "foxglove_port": 0}},
+                          drop_nodes=("console",) if console == "off" else ())
+    with ctx:
+        client = CellClient("disco_bench_cell", joint_states=False)
+        viewer = None
+        try:
+            if not client.wait_ready(300):
+                raise RuntimeError("the cell did not come up")
+            # warm-up (model, embedder, first IK) on a scene of its own, not counted
+            client.reset_scene(seed=args.seed + 10_000, families=[args.families[0]])
+            client.language_grasp(args.instruction.format(family=args.families[0]), execute=False, seed=0)
+            if console == "browser":
+                viewer = start_viewer(port)
+            pids = {} if args.cpu <= 0 or args.use_running else \
+                {n: p for n in sim_node_names() if (p := ctx.pid(n)) is not None}
+            return bench_goals(client, plan, args, pids)
+        finally:
+            if viewer is not None:
+                viewer.stop()
+            client.close()
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_viewer(port: int):
+    """A browser stand-in on the console (disco_ros.console.viewer), once its page answers."""
+    import time
+    import urllib.error
+    import urllib.request
+
+    from disco_ros.console.viewer import ViewerStandIn
+
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 60.0
+    while True:
+        try:
+            urllib.request.urlopen(url + "/", timeout=5.0).close()
+            break
+        except (urllib.error.URLError, OSError):
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the console did not answer on {url}") from None
+            time.sleep(0.5)   # poll until the console node has bound its port
+    return ViewerStandIn(url).start()
+
+
+def make_report(args, rows, errors, cpu) -> dict:
+    keys = list(STAGES) + (["execute"] if args.execute else []) + ["wall", "rounds"]
+    return {"instruction": args.instruction, "runs": args.runs, "max_objects": args.max_objects,
+            "execute": bool(args.execute), "stages": figures(rows, keys),
+            "per_family": {f: figures([r for r in rows if r["family"] == f], keys) for f in args.families},
+            "rounds_histogram": {str(n): sum(1 for r in rows if int(r["rounds"]) == n)
+                                 for n in sorted({int(r["rounds"]) for r in rows})},
+            "succeeded": sum(r["ok"] for r in rows), "errors": errors, "cpu_cores": cpu, "goals": rows}
+
+
+def format_report(args, report: dict) -> str:
+    lines = [f"language goals '{args.instruction}' x{args.runs} over {', '.join(args.families)} "
+             f"(1..{args.max_objects} objects, {'execute' if args.execute else 'plan only'})",
+             f"{'stage':<18}{'median s':>10}{'p90 s':>10}{'n':>4}   " + "  ".join(f"{f:>12}" for f in args.families)]
+    for kk, f in report["stages"].items():
+        fam = "  ".join(f"{report['per_family'][x].get(kk, {}).get('median_s', float('nan')):>12.3f}"
+                        for x in args.families)
+        lines.append(f"{kk:<18}{f['median_s']:>10.3f}{f['p90_s']:>10.3f}{f['n']:>4}   {fam}")
+    lines.append(f"rounds per goal: {report['rounds_histogram']}; succeeded {report['succeeded']}/{report['runs']}")
+    lines += [f"CPU ({phase}, cores): " + ", ".join(f"{n} {v:.2f}" for n, v in d.items())
+              for phase, d in report["cpu_cores"].items()]
+    return "\n".join(lines + ["  " + e for e in report["errors"]])
+
+
+def run(args) -> int:
+    import json
 
     unknown = [f for f in args.families if f not in BENCHMARK_FAMILIES]
     if unknown or not args.families:
         print(f"error: --families: unknown {unknown} (known: {', '.join(BENCHMARK_FAMILIES)})")
         return 2
+    if args.compare_console and args.use_running:
+        print("error: --compare-console starts its own cells; it cannot --use-running")
+        return 2
     plan = goal_plan(args.runs, list(args.families), max(1, args.max_objects), args.seed)
-    ctx = contextlib.nullcontext() if args.use_running else RunningCell(args.out)
-    rows, errors, cpu = [], [], {}
-    with ctx:
-        client = CellClient("disco_bench_cell", joint_states=False)
+    variants = ("off", "browser") if args.compare_console else ("on",)
+    reports = {}
+    for console in variants:
         try:
-            if not client.wait_ready(300):
-                print("error: the cell did not come up")
-                return 1
-            # warm-up (model, embedder, first IK) on a scene of its own, not counted
-            client.reset_scene(seed=args.seed + 10_000, families=[args.families[0]])
-            client.language_grasp(args.instruction.format(family=args.families[0]), execute=False, seed=0)
-            pids = {}
-            if args.cpu > 0 and not args.use_running:
-                pids = {n: p for n in sim_node_names() if (p := ctx.pid(n)) is not None}
-                c0, t0 = cpu_seconds(pids), time.perf_counter()
-                time.sleep(args.cpu)
-                cpu["idle"] = cpu_cores(c0, cpu_seconds(pids), time.perf_counter() - t0)
-                in_goals, t_goals = dict.fromkeys(pids, 0.0), 0.0     # CPU s and wall s inside the goal calls
-            c_all, t_all = cpu_seconds(pids), time.perf_counter()
-            for k, (seed, fam, scene) in enumerate(tqdm(plan, desc="bench cell", disable=args.json)):
-                client.reset_scene(seed=seed, families=scene, num_objects=len(scene))
-                instruction = args.instruction.format(family=fam)
-                c0, t0 = cpu_seconds(pids), time.perf_counter()
-                res = client.language_grasp(instruction, execute=args.execute, seed=k)
-                t1, c1 = time.perf_counter(), cpu_seconds(pids)
-                st = stage_seconds(res)
-                st["wall"] = t1 - t0
-                if pids:
-                    t_goals += t1 - t0
-                    for n in in_goals:
-                        in_goals[n] += c1.get(n, 0.0) - c0.get(n, 0.0)
-                st.update(family=fam, objects=len(scene), seed=seed, ok=bool(res.success))
-                if not res.success:
-                    errors.append(f"goal {k} ({fam}, seed {seed}): [{error_name(res.error_code)}] {res.message}")
-                rows.append(st)
-            if pids:
-                cpu["goals_and_resets"] = cpu_cores(c_all, cpu_seconds(pids), time.perf_counter() - t_all)
-                cpu["in_goals"] = cpu_cores(dict.fromkeys(in_goals, 0.0), in_goals, t_goals)
-        finally:
-            client.close()
-    keys = list(STAGES) + (["execute"] if args.execute else []) + ["wall", "rounds"]
-    report = {"instruction": args.instruction, "runs": args.runs, "max_objects": args.max_objects,
-              "execute": bool(args.execute), "stages": figures(rows, keys),
-              "per_family": {f: figures([r for r in rows if r["family"] == f], keys) for f in args.families},
-              "rounds_histogram": {str(n): sum(1 for r in rows if int(r["rounds"]) == n)
-                                   for n in sorted({int(r["rounds"]) for r in rows})},
-              "succeeded": sum(r["ok"] for r in rows), "errors": errors, "cpu_cores": cpu, "goals": rows}
-    if args.png and rows:
-        plot(args.png, rows, list(args.families))
+            rows, errors, cpu = bench_cell_once(args, plan, f"{args.out}/console_{console}", console)
+        except RuntimeError as e:
+            print(f"error: {e}")
+            return 1
+        reports[console] = make_report(args, rows, errors, cpu)
+    report = reports["on"] if not args.compare_console else {"console_comparison": reports}
+    if args.png and not args.compare_console and report["goals"]:
+        plot(args.png, report["goals"], list(args.families))
     if args.json:
         print(json.dumps(report, indent=2))
         return 0
-    print(f"language goals '{args.instruction}' x{args.runs} over {', '.join(args.families)} "
-          f"(1..{args.max_objects} objects, {'execute' if args.execute else 'plan only'})")
-    print(f"{'stage':<18}{'median s':>10}{'p90 s':>10}{'n':>4}   " + "  ".join(f"{f:>12}" for f in args.families))
-    for kk, f in report["stages"].items():
-        fam = "  ".join(f"{report['per_family'][x].get(kk, {}).get('median_s', float('nan')):>12.3f}"
-                        for x in args.families)
-        print(f"{kk:<18}{f['median_s']:>10.3f}{f['p90_s']:>10.3f}{f['n']:>4}   {fam}")
-    print(f"rounds per goal: {report['rounds_histogram']}; succeeded {report['succeeded']}/{len(rows)}")
-    for phase, d in cpu.items():
-        print(f"CPU ({phase}, cores): " + ", ".join(f"{n} {v:.2f}" for n, v in d.items()))
-    for e in errors:
-        print("  " + e)
+    for console, rep in reports.items():
+        if args.compare_console:
+            print({"off": "\n== without the console node", "browser": "\n== with the console and one browser"}[console])
+        print(format_report(args, rep))
     return 0
