@@ -45,6 +45,8 @@ setup(
         (f"share/{PACKAGE}/launch", share("disco_ros/launch/*.launch.py")),
         (f"share/{PACKAGE}/config", share("config/*.yaml") + share("config/*.xml")),
         (f"share/{PACKAGE}/config/cells", share("config/cells/*.yaml")),
+        (f"share/{PACKAGE}/config/calibration", share("config/calibration/*.yaml")),
+        (f"share/{PACKAGE}/config/foxglove", share("config/foxglove/*.json")),
         *share_tree("models"),
     ],
     install_requires=["setuptools"],

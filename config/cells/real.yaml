@@ -30,6 +30,10 @@ nodes:
   - name: capture
     executable: capture
     params: [config/capture.yaml]
+    parameters:
+      # the site's hand-eye calibration, written at commissioning (layout: disco_core/perception/calibration.py);
+      # capture refuses any /tf_static that disagrees with it (docs/perception.md)
+      calibration_file: config/calibration/real.yaml
     remaps:
       /front/color/image_raw: /camera/front/color/image_raw
       /front/aligned_depth_to_color/image_raw: /camera/front/aligned_depth_to_color/image_raw
