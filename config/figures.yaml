@@ -19,7 +19,7 @@ figures:
     quick: {--trials: 1, --instances: 1, --only: mug_rim, --methods: none}
   - id: grasp_table_test_se3dif
     what: "the same table under the paper's protocol (se3dif: SE(3)-DiffusionFields' evaluator, gravity off, the hand placed at the grasp, close, pull up, object within 0.3 m)"
-    command: "disco eval paper --tasks config/eval/paper_tasks.yaml --data data/grasps_free --split test --model models/grasp_diffusion_free --langdiff models/grasp_langdiff --goaldiff models/grasp_goaldiff --methods none,langdiff,goaldiff,vanilla,disco,disco_gt --trials 100 --instances 0 --env free --protocol se3dif --gamma 1.0 --keyframe-noise-cm 0.0 --screen none --oversample 4 --seed 0 --threads 1 --out-json models/grasp_diffusion_free/eval_paper_test_se3dif.json --out-md docs/figures/eval_paper_test_se3dif.md --png docs/figures/eval_paper_test_se3dif.png"
+    command: "disco eval paper --tasks config/eval/paper_tasks.yaml --data data/grasps_free --split test --model models/grasp_diffusion_free --langdiff models/grasp_langdiff --goaldiff models/grasp_goaldiff --methods none,langdiff,goaldiff,vanilla,disco,disco_gt --trials 50 --instances 0 --env free --protocol se3dif --gamma 1.0 --keyframe-noise-cm 0.0 --screen none --oversample 4 --seed 0 --threads 1 --out-json models/grasp_diffusion_free/eval_paper_test_se3dif.json --out-md docs/figures/eval_paper_test_se3dif.md --png docs/figures/eval_paper_test_se3dif.png"
     json: models/grasp_diffusion_free/eval_paper_test_se3dif.json
     render: paper_table
     methods: [disco, vanilla, goaldiff, langdiff, none]
