@@ -52,6 +52,8 @@ def _kill_and_wait_respawn(cell, node):
     return old
 
 
+# a goal whose stage server is one of these, killed mid-call, gets SERVICE_UNAVAILABLE within seconds
+KILLED_SERVER_NOTICED = ("keyframe_reasoner", "executor")
 # nodes whose restart can break motion itself: the goal after their kill is executed and checked
 # by the lift; after the others a planned goal (capture -> reason -> sample -> select) suffices
 EXECUTE_AFTER = {"executor", "sim_bridge"}
@@ -95,6 +97,7 @@ def test_kill_during_a_goal_ends_it_with_a_code_then_a_goal_succeeds(cell, node)
             out["res"] = cell.client.language_grasp("pick up the bottle", execute=True, seed=4, timeout=200)
         except Exception as e:  # noqa: BLE001 - the orchestrator killed under the call
             out["err"] = e
+        out["t"] = time.time()
 
     t0 = time.time()
     th = threading.Thread(target=goal)
@@ -104,6 +107,7 @@ def test_kill_during_a_goal_ends_it_with_a_code_then_a_goal_succeeds(cell, node)
         f"the goal never reached stage {stage}"
     if stage == "execute":
         time.sleep(1.5)   # the arm is moving
+    t_kill = time.time()
     _kill_and_wait_respawn(cell, node)
     th.join(240)
     assert not th.is_alive(), "the goal hung after the kill"
@@ -112,6 +116,10 @@ def test_kill_during_a_goal_ends_it_with_a_code_then_a_goal_succeeds(cell, node)
         # killing a node a stage no longer needs may still let the goal finish
         assert r.success or r.error_code in (E.TIMEOUT, E.SERVICE_UNAVAILABLE, E.EXECUTION_FAILED,
                                              E.INTERNAL_ERROR), r.message
+        if node in KILLED_SERVER_NOTICED and not r.success:   # issue #25: before, the stage's whole timeout
+            took = out["t"] - t_kill
+            print(f"{node} killed in stage {stage}: coded answer {took:.2f} s after the kill")
+            assert r.error_code == E.SERVICE_UNAVAILABLE and took < 10.0, (took, r.message)
     else:
         assert node == "orchestrator", f"the call raised {out.get('err')!r}"
     _goal_succeeds(cell, seed=5, execute=node in EXECUTE_AFTER)
