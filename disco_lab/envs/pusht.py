@@ -113,6 +113,7 @@ class PushT:
         e.block.position = (float(s[2]), float(s[3]))
         e.block.velocity, e.block.angular_velocity = (0.0, 0.0), 0.0
         e.space.reindex_shapes_for_body(e.block)
+        e.space.reindex_shapes_for_body(e.agent)     # else a render before the next step draws the old pusher
 
     def obs(self) -> np.ndarray:
         return np.asarray(self.env.get_obs(), float)
