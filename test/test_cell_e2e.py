@@ -215,7 +215,7 @@ def test_soak_reports_success_latency_and_rss_of_every_node(cell, tmp_path):
 # shared-memory port (eProsima/Fast-DDS#5053, docs/cell.md). disco up restarts its own nodes when that
 # happens, but the CLI processes the tests above start (disco soak, the foreign peer) would be cut off:
 # one CI run's soak never reached /sim_bridge/reset_scene after this kill.
-def test_sampler_killed_mid_goal_times_out_busy_meanwhile_and_recovers(cell):
+def test_sampler_killed_mid_goal_ends_it_busy_meanwhile_and_recovers(cell):
     import threading
 
     scene(cell, "bottle", 7)
@@ -232,7 +232,9 @@ def test_sampler_killed_mid_goal_times_out_busy_meanwhile_and_recovers(cell):
     os.kill(pid, signal.SIGKILL)          # killed mid-goal
     th.join(120)
     r = out["r"]
-    assert r.error_code == E(cell).TIMEOUT and "sample" in r.message, r.message
+    # the sampler's process is gone: the goal ends ~1 s later, not after sample_timeout (issue #25)
+    assert r.error_code == E(cell).SERVICE_UNAVAILABLE and "stage 'sample'" in r.message and "went away" in r.message, \
+        r.message
     # disco up respawns the sampler; the cell answers again
     assert wait_for(lambda: (_sampler_pid(cell) or pid) != pid, 60)
     ok = wait_for(lambda: (lambda x: x if x.error_code != E(cell).SERVICE_UNAVAILABLE and
