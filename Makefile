@@ -38,6 +38,7 @@ $(STAMP): requirements.txt requirements-test.txt setup.py $(INTERFACE_SOURCES) |
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -r requirements.txt -r requirements-test.txt
+	$(BIN)/pip install -q --no-deps gym-pusht==0.1.8
 	$(BIN)/python tools/build_interfaces.py $(INTERFACES)
 	$(BIN)/pip install -q --no-deps --no-build-isolation -e .
 	touch $(STAMP)

@@ -3,6 +3,7 @@
 - ``disco bench capture``: time per capture sub-step (fuse the cameras, table removal, segmentation).
 - ``disco bench cell``: time per stage of a language goal on the simulated cell, the cost curve.
 - ``disco bench controller``: what the sim bridge controller's checks cost per trajectory goal.
+- ``disco bench policy``: the time of one diffusion-policy action chunk, DISCO / vanilla / none.
 - ``disco bench sampler``: grasp sampling latency per mode and inpainting solve time vs CVXPY.
 - ``disco bench select``: the executor's selection (IK + collision checks of ranked candidates)
 - ``disco bench transport``: rclpy + Fast DDS latency between two processes, per Fast DDS profile.
@@ -58,6 +59,16 @@ HELP_CONTROLLER = "CPU per goal of the sim bridge controller's checks (joint lim
 
 def add_controller_arguments(p):
     p.add_argument("--repeats", type=int, default=20, help="checks timed per trajectory")
+    p.add_argument("--json", action="store_true", help="print the figures as JSON")
+
+
+HELP_POLICY = "one Push-T action chunk on one core: none / vanilla / DISCO in one process, with the ratio to none"
+
+
+def add_policy_arguments(p):
+    p.add_argument("--policy", default="models/pusht_policy/policy.pt")
+    p.add_argument("--repeats", type=int, default=20, help="validation starts timed per method (interleaved)")
+    p.add_argument("--gamma", type=float, default=1.0, help="DISCO's gamma")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
 
 
@@ -129,6 +140,7 @@ COMMANDS = (
     Command("capture", HELP_CAPTURE, add_capture_arguments, "disco_lab.bench.capture:run"),
     Command("cell", HELP_CELL, add_cell_arguments, "disco_lab.bench.cell:run"),
     Command("controller", HELP_CONTROLLER, add_controller_arguments, "disco_lab.bench.controller:run"),
+    Command("policy", HELP_POLICY, add_policy_arguments, "disco_lab.policy.bench:run"),
     Command("sampler", HELP_SAMPLER, add_sampler_arguments, "disco_lab.bench.sampler:run"),
     Command("select", HELP_SELECT, add_select_arguments, "disco_lab.bench.select:run"),
     Command("transport", HELP_TRANSPORT, add_transport_arguments, "disco_lab.bench.transport:run"),

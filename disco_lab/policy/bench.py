@@ -3,7 +3,6 @@ DISCO in one process, on the same observations and seeds."""
 from __future__ import annotations
 
 import json
-import sys
 import time
 
 import numpy as np
@@ -41,5 +40,15 @@ def bench_policy(policy: str = "models/pusht_policy/policy.pt", repeats: int = 2
     return out
 
 
-if __name__ == "__main__":   # pragma: no cover - the lead wires `disco bench policy`
-    print(json.dumps(bench_policy(repeats=int(sys.argv[1]) if len(sys.argv) > 1 else 20), indent=1))
+def run(args) -> int:
+    """`disco bench policy`: prints the figures (JSON with --json)."""
+    fig = bench_policy(args.policy, args.repeats, args.gamma)
+    if args.json:
+        print(json.dumps(fig, indent=1))
+        return 0
+    print(f"one action chunk ({fig['chunk_covers_s']:.1f} s of the env at 10 Hz, {fig['sample_steps']} reverse steps), "
+          f"one core, {args.repeats} validation starts:")
+    for m in METHODS:
+        print(f"  {m:8s} median {fig[m]['median_s'] * 1e3:6.1f} ms  p90 {fig[m]['p90_s'] * 1e3:6.1f} ms  "
+              f"x{fig[m]['ratio_to_none']:.2f} of none")
+    return 0

@@ -82,8 +82,12 @@ def load_pusht(path: str = "data/pusht/demos.npz", min_coverage: float = MIN_COV
     return out
 
 
-if __name__ == "__main__":   # pragma: no cover - the lead wires `disco data generate --env pusht`
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 200
-    budget = float(sys.argv[2]) if len(sys.argv) > 2 else None
-    print(json.dumps(generate_pusht(n, 0, "data/pusht", max_seconds=budget,
-                                    command=f"python -m disco_lab.policy.data {' '.join(sys.argv[1:])}")))
+def run(args) -> int:
+    """`disco data generate --env pusht`: the expert's demonstrations into --out."""
+    from disco_lab.report import command_line
+
+    manifest = generate_pusht(args.episodes, args.seed, args.out, progress=not args.no_progress,
+                              max_seconds=60.0 * args.max_minutes if args.max_minutes > 0 else None,
+                              command=command_line("disco data generate", args))
+    print(json.dumps(manifest, indent=1))
+    return 0

@@ -178,8 +178,13 @@ def plot_rollouts(env: pt.PushT, examples: dict, path_png: str) -> None:
     plt.close(fig)
 
 
-if __name__ == "__main__":   # pragma: no cover - the lead wires `disco eval pusht`
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 10
-    g = float(sys.argv[2]) if len(sys.argv) > 2 else GAMMA
-    out = evaluate_pusht(trials=n, gamma=g, out_dir=sys.argv[3] if len(sys.argv) > 3 else "results/pusht")
+def run(args) -> int:
+    """`disco eval pusht`: the table on --split's seeds, JSON + PNG into --out."""
+    try:
+        out = evaluate_pusht(args.policy, tuple(args.tasks.split(",")), tuple(args.methods.split(",")), args.trials,
+                             args.split, args.gamma, args.radius, args.key_noise, args.out, not args.no_progress)
+    except ValueError as e:
+        print(f"error: {e}")
+        return 2
     print(json.dumps(out["by_group"], indent=1))
+    return 0

@@ -100,6 +100,14 @@ def _data_manifest(data: str) -> dict:
         return json.load(f)
 
 
-if __name__ == "__main__":   # pragma: no cover - the lead wires `disco train --env pusht`
-    torch.set_num_threads(1)
-    print(json.dumps(train_pusht(max_seconds=float(sys.argv[1]) if len(sys.argv) > 1 else 1500.0)))
+def run(args) -> int:
+    """`disco train --env pusht`: one policy per --condition into --out."""
+    torch.set_num_threads(args.threads)
+    try:
+        metrics = train_pusht(args.data, args.out, args.condition, max_seconds=60.0 * args.minutes,
+                              max_iters=args.iters, batch=args.batch, lr=args.lr, seed=args.seed)
+    except ValueError as e:
+        print(f"error: {e}")
+        return 2
+    print(json.dumps({k: v for k, v in metrics.items() if k != "curve"}, indent=1))
+    return 0
