@@ -281,8 +281,9 @@ def test_a_server_that_goes_away_mid_call_is_unavailable_at_once_not_after_the_t
 def test_a_call_sent_to_a_killed_server_ends_when_it_leaves_even_after_a_respawn(node, start_node):
     """kill -9 leaves the dead server's reader in the graph until its DDS lease expires (20 s); a
     request sent meanwhile reaches only it, and a respawned server (which keeps service_is_ready()
-    true) never sees it. The call must end when the server it went to leaves, not at its timeout;
-    the next call reaches the new server."""
+    true) never sees it. The call must end when the server it went to is gone, not at its timeout:
+    on this host at once, from the process table (its gid names its pid), before the lease drops
+    it from the graph (issue #25); the next call reaches the new server."""
     import signal
 
     from std_srvs.srv import Trigger
@@ -313,8 +314,8 @@ def test_a_call_sent_to_a_killed_server_ends_when_it_leaves_even_after_a_respawn
     assert not th.is_alive()
     assert isinstance(out.get("err"), rt.ServiceUnavailableError), out
     assert "went away during the call" in str(out["err"])
-    assert out["dt"] < 100, out    # the lease (20 s) plus start-up under load, not the 150 s timeout
-    assert not (dead & rt.service_servers(node, ping))
+    assert out["dt"] < 15, out     # GONE_GRACE_S after the kill, before the 20 s lease (before: ~40 s)
+    assert rt.endpoint_process_gone(next(iter(dead)), rt.own_host_id(node))
     assert rt.call_service(ping, Trigger.Request(), timeout_sec=30, node=node).message == "pong"
 
 
