@@ -20,7 +20,22 @@ class Command:
     run: Runner
 
     def runner(self) -> Callable[[argparse.Namespace], int]:
-        if callable(self.run):
-            return self.run
-        module, _, function = self.run.partition(":")
-        return getattr(importlib.import_module(module), function)
+        return self.run if callable(self.run) else import_runner(self.run)
+
+
+def import_runner(ref: str) -> Callable[[argparse.Namespace], int]:
+    """The function named by "package.module:function", imported now."""
+    module, _, function = ref.partition(":")
+    return getattr(importlib.import_module(module), function)
+
+
+def by_env(runners: dict[str, str], defaults: dict[str, dict]) -> Callable[[argparse.Namespace], int]:
+    """A verb whose ``--env`` picks the lab function that runs it (``runners``: env ->
+    "module:function") and the defaults of its options left unset (``defaults``: env -> {dest:
+    value}, for options whose default is None), e.g. `disco train --env pusht`."""
+    def run(args: argparse.Namespace) -> int:
+        for dest, value in defaults.get(args.env, {}).items():
+            if getattr(args, dest, None) is None:
+                setattr(args, dest, value)
+        return import_runner(runners[args.env])(args)
+    return run

@@ -1,20 +1,26 @@
 """`disco data ...`: build training data.
 
-- ``disco data generate``: physics-labelled grasp dataset from the simulated cell (resumable).
+- ``disco data generate``: physics-labelled grasp dataset from the simulated cell (resumable), or
+  with ``--env pusht`` the scripted expert's Push-T demonstrations (disco_lab.policy.data).
 """
 from __future__ import annotations
 
-from disco_cli.command import Command
+from disco_cli.command import Command, by_env
 
+# --env -> the lab function that generates that data
+GENERATORS = {"grasps": "disco_lab.data:run", "pusht": "disco_lab.policy.data:run"}
 
 GROUP_HELP = "build training data"
 
 
-HELP_GENERATE = "generate the grasp diffusion training set (antipodal candidates + physics trials)"
+HELP_GENERATE = ("generate the grasp diffusion training set (antipodal candidates + physics trials), "
+                 "or Push-T expert demonstrations (--env pusht)")
 
 
 def add_generate_arguments(p):
-    p.add_argument("--out", default="data/grasps", help="dataset root (manifest.json + shards/)")
+    p.add_argument("--env", default="grasps", choices=tuple(GENERATORS),
+                   help="grasps: the grasp diffusion training set; pusht: expert Push-T demonstrations")
+    p.add_argument("--out", default=None, help="dataset root (default: data/grasps, with --env pusht data/pusht)")
     p.add_argument("--instances", type=int, default=200, help="object instances")
     p.add_argument("--families", default="mug,bottle,hammer,fork")
     p.add_argument("--success-per-instance", type=int, default=100, help="stop an instance at this many successes")
@@ -35,8 +41,13 @@ def add_generate_arguments(p):
     p.add_argument("--free-space", action="store_true",
                    help="label grasps in free space (no table; the object is held until the fingers close, then "
                         "released): the paper's grasp-pose protocol; approaches over the whole sphere")
+    pusht = p.add_argument_group("--env pusht")
+    pusht.add_argument("--episodes", type=int, default=200, help="expert episodes (LEFT / RIGHT detours in turn)")
+    pusht.add_argument("--max-minutes", type=float, default=0.0, help="stop after this long (0 = no limit)")
+    pusht.add_argument("--no-progress", action="store_true")
 
 
 COMMANDS = (
-    Command("generate", HELP_GENERATE, add_generate_arguments, "disco_lab.data:run"),
+    Command("generate", HELP_GENERATE, add_generate_arguments, by_env(GENERATORS, {"grasps": {"out": "data/grasps"},
+                                                                                  "pusht": {"out": "data/pusht"}})),
 )

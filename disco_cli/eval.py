@@ -3,6 +3,7 @@
 - ``disco eval approach``: approach-direction keyframes on held-out instances (physics trials).
 - ``disco eval cell``: the paper's real-robot table, in our simulated cell (every node, execute on).
 - ``disco eval paper``: the paper's grasp-pose table (its 16 tasks x its five methods), measured here.
+- ``disco eval pusht``: the paper's Push-T column with the diffusion policy (disco_lab.policy.evaluate).
 - ``disco eval reasoner``: the offline keyframe reasoner on simulated scenes, per-category accuracy.
 - ``disco eval sampler``: physics evaluation of the grasp diffusion model on held-out instances.
 - ``disco eval segmentation``: over-/under-segmentation and category accuracy on random sim scenes.
@@ -101,6 +102,23 @@ def add_paper_arguments(p):
     p.add_argument("--png", default="docs/figures/eval_paper.png")
 
 
+HELP_PUSHT = "Push-T with the diffusion policy: none / vanilla / DISCO per detour task, env success and instruction followed"
+
+
+def add_pusht_arguments(p):
+    p.add_argument("--policy", default="models/pusht_policy/policy.pt")
+    p.add_argument("--tasks", default="left,right,top,down", help="detour sides (left/right seen, top/down unseen)")
+    p.add_argument("--methods", default="none,vanilla,disco")
+    p.add_argument("--trials", type=int, default=50, help="trials per task and method (the same seeds for every method)")
+    p.add_argument("--split", default="validation", choices=("validation", "test"),
+                   help="seed range: validation for choices, test for the reported table")
+    p.add_argument("--gamma", type=float, default=1.0, help="DISCO's gamma")
+    p.add_argument("--radius", type=float, default=10.0, help="px: a keyframe is released within this of the pusher")
+    p.add_argument("--key-noise", type=float, default=0.0, help="px of Gaussian noise on the keyframe")
+    p.add_argument("--out", default="models/pusht_policy/eval", help="folder for pusht_eval.json and the rollouts PNG")
+    p.add_argument("--no-progress", action="store_true")
+
+
 HELP_REASONER = "offline keyframe reasoner on sim scenes: keyframe within 3 cm of the intended part, per category"
 
 
@@ -182,6 +200,7 @@ COMMANDS = (
     Command("approach", HELP_APPROACH, add_approach_arguments, "disco_lab.evals.approach:run"),
     Command("cell", HELP_CELL, add_cell_arguments, "disco_lab.evals.cell:run"),
     Command("paper", HELP_PAPER, add_paper_arguments, "disco_lab.evals.paper:run"),
+    Command("pusht", HELP_PUSHT, add_pusht_arguments, "disco_lab.policy.evaluate:run"),
     Command("reasoner", HELP_REASONER, add_reasoner_arguments, "disco_lab.evals.reasoner:run"),
     Command("sampler", HELP_SAMPLER, add_sampler_arguments, "disco_lab.evals.sampler:run"),
     Command("segmentation", HELP_SEGMENTATION, add_segmentation_arguments, "disco_lab.evals.segmentation:run"),

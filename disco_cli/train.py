@@ -1,24 +1,32 @@
-"""`disco train`: train the grasp diffusion model on CPU and write models/grasp_diffusion/.
+"""`disco train`: train the grasp diffusion model on CPU and write models/grasp_diffusion/, or with
+``--env pusht`` the Push-T diffusion policy into models/pusht_policy/.
 
-The arguments and their help; the work is ``disco_lab.training.run``.
+The arguments and their help; the work is ``disco_lab.training.run`` / ``disco_lab.policy.train.run``.
 """
 from __future__ import annotations
 
-from disco_cli.command import Command
+from disco_cli.command import Command, by_env
+
+# --env -> the lab function that trains that model
+TRAINERS = {"grasps": "disco_lab.training:run", "pusht": "disco_lab.policy.train:run"}
 
 
-HELP = "train the grasp diffusion model (CPU; --condition none|language|goal) and write checkpoint + config + metrics"
+HELP = ("train the grasp diffusion model (CPU; --condition none|language|goal) and write checkpoint + config + "
+        "metrics; --env pusht: the Push-T diffusion policy")
 
 
 def add_arguments(p):
-    p.add_argument("--data", default="data/grasps")
-    p.add_argument("--out", default="models/grasp_diffusion")
+    p.add_argument("--env", default="grasps", choices=tuple(TRAINERS),
+                   help="grasps: the grasp diffusion model; pusht: the Push-T diffusion policy")
+    p.add_argument("--data", default=None, help="default: data/grasps, with --env pusht data/pusht/demos.npz")
+    p.add_argument("--out", default=None, help="default: models/grasp_diffusion, with --env pusht models/pusht_policy")
     p.add_argument("--iters", type=int, default=20000)
     p.add_argument("--minutes", type=float, default=25.0, help="wall-clock budget; stops early")
     p.add_argument("--batch-instances", type=int, default=32)
     p.add_argument("--grasps-per-instance", type=int, default=8)
     p.add_argument("--points", type=int, default=256, help="cloud points fed to the encoder")
     p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--batch", type=int, default=64, help="--env pusht: action windows per batch")
     p.add_argument("--width", type=int, default=256)
     p.add_argument("--depth", type=int, default=4)
     p.add_argument("--feat", type=int, default=128)
@@ -44,5 +52,7 @@ def add_arguments(p):
 
 
 COMMANDS = (
-    Command("train", HELP, add_arguments, "disco_lab.training:run"),
+    Command("train", HELP, add_arguments, by_env(TRAINERS, {
+        "grasps": {"data": "data/grasps", "out": "models/grasp_diffusion"},
+        "pusht": {"data": "data/pusht/demos.npz", "out": "models/pusht_policy"}})),
 )

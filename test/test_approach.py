@@ -211,7 +211,7 @@ def test_committed_model_follows_an_approach_keyframe():
     s = GraspSampler.load(os.path.join(root, "models", "grasp_diffusion"))
     assert s.rotation == "zy"
     man = ds.load_manifest(os.path.join(root, "data", "grasps"))
-    rec = next(r for r in man["instances"] if r["split"] == "heldout" and r["family"] == "mug")
+    rec = next(r for r in man["instances"] if ds.split_name(r) == "validation" and r["family"] == "mug")
     cloud = ds.read_shard(os.path.join(root, "data", "grasps", rec["file"]))["cloud"]
     d = np.asarray(approach_from_instruction("grab it from the side", object_position=cloud.mean(0)).direction)
     pk = KeyframeSpec(face_point(cloud, d), (True, True, True))

@@ -66,7 +66,7 @@ def _cloud(args):
 
     man = ds.load_manifest(args.data)
     for r in man.get("instances", []):
-        if r.get("split") == "heldout":
+        if ds.split_name(r) == "validation":
             return ds.read_shard(os.path.join(args.data, r["file"]))["cloud"].astype(float), r["family"]
     files = sorted(glob.glob(os.path.join(args.data, "shards", "*.npz")))
     if files:
