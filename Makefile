@@ -22,7 +22,7 @@ export PYOPENGL_PLATFORM ?= egl
 export HF_HUB_OFFLINE := 1
 export TRANSFORMERS_OFFLINE := 1
 
-.PHONY: install demo test test-fast bench apt clean
+.PHONY: install demo test test-fast bench figures apt clean
 
 install: $(STAMP)
 
@@ -54,6 +54,10 @@ test-fast: install
 
 bench: install
 	$(BIN)/disco bench transport
+
+# every README evaluation figure from its recorded command (config/figures.yaml); hours on 2 cores
+figures: install
+	$(BIN)/disco figures
 
 clean:
 	rm -rf $(VENV) build *.egg-info
