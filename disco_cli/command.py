@@ -39,3 +39,8 @@ def by_env(runners: dict[str, str], defaults: dict[str, dict]) -> Callable[[argp
                 setattr(args, dest, value)
         return import_runner(runners[args.env])(args)
     return run
+
+
+def add_env_argument(parser: argparse.ArgumentParser, runners: dict[str, str], help: str) -> None:
+    """``--env`` of a ``by_env`` verb: its choices are the runners' envs, the first the default."""
+    parser.add_argument("--env", default=next(iter(runners)), choices=tuple(runners), help=help)

@@ -5,7 +5,7 @@
 """
 from __future__ import annotations
 
-from disco_cli.command import Command, by_env
+from disco_cli.command import Command, add_env_argument, by_env
 
 # --env -> the lab function that generates that data
 GENERATORS = {"grasps": "disco_lab.data:run", "pusht": "disco_lab.policy.data:run"}
@@ -18,8 +18,7 @@ HELP_GENERATE = ("generate the grasp diffusion training set (antipodal candidate
 
 
 def add_generate_arguments(p):
-    p.add_argument("--env", default="grasps", choices=tuple(GENERATORS),
-                   help="grasps: the grasp diffusion training set; pusht: expert Push-T demonstrations")
+    add_env_argument(p, GENERATORS, "grasps: the grasp diffusion training set; pusht: expert Push-T demonstrations")
     p.add_argument("--out", default=None, help="dataset root (default: data/grasps, with --env pusht data/pusht)")
     p.add_argument("--instances", type=int, default=200, help="object instances")
     p.add_argument("--families", default="mug,bottle,hammer,fork")

@@ -26,10 +26,15 @@ GROUP_HELP = "run an evaluation and print its table"
 HELP_APPROACH = "approach keyframes on held-out instances: share within 30 deg of the asked direction, lift success"
 
 
-def add_approach_arguments(p):
+def add_tabletop_model_arguments(p):
+    """--model, --data, --instances of the evaluations of the committed tabletop model."""
     p.add_argument("--model", default="models/grasp_diffusion")
     p.add_argument("--data", default="data/grasps")
     p.add_argument("--instances", type=int, default=0, help="limit held-out instances (0 = all)")
+
+
+def add_approach_arguments(p):
+    add_tabletop_model_arguments(p)
     p.add_argument("--directions", default="top,side")
     p.add_argument("--samples", type=int, default=16, help="grasps sampled and trialled per instance x direction x row")
     p.add_argument("--gamma-approach", default="0", help="comma list, one position+approach row each (with physics); "
@@ -184,9 +189,7 @@ HELP_STEPS = "success and latency against reverse steps x samples per request (h
 
 
 def add_steps_arguments(p):
-    p.add_argument("--model", default="models/grasp_diffusion")
-    p.add_argument("--data", default="data/grasps")
-    p.add_argument("--instances", type=int, default=0, help="limit held-out instances (0 = all)")
+    add_tabletop_model_arguments(p)
     p.add_argument("--steps", default="10,20,30,50")
     p.add_argument("--samples", default="16,32,64,128")
     p.add_argument("--trials", type=int, default=8, help="grasps trialled per request (the first ones drawn)")

@@ -5,7 +5,7 @@ The arguments and their help; the work is ``disco_lab.training.run`` / ``disco_l
 """
 from __future__ import annotations
 
-from disco_cli.command import Command, by_env
+from disco_cli.command import Command, add_env_argument, by_env
 
 # --env -> the lab function that trains that model
 TRAINERS = {"grasps": "disco_lab.training:run", "pusht": "disco_lab.policy.train:run"}
@@ -16,8 +16,7 @@ HELP = ("train the grasp diffusion model (CPU; --condition none|language|goal) a
 
 
 def add_arguments(p):
-    p.add_argument("--env", default="grasps", choices=tuple(TRAINERS),
-                   help="grasps: the grasp diffusion model; pusht: the Push-T diffusion policy")
+    add_env_argument(p, TRAINERS, "grasps: the grasp diffusion model; pusht: the Push-T diffusion policy")
     p.add_argument("--data", default=None, help="default: data/grasps, with --env pusht data/pusht/demos.npz")
     p.add_argument("--out", default=None, help="default: models/grasp_diffusion, with --env pusht models/pusht_policy")
     p.add_argument("--iters", type=int, default=20000)
