@@ -12,6 +12,7 @@ configure_process(threads=1)
 # DDS fixtures: every test module runs on its own ROS_DOMAIN_ID with localhost-only discovery, so
 # nodes left by one module (or by another test run on this machine) never reach the next.
 
+import contextlib as _contextlib
 import signal as _signal
 import subprocess as _subprocess
 import sys as _sys
@@ -114,3 +115,21 @@ def start_node(ros_domain):
     yield _start
     for p in procs:
         p.stop()
+
+
+@_contextlib.contextmanager
+def spun_client_node(name: str):
+    """rclpy initialised on this module's domain and a client node spun in a background thread
+    (the tests' side of a service or action call); destroyed and shut down afterwards."""
+    import rclpy.node
+
+    from disco_ros import runtime as rt
+
+    rt.init(args=[])
+    node = rclpy.node.Node(name)
+    rt.background_spin(node)
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+        rt.shutdown()

@@ -175,16 +175,10 @@ def supervisor_role() -> None:
 # ------------------------------------------------------------------------------------- tests
 @pytest.fixture(scope="module")
 def client_node(ros_domain):
-    import rclpy.node
+    from conftest import spun_client_node
 
-    from disco_ros import runtime as rt
-
-    rt.init(args=[])
-    node = rclpy.node.Node("dead_servers_test")
-    rt.background_spin(node)
-    yield node
-    node.destroy_node()
-    rt.shutdown()
+    with spun_client_node("dead_servers_test") as node:
+        yield node
 
 
 def _kill_when(proc, text: str, timeout: float = 240) -> float:

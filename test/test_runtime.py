@@ -19,21 +19,17 @@ import time
 import numpy as np
 import pytest
 
+from _polling import wait_until
+
 HERE = os.path.abspath(__file__)
 
 
 @pytest.fixture(scope="module")
 def node(ros_domain):
-    import rclpy.node
+    from conftest import spun_client_node
 
-    from disco_ros import runtime as rt
-
-    rt.init(args=[])
-    n = rclpy.node.Node("rt_test")
-    rt.background_spin(n)
-    yield n
-    n.destroy_node()
-    rt.shutdown()
+    with spun_client_node("rt_test") as n:
+        yield n
 
 
 def _child(start_node, role: str, *ros_args: str, env: dict | None = None):
@@ -316,6 +312,10 @@ def test_a_call_sent_to_a_killed_server_ends_when_it_leaves_even_after_a_respawn
     assert "went away during the call" in str(out["err"])
     assert out["dt"] < 15, out     # GONE_GRACE_S after the kill, before the 20 s lease (before: ~40 s)
     assert rt.endpoint_process_gone(next(iter(dead)), rt.own_host_id(node))
+    # the next call reaches the new server once this node has discovered it (until then the dead
+    # reader is the only one in its graph, and a call sent to it ends as the one above did)
+    host = rt.own_host_id(node)
+    assert wait_until(lambda: bool(rt.live_endpoints(rt.service_servers(node, ping), host)), 30)
     assert rt.call_service(ping, Trigger.Request(), timeout_sec=30, node=node).message == "pong"
 
 
