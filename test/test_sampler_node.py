@@ -57,7 +57,14 @@ def _call(rt, client, cloud, keyframes=(), **kw):
     cli = client.create_client(SG, "/grasp_sampler/sample_grasps")
     req = SG.Request(object_cloud=convert.cloud_to_msg(cloud, frame_id="panda_link0"),
                      keyframes=list(keyframes), **kw)
-    return rt.call_service(cli, req, timeout_sec=60.0)
+    try:
+        return rt.call_service(cli, req, timeout_sec=30.0)
+    except rt.ServiceTimeoutError:
+        # A client created just now can send its request before the server has matched the
+        # client's response reader; Fast DDS then drops the response (once in a clean-clone CI
+        # run: the sampler answers in milliseconds, the call waited 60 s). A second unanswered
+        # request still fails the test.
+        return rt.call_service(cli, req, timeout_sec=30.0)
 
 
 def _kf(rt, pos, mask=(True, True, True), part="rim", frame="panda_link0"):
